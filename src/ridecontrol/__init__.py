@@ -1,0 +1,1 @@
+"""ridecontrol: ride control of a quarter-car with a hysteretic suspension."""

@@ -1,0 +1,5 @@
+"""Compiled loops (numba): plain arrays in, arrays out."""
+
+from .rk4 import adjoint, forward, quadratic_cost
+
+__all__ = ["forward", "adjoint", "quadratic_cost"]

@@ -1,0 +1,205 @@
+"""Compiled RK4 sweeps: the forward simulation and its exact discrete adjoint.
+
+The reference discretisation of SPEC section 4: grid ``t_k = k*dt``; control ``u_k`` held
+on ``[t_k, t_k+1)``; classical RK4 with the road inputs evaluated at the exact stage times.
+Road inputs come precomputed on the half-step grid: ``W[j]`` is ``w(j*dt/2)``, so step
+``k`` reads ``W[2k]``, ``W[2k+1]`` and ``W[2k+2]``.
+
+The kernels know the stepper, not the car: the model enters through its compiled
+``rhs``/``jac`` function pointers (see :mod:`ridecontrol.models.base`). Nothing is
+allocated inside the time loops.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, types
+
+from ..models.base import JAC_TYPE, RHS_TYPE
+
+__all__ = ["forward", "adjoint", "quadratic_cost"]
+
+_f8 = types.float64
+_vec = types.float64[::1]
+_mat = types.float64[:, ::1]
+_cube = types.float64[:, :, ::1]
+
+
+@njit(
+    types.int64(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _mat, _cube),
+    cache=True, nogil=True, error_model="numpy",
+)
+def forward(rhs, z0, U, W, p, dt, Z, Y):
+    """RK4 forward sweep.
+
+    Parameters
+    ----------
+    rhs : compiled model right-hand side
+    z0 : shape (nz,)
+    U : shape (N, nu), control held on each step
+    W : shape (2N+1, nw), road inputs on the half-step grid
+    p : model parameters
+    dt : step [s]
+    Z : shape (N+1, nz), output: states on the grid
+    Y : shape (N, 3, nz) or (0, 3, nz), output: the stage states ``z_k + c_i dt k_i``
+        of stages 2-4, stored for the adjoint when ``Y`` is not empty
+
+    Returns
+    -------
+    int
+        ``-1`` on success, else the first step ``k`` whose result ``z_{k+1}`` is not finite
+        (``Z`` is filled up to row ``k+1``).
+    """
+    n, nz = U.shape[0], z0.shape[0]
+    store = Y.shape[0] > 0
+    k1 = np.empty(nz)
+    k2 = np.empty(nz)
+    k3 = np.empty(nz)
+    k4 = np.empty(nz)
+    y = np.empty(nz)
+    Z[0, :] = z0
+    for k in range(n):
+        z = Z[k]
+        u = U[k]
+        rhs(z, u, W[2 * k], p, k1)
+        for i in range(nz):
+            y[i] = z[i] + 0.5 * dt * k1[i]
+        if store:
+            Y[k, 0, :] = y
+        rhs(y, u, W[2 * k + 1], p, k2)
+        for i in range(nz):
+            y[i] = z[i] + 0.5 * dt * k2[i]
+        if store:
+            Y[k, 1, :] = y
+        rhs(y, u, W[2 * k + 1], p, k3)
+        for i in range(nz):
+            y[i] = z[i] + dt * k3[i]
+        if store:
+            Y[k, 2, :] = y
+        rhs(y, u, W[2 * k + 2], p, k4)
+        finite = True
+        for i in range(nz):
+            zi = z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            Z[k + 1, i] = zi
+            if not (abs(zi) < 1e300):  # also catches NaN
+                finite = False
+        if not finite:
+            return k
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def _accumulate_transpose(A, B, lam, zbar, ubar, ybar):
+    """``ybar = A' lam``, ``zbar += ybar``, ``ubar += B' lam``."""
+    nz, nu = B.shape
+    for j in range(nz):
+        acc = 0.0
+        for i in range(nz):
+            acc += A[i, j] * lam[i]
+        ybar[j] = acc
+        zbar[j] += acc
+    for j in range(nu):
+        acc = 0.0
+        for i in range(nz):
+            acc += B[i, j] * lam[i]
+        ubar[j] += acc
+
+
+@njit(
+    types.void(JAC_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat),
+    cache=True, nogil=True, error_model="numpy",
+)
+def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
+    """Reverse sweep through the RK4 stages: the exact gradient of the discrete cost.
+
+    Parameters
+    ----------
+    jac : compiled model Jacobian
+    Z, Y : states and stage states from :func:`forward` (``Y`` must be stored)
+    U, W, p, dt : as for :func:`forward`
+    QT, Qz : shape (nz, nz); Qu : shape (nu, nu), the cost weights
+    G : shape (N, nu), output: ``dJ/du_k``
+
+    Notes
+    -----
+    With ``J = 1/2 z_N' QT z_N + dt sum_k 1/2 (z_k' Qz z_k + u_k' Qu u_k)`` and the step
+    ``z_{k+1} = z_k + dt/6 (k1 + 2 k2 + 2 k3 + k4)``, the costate ``lam_k = dJ/dz_k``
+    obeys ``lam_N = QT z_N`` and, going back, ``lam_k = (dz_{k+1}/dz_k)' lam_{k+1} +
+    dt Qz z_k``. The transposed step product is formed stage by stage in reverse:
+    ``kbar_i = b_i dt lam_{k+1}``, then for stage 4, 3, 2, 1 the stage-state adjoint
+    ``ybar_i = f_z(y_i)' kbar_i`` feeds ``kbar_{i-1} += c_i dt ybar_i`` and
+    ``zbar += ybar_i``, and ``ubar += f_u(y_i)' kbar_i``. Then
+    ``dJ/du_k = ubar + dt Qu u_k``.
+    """
+    n, nu = U.shape
+    nz = Z.shape[1]
+    A = np.empty((nz, nz))
+    B = np.empty((nz, nu))
+    lam = np.empty(nz)
+    kb1 = np.empty(nz)
+    kb2 = np.empty(nz)
+    kb3 = np.empty(nz)
+    kb4 = np.empty(nz)
+    zbar = np.empty(nz)
+    ybar = np.empty(nz)
+    ubar = np.empty(nu)
+    for i in range(nz):
+        acc = 0.0
+        for j in range(nz):
+            acc += QT[i, j] * Z[n, j]
+        lam[i] = acc
+    for k in range(n - 1, -1, -1):
+        u = U[k]
+        for i in range(nz):
+            kb1[i] = dt / 6.0 * lam[i]
+            kb2[i] = dt / 3.0 * lam[i]
+            kb3[i] = dt / 3.0 * lam[i]
+            kb4[i] = dt / 6.0 * lam[i]
+            zbar[i] = lam[i]
+        for j in range(nu):
+            ubar[j] = 0.0
+        jac(Y[k, 2], u, W[2 * k + 2], p, A, B)
+        _accumulate_transpose(A, B, kb4, zbar, ubar, ybar)
+        for i in range(nz):
+            kb3[i] += dt * ybar[i]
+        jac(Y[k, 1], u, W[2 * k + 1], p, A, B)
+        _accumulate_transpose(A, B, kb3, zbar, ubar, ybar)
+        for i in range(nz):
+            kb2[i] += 0.5 * dt * ybar[i]
+        jac(Y[k, 0], u, W[2 * k + 1], p, A, B)
+        _accumulate_transpose(A, B, kb2, zbar, ubar, ybar)
+        for i in range(nz):
+            kb1[i] += 0.5 * dt * ybar[i]
+        jac(Z[k], u, W[2 * k], p, A, B)
+        _accumulate_transpose(A, B, kb1, zbar, ubar, ybar)
+        for j in range(nu):
+            acc = 0.0
+            for i in range(nu):
+                acc += Qu[j, i] * u[i]
+            G[k, j] = ubar[j] + dt * acc
+        z = Z[k]
+        for i in range(nz):
+            acc = 0.0
+            for j in range(nz):
+                acc += Qz[i, j] * z[j]
+            lam[i] = zbar[i] + dt * acc
+
+
+@njit(_f8(_mat, _mat, _mat, _mat, _mat, _f8), cache=True, nogil=True)
+def quadratic_cost(Z, U, QT, Qz, Qu, dt):
+    """``1/2 z_N' QT z_N + dt sum_{k<N} 1/2 (z_k' Qz z_k + u_k' Qu u_k)``."""
+    n, nu = U.shape
+    nz = Z.shape[1]
+    running = 0.0
+    for k in range(n):
+        for i in range(nz):
+            for j in range(nz):
+                running += Z[k, i] * Qz[i, j] * Z[k, j]
+        for i in range(nu):
+            for j in range(nu):
+                running += U[k, i] * Qu[i, j] * U[k, j]
+    final = 0.0
+    for i in range(nz):
+        for j in range(nz):
+            final += Z[n, i] * QT[i, j] * Z[n, j]
+    return 0.5 * final + 0.5 * dt * running

@@ -1,0 +1,6 @@
+"""Dynamical models: each file one system, all behind the :class:`Model` interface."""
+
+from .base import JAC_SIGNATURE, RHS_SIGNATURE, Mode, Model
+from .quarter_car import QuarterCar
+
+__all__ = ["Model", "Mode", "QuarterCar", "RHS_SIGNATURE", "JAC_SIGNATURE"]

@@ -1,0 +1,66 @@
+"""Optimisers of the open-loop control, chosen by name (as ``scipy.integrate.solve_ivp``)."""
+
+from __future__ import annotations
+
+from .descent import conjugate_gradient, steepest_descent
+from .lbfgs import lbfgs
+from .objective import IterationInfo, Objective, Stop
+
+__all__ = ["METHODS", "DEFAULT_METHOD", "solve", "IterationInfo"]
+
+#: name -> optimiser(objective, x0, max_iter, tol, gtol) -> (status, message)
+METHODS = {
+    "steepest": steepest_descent,
+    "cg": conjugate_gradient,
+    "lbfgs": lbfgs,
+}
+
+#: The fastest method that reaches the optimum on the paper's problem.
+DEFAULT_METHOD = "lbfgs"
+
+
+def solve(problem, method: str = DEFAULT_METHOD, u0=None, *, max_iter: int = 1000, tol: float = 1e-12,
+          gtol: float = 1e-9, callback=None):
+    """Minimise the cost of ``problem`` over the open-loop control.
+
+    Parameters
+    ----------
+    problem : OptimalControlProblem
+    method : {"steepest", "cg", "lbfgs"}
+        ``steepest`` is the paper's iterative method; ``cg`` nonlinear conjugate gradient
+        (Polak-Ribiere+); ``lbfgs`` scipy's L-BFGS-B. All use the same adjoint gradient.
+    u0 : array_like, shape (N, nu), optional
+        Warm start; zero control by default.
+    max_iter : int
+        Iteration limit.
+    tol : float
+        Stop when the relative decrease ``(J_prev - J) / max(|J_prev|, |J|, 1)`` of one
+        iteration falls to ``tol``.
+    gtol : float
+        Stop when the (projected) gradient norm falls to ``gtol`` times its initial value.
+    callback : callable, optional
+        ``callback(info: IterationInfo)`` after every iteration; return True to stop.
+
+    Returns
+    -------
+    OptimizationResult
+        Interrupting (Ctrl-C) returns the best control found so far with ``status = 3``.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+    if not (isinstance(max_iter, int) and max_iter >= 1):
+        raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+    if not tol >= 0 or not gtol >= 0:
+        raise ValueError(f"tol and gtol must be >= 0, got tol={tol!r}, gtol={gtol!r}")
+    obj = Objective(problem, callback)
+    x0 = obj.to_x(u0)
+    try:
+        status, message = METHODS[method](obj, x0, max_iter, tol, gtol)
+    except (KeyboardInterrupt, Stop) as stop:
+        if obj.best_x is None:
+            raise
+        why = "interrupted" if isinstance(stop, KeyboardInterrupt) else str(stop)
+        status, message = 3, f"{why} after {len(obj.costs) - 1} iterations: not converged; warm-start from this control to go on"
+    if obj.best_x is None:  # diverged at the initial control
+        obj.best_x, obj.best_cost = x0, float("inf")
+    return obj.result(method, status, message)

@@ -1,0 +1,109 @@
+"""The problem seen by an optimiser: a flat vector, its cost and gradient, and bookkeeping.
+
+Optimisers work in ``x = sqrt(dt) * u`` (flattened), where the Euclidean inner product is
+the discrete L2 inner product of controls; the problem's conditioning then no longer
+depends on the step size.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..results import OptimizationResult, SimulationDiverged
+
+__all__ = ["Objective", "IterationInfo", "Stop"]
+
+
+@dataclass(frozen=True)
+class IterationInfo:
+    """What a ``callback`` receives after each iteration (iteration 0: the initial control)."""
+
+    iteration: int
+    cost: float
+    grad_norm: float
+    step: float
+    u: np.ndarray
+
+
+class Stop(Exception):
+    """Raised inside an optimiser to end it (Ctrl-C or a callback asking to stop)."""
+
+
+class Objective:
+    """Flat-vector view of an :class:`OptimalControlProblem`, with history and counters."""
+
+    def __init__(self, problem, callback=None):
+        self.problem = problem
+        self.scale = np.sqrt(problem.dt)
+        self.callback = callback
+        self.n_evaluations = 0
+        self.costs: list[float] = []
+        self.grad_norms: list[float] = []
+        self.steps: list[float] = []
+        self.best_x = None
+        self.last = None  # (x, J, g) of the latest evaluation
+        self.best_cost = np.inf
+        self._start = (problem.n_forward, problem.n_adjoint)
+        self._t0 = time.perf_counter()
+        if problem.u_max is not None:
+            bound = np.broadcast_to(problem.u_max * self.scale, problem.control_shape).ravel()
+            self.lower, self.upper = -bound, bound.copy()
+        else:
+            self.lower = self.upper = None
+
+    def to_x(self, u) -> np.ndarray:
+        return self.project(self.problem.as_control(u).ravel() * self.scale)
+
+    def to_u(self, x) -> np.ndarray:
+        return (x / self.scale).reshape(self.problem.control_shape)
+
+    def project(self, x) -> np.ndarray:
+        return x if self.lower is None else np.clip(x, self.lower, self.upper)
+
+    def __call__(self, x) -> tuple[float, np.ndarray]:
+        """Cost and gradient with respect to ``x``; ``(inf, nan)`` if the simulation diverges."""
+        self.n_evaluations += 1
+        try:
+            J, G = self.problem.cost_and_gradient(self.to_u(x))
+            g = G.ravel() / self.scale
+        except SimulationDiverged:
+            J, g = np.inf, np.full_like(x, np.nan)
+        self.last = (np.array(x, copy=True), J, g)
+        return J, g
+
+    def projected_gradient_norm(self, x, g) -> float:
+        """Norm of the gradient restricted to the free variables (the plain norm if unbounded)."""
+        if self.lower is None:
+            return float(np.linalg.norm(g))
+        step = self.project(x - g) - x
+        return float(np.linalg.norm(step))
+
+    def record(self, x, cost, grad_norm, step) -> None:
+        """Log one iteration, keep the best point, and ask the callback whether to stop."""
+        self.costs.append(float(cost))
+        self.grad_norms.append(float(grad_norm))
+        self.steps.append(float(step))
+        if cost <= self.best_cost:
+            self.best_cost, self.best_x = float(cost), np.array(x, copy=True)
+        if self.callback is not None:
+            info = IterationInfo(len(self.costs) - 1, float(cost), float(grad_norm), float(step), self.to_u(x))
+            if self.callback(info):
+                raise Stop("stopped by the callback")
+
+    def result(self, method, status, message) -> OptimizationResult:
+        p = self.problem
+        u = self.to_u(self.best_x)
+        elapsed = time.perf_counter() - self._t0
+        counts = (p.n_forward - self._start[0], p.n_adjoint - self._start[1])
+        trajectory = p.simulate(u)  # bookkeeping sweep, not counted as optimiser work
+        p.n_forward -= 1
+        return OptimizationResult(
+            success=status == 0, status=status, message=message, method=method, u=u,
+            trajectory=trajectory, cost=self.best_cost,
+            cost_history=np.array(self.costs), grad_norm_history=np.array(self.grad_norms),
+            step_history=np.array(self.steps), n_forward=counts[0], n_adjoint=counts[1],
+            n_linesearch_trials=max(self.n_evaluations - len(self.costs), 0), solve_time_s=elapsed,
+        )

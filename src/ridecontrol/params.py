@@ -1,0 +1,176 @@
+"""Validated, frozen parameter objects.
+
+Every physical number the library uses lives in one of these dataclasses. They are
+validated when constructed (pydantic): a wrong type, a non-finite number or a value that
+breaks a physical rule raises :class:`ConfigError` naming the field and the rule.
+Defaults are the data of Guida and Pappalardo (2013), Table 1.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import numpy as np
+from pydantic import ConfigDict, Field, Strict, ValidationError, model_validator
+from pydantic.dataclasses import dataclass
+
+__all__ = [
+    "ConfigError",
+    "QuarterCarParams",
+    "BoucWenParams",
+    "Horizon",
+    "Weights",
+    "validated",
+]
+
+#: A finite real number given as a number (never a string or a bool).
+Real = Annotated[float, Strict()]
+Positive = Annotated[Real, Field(gt=0)]
+NonNegative = Annotated[Real, Field(ge=0)]
+
+STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, arbitrary_types_allowed=False)
+
+
+class ConfigError(ValueError):
+    """A configuration value broke a rule.
+
+    Attributes
+    ----------
+    key : str
+        Dotted name of the offending field, e.g. ``"vehicle.m1"``.
+    rule : str
+        The rule it broke, in words.
+    """
+
+    def __init__(self, key: str, rule: str):
+        self.key = key
+        self.rule = rule
+        super().__init__(f"{key}: {rule}" if key else rule)
+
+
+def _explain(error: ValidationError, prefix: str = "") -> ConfigError:
+    first = error.errors()[0]
+    loc = ".".join(str(part) for part in first["loc"] if part != "__root__")
+    key = ".".join(part for part in (prefix, loc) if part)
+    msg = first["msg"].removeprefix("Value error, ")
+    if first["type"] == "unexpected_keyword_argument":
+        msg = "unknown key"
+    return ConfigError(key, msg[0].lower() + msg[1:])
+
+
+def validated(cls, prefix: str = "", /, **values):
+    """Construct ``cls(**values)``, turning a validation failure into :class:`ConfigError`.
+
+    ``prefix`` is prepended to the field name in the error (the TOML section).
+    """
+    try:
+        return cls(**values)
+    except ValidationError as error:
+        raise _explain(error, prefix) from None
+    except TypeError as error:  # a positional or missing argument
+        raise ConfigError(prefix, str(error)) from None
+
+
+@dataclass(frozen=True, config=STRICT)
+class QuarterCarParams:
+    """Masses, tyre and suspension of the quarter-car (SPEC section 1)."""
+
+    m1: Positive = 40.0
+    """Unsprung mass (wheel, axle) [kg]."""
+    m2: Positive = 300.0
+    """Sprung mass, a quarter of the body [kg]."""
+    k1: Positive = 140000.0
+    """Tyre stiffness [N/m]."""
+    k2: Positive = 12000.0
+    """Suspension (Bouc-Wen) stiffness [N/m]."""
+    r1: NonNegative = 80.0
+    """Tyre damping [N s/m]."""
+    r2: NonNegative = 800.0
+    """Suspension damping [N s/m]."""
+
+
+@dataclass(frozen=True, config=STRICT)
+class BoucWenParams:
+    """Bouc-Wen hysteretic spring: ``ds/dt = (a - (beta*sign(s*dd) + gamma)*|s|**p) * dd``."""
+
+    alpha: Annotated[Real, Field(ge=0, le=1)] = 0.5
+    """Post-yield to pre-yield stiffness ratio [-]; 1 makes the spring linear."""
+    a: Real = 1.0
+    """Bouc-Wen parameter A [-]."""
+    beta: Real = 500.0
+    """Bouc-Wen parameter beta [1/m**p]."""
+    gamma: Real = 100.0
+    """Bouc-Wen parameter gamma [1/m**p]."""
+    p: Annotated[Real, Field(gt=0)] = 2.5
+    """Bouc-Wen exponent [-]."""
+
+
+@dataclass(frozen=True, config=STRICT)
+class Horizon:
+    """Time grid ``t_k = k*dt``, ``k = 0..N``, ``N = T/dt`` (a whole number)."""
+
+    T: Positive = 5.0
+    """Time span [s]."""
+    dt: Positive = 0.001
+    """Time step [s]."""
+
+    @model_validator(mode="after")
+    def _whole_number_of_steps(self):
+        ratio = self.T / self.dt
+        if abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0) or round(ratio) < 1:
+            raise ValueError(f"T/dt = {ratio:g} must be a whole number >= 1 (T = {self.T}, dt = {self.dt})")
+        return self
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps ``N``."""
+        return int(round(self.T / self.dt))
+
+    @property
+    def t(self) -> np.ndarray:
+        """Grid times, shape (N+1,) [s]."""
+        return self.dt * np.arange(self.n_steps + 1)
+
+
+def _as_weight(value, n: int, name: str) -> np.ndarray:
+    """A weight given as a scalar (times identity), a diagonal, or a full matrix."""
+    w = np.asarray(value, dtype=float)
+    if w.ndim == 0:
+        w = float(w) * np.eye(n)
+    elif w.ndim == 1:
+        w = np.diag(w)
+    if w.shape != (n, n):
+        raise ConfigError(f"weights.{name}", f"must be a scalar, {n} diagonal entries or a {n}x{n} matrix")
+    if not np.all(np.isfinite(w)):
+        raise ConfigError(f"weights.{name}", "must be finite")
+    if not np.allclose(w, w.T):
+        raise ConfigError(f"weights.{name}", "must be symmetric")
+    if np.linalg.eigvalsh(w).min() < -1e-12 * max(1.0, np.abs(w).max()):
+        raise ConfigError(f"weights.{name}", "must be positive semi-definite")
+    return w
+
+
+@dataclass(frozen=True, config=STRICT)
+class Weights:
+    """Cost weights of ``J = 1/2 z(T)' QT z(T) + 1/2 int (z' Qz z + u' Qu u) dt``.
+
+    Each weight is a scalar (meaning that multiple of the identity) or a list of
+    diagonal entries. Use :meth:`matrices` for the full arrays of a given model.
+    """
+
+    QT: Real | tuple[NonNegative, ...] = 1e4
+    """Final-state weight [1/m**2 and s**2/m**2 as the state's units demand]."""
+    Qz: Real | tuple[NonNegative, ...] = 1e4
+    """State weight, per second of horizon."""
+    Qu: Annotated[Real, Field(gt=0)] | tuple[Positive, ...] = 1e-4
+    """Input weight [1/(N**2 s)]; strictly positive so the problem is well posed."""
+
+    def matrices(self, n_states: int, n_inputs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(QT, Qz, Qu)`` as arrays of shapes (nz, nz), (nz, nz), (nu, nu)."""
+        QT = _as_weight(self.QT, n_states, "QT")
+        Qz = _as_weight(self.Qz, n_states, "Qz")
+        Qu = _as_weight(self.Qu, n_inputs, "Qu")
+        if np.linalg.eigvalsh(Qu).min() <= 0:
+            raise ConfigError("weights.Qu", "must be positive definite")
+        return QT, Qz, Qu
+

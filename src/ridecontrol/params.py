@@ -16,10 +16,16 @@ from pydantic.dataclasses import dataclass
 
 __all__ = [
     "ConfigError",
+    "STRICT",
+    "Real",
+    "Positive",
+    "NonNegative",
     "QuarterCarParams",
     "BoucWenParams",
     "Horizon",
     "Weights",
+    "Analysis",
+    "Actuator",
     "validated",
 ]
 
@@ -28,7 +34,7 @@ Real = Annotated[float, Strict()]
 Positive = Annotated[Real, Field(gt=0)]
 NonNegative = Annotated[Real, Field(ge=0)]
 
-STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, arbitrary_types_allowed=False)
+STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, use_attribute_docstrings=True)
 
 
 class ConfigError(ValueError):
@@ -50,12 +56,19 @@ class ConfigError(ValueError):
 
 def _explain(error: ValidationError, prefix: str = "") -> ConfigError:
     first = error.errors()[0]
-    loc = ".".join(str(part) for part in first["loc"] if part != "__root__")
+    # keep field names and list indices; drop pydantic's union-member tags
+    loc = ".".join(str(part) for part in first["loc"] if isinstance(part, int) or part.isidentifier())
     key = ".".join(part for part in (prefix, loc) if part)
     msg = first["msg"].removeprefix("Value error, ")
     if first["type"] == "unexpected_keyword_argument":
         msg = "unknown key"
-    return ConfigError(key, msg[0].lower() + msg[1:])
+    elif not loc and ": " in msg and msg.split(": ", 1)[0].isidentifier():
+        # a cross-field rule names its field as "field: rule"
+        field_name, msg = msg.split(": ", 1)
+        key = ".".join(part for part in (prefix, field_name) if part)
+    if msg[1:2].islower():  # "Input should be ..." -> "input should be ...", "T/dt ..." stays
+        msg = msg[0].lower() + msg[1:]
+    return ConfigError(key, msg)
 
 
 def validated(cls, prefix: str = "", /, **values):
@@ -118,7 +131,7 @@ class Horizon:
     def _whole_number_of_steps(self):
         ratio = self.T / self.dt
         if abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0) or round(ratio) < 1:
-            raise ValueError(f"T/dt = {ratio:g} must be a whole number >= 1 (T = {self.T}, dt = {self.dt})")
+            raise ValueError(f"dt: T/dt = {ratio:g} must be a whole number >= 1 (T = {self.T}, dt = {self.dt})")
         return self
 
     @property
@@ -159,11 +172,11 @@ class Weights:
     """
 
     QT: Real | tuple[NonNegative, ...] = 1e4
-    """Final-state weight [1/m**2 and s**2/m**2 as the state's units demand]."""
+    """Final-state weight: a scalar (times the identity) or the diagonal, in SI units of the state."""
     Qz: Real | tuple[NonNegative, ...] = 1e4
-    """State weight, per second of horizon."""
+    """State weight: a scalar (times the identity) or the diagonal, per second of horizon."""
     Qu: Annotated[Real, Field(gt=0)] | tuple[Positive, ...] = 1e-4
-    """Input weight [1/(N**2 s)]; strictly positive so the problem is well posed."""
+    """Input weight [1/(N**2 s)], > 0 so that the problem is well posed."""
 
     def matrices(self, n_states: int, n_inputs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(QT, Qz, Qu)`` as arrays of shapes (nz, nz), (nz, nz), (nu, nu)."""
@@ -174,3 +187,19 @@ class Weights:
             raise ConfigError("weights.Qu", "must be positive definite")
         return QT, Qz, Qu
 
+
+
+@dataclass(frozen=True, config=STRICT)
+class Analysis:
+    """Post-processing settings."""
+
+    t_ss: NonNegative | None = None
+    """Start of the steady state for amplitudes [s]; T/2 when omitted."""
+
+
+@dataclass(frozen=True, config=STRICT)
+class Actuator:
+    """Actuator limits."""
+
+    u_max: Positive | None = None
+    """Force limit |u| <= u_max [N]; unbounded when omitted."""

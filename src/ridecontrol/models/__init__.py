@@ -3,4 +3,7 @@
 from .base import JAC_SIGNATURE, RHS_SIGNATURE, Mode, Model
 from .quarter_car import QuarterCar
 
-__all__ = ["Model", "Mode", "QuarterCar", "RHS_SIGNATURE", "JAC_SIGNATURE"]
+__all__ = ["Model", "Mode", "QuarterCar", "MODELS", "RHS_SIGNATURE", "JAC_SIGNATURE"]
+
+#: Configuration ``[model] kind`` -> model class.
+MODELS: dict[str, type[Model]] = {cls.name: cls for cls in (QuarterCar,)}

@@ -55,6 +55,9 @@ class Model(ABC):
     state_units: tuple[str, ...]
     input_names: tuple[str, ...]
     road_input_names: tuple[str, ...]
+    #: configuration section name -> parameter class; ``__init__`` takes them by name
+    sections: dict[str, type] = {}
+    default_initial_state: tuple[float, ...]
     rhs = None
     jac = None
 

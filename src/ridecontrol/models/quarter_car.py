@@ -83,7 +83,7 @@ class QuarterCar(Model):
     ----------
     vehicle : QuarterCarParams
         Masses, tyre and suspension data; defaults to the paper's Table 1.
-    hysteresis : BoucWenParams
+    bouc_wen : BoucWenParams
         Bouc-Wen data of the suspension spring; defaults to the paper's Table 1.
     """
 
@@ -92,17 +92,21 @@ class QuarterCar(Model):
     state_units = STATE_UNITS
     input_names = ("u",)
     road_input_names = ("h", "hdot")
+    #: configuration sections -> parameter class, passed to ``__init__`` by name
+    sections = {"vehicle": QuarterCarParams, "bouc_wen": BoucWenParams}
+    #: the paper's initial state
+    default_initial_state = (0.001, 0.002, 0.03, 0.04, 0.001)
     rhs = staticmethod(quarter_car_rhs)
     jac = staticmethod(quarter_car_jac)
 
-    def __init__(self, vehicle: QuarterCarParams | None = None, hysteresis: BoucWenParams | None = None):
+    def __init__(self, vehicle: QuarterCarParams | None = None, bouc_wen: BoucWenParams | None = None):
         self.vehicle = vehicle or QuarterCarParams()
-        self.hysteresis = hysteresis or BoucWenParams()
-        v, b = self.vehicle, self.hysteresis
+        self.bouc_wen = bouc_wen or BoucWenParams()
+        v, b = self.vehicle, self.bouc_wen
         self._p = np.array([v.m1, v.m2, v.k1, v.k2, v.r1, v.r2, b.alpha, b.a, b.beta, b.gamma, b.p])
 
     def __repr__(self):
-        return f"QuarterCar(vehicle={self.vehicle!r}, hysteresis={self.hysteresis!r})"
+        return f"QuarterCar(vehicle={self.vehicle!r}, bouc_wen={self.bouc_wen!r})"
 
     @property
     def p(self) -> np.ndarray:
@@ -111,7 +115,7 @@ class QuarterCar(Model):
     @property
     def linear_suspension_stiffness(self) -> float:
         """Stiffness of the Bouc-Wen spring linearised about equilibrium, ``k2*(alpha + (1-alpha)*a)`` [N/m]."""
-        b = self.hysteresis
+        b = self.bouc_wen
         return self.vehicle.k2 * (b.alpha + (1.0 - b.alpha) * b.a)
 
     def road_inputs(self, road, t):
@@ -123,7 +127,7 @@ class QuarterCar(Model):
 
         ``z`` (n, 5), ``u`` (n, 1), ``w`` (n, 2), all at the same instants.
         """
-        v, b = self.vehicle, self.hysteresis
+        v, b = self.vehicle, self.bouc_wen
         x1, x2, v1, v2, s = z.T
         h, hdot = w.T
         d, dd = x2 - x1, v2 - v1

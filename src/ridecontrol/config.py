@@ -1,0 +1,204 @@
+"""Configuration files (TOML) <-> validated parameter objects.
+
+A configuration is a set of sections, each validated by one frozen dataclass. Which
+sections exist depends on the model (``[model] kind``) and the road (``[road] kind``);
+the rest are common. Loading is strict: an unknown section or key, a wrong type, a
+non-finite number or a value that breaks a physical rule raises :class:`ConfigError`
+naming the key.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from .models import MODELS
+from .params import Actuator, Analysis, ConfigError, Horizon, Weights, validated
+from .roads import ROADS
+
+__all__ = ["Config", "load_config", "COMMON_SECTIONS"]
+
+#: Sections every configuration has: name -> dataclass.
+COMMON_SECTIONS: dict[str, type] = {
+    "horizon": Horizon,
+    "weights": Weights,
+    "analysis": Analysis,
+    "actuator": Actuator,
+}
+
+
+@dataclass(frozen=True)
+class Config:
+    """A complete, validated configuration. ``Config()`` is the paper's case."""
+
+    model_kind: str = "quarter_car"
+    model_params: dict = field(default_factory=dict)
+    """Section name -> parameter object of the model (e.g. ``vehicle``, ``bouc_wen``)."""
+    road: object = None
+    initial_state: tuple[float, ...] | None = None
+    sections: dict = field(default_factory=dict)
+    """Common section name -> parameter object."""
+
+    def __post_init__(self):
+        model_cls = MODELS[self.model_kind]
+        params = {name: cls() for name, cls in model_cls.sections.items()} | self.model_params
+        object.__setattr__(self, "model_params", params)
+        if self.road is None:
+            object.__setattr__(self, "road", ROADS["harmonic"]())
+        if self.initial_state is None:
+            object.__setattr__(self, "initial_state", tuple(model_cls.default_initial_state))
+        common = {name: cls() for name, cls in COMMON_SECTIONS.items()} | self.sections
+        object.__setattr__(self, "sections", common)
+        if self.t_ss >= self.horizon.T:
+            raise ConfigError("analysis.t_ss", f"must be < T = {self.horizon.T} s, got {self.t_ss}")
+
+    @property
+    def horizon(self) -> Horizon:
+        return self.sections["horizon"]
+
+    @property
+    def weights(self) -> Weights:
+        return self.sections["weights"]
+
+    @property
+    def t_ss(self) -> float:
+        """Start of the steady state [s] (``T/2`` unless configured)."""
+        t_ss = self.sections["analysis"].t_ss
+        return 0.5 * self.horizon.T if t_ss is None else t_ss
+
+    @property
+    def u_max(self) -> float | None:
+        return self.sections["actuator"].u_max
+
+    def model(self):
+        """The configured model."""
+        return MODELS[self.model_kind](**self.model_params)
+
+    def problem(self, **overrides):
+        """The configured :class:`OptimalControlProblem` (keyword arguments override)."""
+        from .problem import OptimalControlProblem
+
+        args = dict(model=self.model(), road=self.road, z0=np.array(self.initial_state),
+                    horizon=self.horizon, weights=self.weights, u_max=self.u_max)
+        return OptimalControlProblem(**(args | overrides))
+
+    def replace(self, **sections) -> "Config":
+        """A copy with whole sections replaced by parameter objects, e.g. ``horizon=Horizon(T=1)``."""
+        data = self.to_dict()
+        for name, value in sections.items():
+            data[name] = _section_dict(value)
+        return Config.from_dict(data)
+
+    # --- dictionaries and TOML -------------------------------------------------------
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Config":
+        """Validate a parsed TOML document."""
+        if not isinstance(data, dict):
+            raise ConfigError("", "a configuration must be a table of sections")
+        data = dict(data)
+        model = _table(data.pop("model", {}), "model")
+        model = dict(model)
+        kind = model.pop("kind", "quarter_car")
+        if model:
+            raise ConfigError(f"model.{next(iter(model))}", "unknown key")
+        if kind not in MODELS:
+            raise ConfigError("model.kind", f"must be one of {sorted(MODELS)}, got {kind!r}")
+        model_cls = MODELS[kind]
+        model_params = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
+                        for name, section_cls in model_cls.sections.items()}
+        road = dict(_table(data.pop("road", {}), "road"))
+        road_kind = road.pop("kind", "harmonic")
+        if road_kind not in ROADS:
+            raise ConfigError("road.kind", f"must be one of {sorted(ROADS)}, got {road_kind!r}")
+        road = validated(ROADS[road_kind], "road", **road)
+        z0 = _initial_state(_table(data.pop("initial_state", {}), "initial_state"), model_cls)
+        sections = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
+                    for name, section_cls in COMMON_SECTIONS.items()}
+        if data:
+            raise ConfigError(next(iter(data)), f"unknown section; sections are "
+                                                f"{['model', *model_cls.sections, 'road', 'initial_state', *COMMON_SECTIONS]}")
+        return cls(model_kind=kind, model_params=model_params, road=road, initial_state=z0, sections=sections)
+
+    def to_dict(self) -> dict:
+        model_cls = MODELS[self.model_kind]
+        data = {"model": {"kind": self.model_kind}}
+        data |= {name: _section_dict(obj) for name, obj in self.model_params.items()}
+        data["road"] = {"kind": self.road.kind, **_section_dict(self.road)}
+        data["initial_state"] = dict(zip(model_cls.state_names, self.initial_state))
+        data |= {name: _section_dict(obj) for name, obj in self.sections.items()}
+        return data
+
+    def to_toml(self) -> str:
+        """The configuration as commented TOML, accepted back by :func:`load_config`."""
+        model_cls = MODELS[self.model_kind]
+        units = dict(zip(model_cls.state_names, model_cls.state_units))
+        docs = {"initial_state": {name: f"initial {name} [{units[name]}]" for name in model_cls.state_names}}
+        objects = {**self.model_params, "road": self.road, **self.sections}
+        lines = ["# ridecontrol configuration; every key is optional and defaults to the value shown.", ""]
+        for section, values in self.to_dict().items():
+            lines.append(f"[{section}]")
+            cls_fields = {f.name: f for f in fields(objects[section])} if section in objects else {}
+            for key, value in values.items():
+                doc = docs.get(section, {}).get(key)
+                if key in cls_fields:
+                    doc = type(objects[section]).__pydantic_fields__[key].description
+                if value is None:
+                    lines.append(f"# {key} =  # {doc}" if doc else f"# {key} =")
+                    continue
+                lines.append(f"{key} = {_toml_value(value)}" + (f"  # {doc}" if doc else ""))
+            lines.append("")
+        return "\n".join(lines)
+
+
+def _table(value, name) -> dict:
+    if not isinstance(value, dict):
+        raise ConfigError(name, "must be a table (a [section] of keys)")
+    return value
+
+
+def _initial_state(values: dict, model_cls) -> tuple[float, ...]:
+    names = model_cls.state_names
+    for key, value in values.items():
+        if key not in names:
+            raise ConfigError(f"initial_state.{key}", f"unknown key; states are {names}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"initial_state.{key}", "must be a finite number")
+    return tuple(float(values.get(n, d)) for n, d in zip(names, model_cls.default_initial_state))
+
+
+def _section_dict(obj) -> dict:
+    return {f.name: (list(v) if isinstance(v := getattr(obj, f.name), tuple) else v) for f in fields(obj)}
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Read and validate a TOML configuration; ``None`` gives the paper's case."""
+    if path is None:
+        return Config()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ConfigError("--config", f"cannot read {path}: {error.strerror or error}") from None
+    try:
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ConfigError("--config", f"{path} is not valid TOML: {error}") from None
+    return Config.from_dict(data)

@@ -1,0 +1,93 @@
+"""``ridecontrol optimize``: the optimal open-loop control of the configured case."""
+
+from __future__ import annotations
+
+import sys
+
+from ..io import write_csv, write_json
+from ..optimizers import DEFAULT_METHOD, METHODS
+from .common import add_config, add_output, load, output_dir, write_trajectory
+
+
+def add_solver_options(parser, max_iter: int = 1000) -> None:
+    parser.add_argument("--method", choices=sorted(METHODS), default=DEFAULT_METHOD,
+                        help=f"optimiser (default: {DEFAULT_METHOD}; 'steepest' is the paper's method)")
+    parser.add_argument("--max-iter", type=int, default=max_iter, metavar="N",
+                        help=f"iteration limit (default: {max_iter})")
+    parser.add_argument("--tol", type=float, default=1e-12, metavar="X",
+                        help="stop when one iteration lowers J by less than this fraction (default: 1e-12)")
+    parser.add_argument("--quiet", action="store_true", help="no progress line per iteration")
+
+
+def register(sub) -> None:
+    parser = sub.add_parser("optimize", help="compute the optimal actuator force (adjoint method)",
+                            description="Minimise the cost J over the open-loop actuator force with the "
+                                        "adjoint gradient. One progress line per iteration; Ctrl-C stops "
+                                        "and writes the best control found so far, marked not converged.")
+    add_config(parser)
+    add_output(parser, "out/optimize")
+    add_solver_options(parser)
+    parser.set_defaults(run=run)
+
+
+def progress_printer(stream=sys.stdout):
+    print(f"{'iter':>6}  {'cost J':>16}  {'|grad J|':>11}  {'step':>10}", file=stream, flush=True)
+
+    def show(info) -> bool:
+        print(f"{info.iteration:>6}  {info.cost:>16.10g}  {info.grad_norm:>11.4e}  {info.step:>10.3e}",
+              file=stream, flush=True)
+        return False
+
+    return show
+
+
+def run_solver(args, problem):
+    """Validate the solver arguments, then solve with progress unless ``--quiet``."""
+    from ..params import ConfigError
+
+    if args.max_iter < 1:
+        raise ConfigError("--max-iter", f"must be >= 1, got {args.max_iter}")
+    if not args.tol >= 0:
+        raise ConfigError("--tol", f"must be >= 0, got {args.tol}")
+    callback = None if args.quiet else progress_printer()
+    return problem.solve(args.method, max_iter=args.max_iter, tol=args.tol, callback=callback)
+
+
+def result_summary(result) -> dict:
+    return {
+        "method": result.method,
+        "converged": bool(result.success),
+        "status": result.status,
+        "message": result.message,
+        "iterations": result.iterations,
+        "cost_optimal": result.cost,
+        "u_max_abs": float(abs(result.u).max()),
+        "n_forward": result.n_forward,
+        "n_adjoint": result.n_adjoint,
+        "n_linesearch_trials": result.n_linesearch_trials,
+        "solve_time_s": result.solve_time_s,
+    }
+
+
+def write_result(out, result) -> None:
+    """``control.csv``, ``trajectory_controlled.csv`` and ``cost_history.csv``."""
+    problem_t = result.trajectory.t[:-1]
+    names = result.trajectory.model.input_names
+    write_csv(out / "control.csv", ["t", *names], [problem_t, *result.u.T])
+    write_trajectory(out / "trajectory_controlled.csv", result.trajectory)
+    n = len(result.cost_history)
+    write_csv(out / "cost_history.csv", ["iteration", "cost", "gradient_norm"],
+              [range(n), result.cost_history, result.grad_norm_history])
+
+
+def run(args) -> int:
+    config = load(args)
+    problem = config.problem()
+    out = output_dir(args)
+    result = run_solver(args, problem)
+    write_result(out, result)
+    summary = result_summary(result) | {"cost_uncontrolled": problem.cost(None), "config": config.to_dict()}
+    write_json(out / "summary.json", summary)
+    print(result.message)
+    print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {out}")
+    return 0 if result.success else 1

@@ -1,0 +1,40 @@
+"""``ridecontrol simulate``: the uncontrolled response (u = 0)."""
+
+from __future__ import annotations
+
+from ..io import save_figure, write_json
+from ..plotting import response_figure
+from .common import add_config, add_output, load, output_dir, write_trajectory
+
+
+def register(sub) -> None:
+    parser = sub.add_parser("simulate", help="simulate the uncontrolled response (u = 0)",
+                            description="Simulate the configured vehicle on the configured road without "
+                                        "control; write trajectory.csv, summary.json and response.png.")
+    add_config(parser)
+    add_output(parser, "out/simulate")
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    config = load(args)
+    problem = config.problem()
+    trajectory = problem.simulate()
+    out = output_dir(args)
+    write_trajectory(out / "trajectory.csv", trajectory)
+    t_ss = config.t_ss
+    names = ("x1", "x2")
+    summary = {
+        "t_ss": t_ss,
+        "peak": {n: trajectory.peak(n) for n in names},
+        "steady_state_amplitude": {n: trajectory.peak(n, t_ss) for n in names},
+        "cost": problem.cost(trajectory.u),
+        "road": config.road.describe(),
+    }
+    write_json(out / "summary.json", summary)
+    save_figure(response_figure(trajectory, "Uncontrolled response (u = 0)"), out / "response.png")
+    for n in names:
+        print(f"{n}: peak {summary['peak'][n]:.6g} m, steady-state amplitude (t >= {t_ss:g} s) "
+              f"{summary['steady_state_amplitude'][n]:.6g} m")
+    print(f"wrote {out}/trajectory.csv, summary.json, response.png")
+    return 0

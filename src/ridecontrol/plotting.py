@@ -1,0 +1,95 @@
+"""Figures. Each function draws on the ``ax`` it is given (or a new figure) and returns it.
+
+Only ``matplotlib.figure.Figure`` is used, never pyplot, so nothing depends on a display.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["new_axes", "plot_signals", "plot_comparison", "plot_cost_history", "plot_hysteresis",
+           "response_figure"]
+
+UNITS = {"x1": "m", "x2": "m", "v1": "m/s", "v2": "m/s", "s": "m", "u": "N", "h": "m",
+         "deflection": "m", "restoring_force": "N", "body_acceleration": "m/s$^2$"}
+LABELS = {"x1": "wheel $x_1$", "x2": "body $x_2$", "h": "road $h$", "u": "actuator force $u$",
+          "s": "hysteretic $s$", "deflection": "suspension deflection $x_2 - x_1$",
+          "restoring_force": r"restoring force $\Phi$", "body_acceleration": "body acceleration"}
+
+
+def new_axes(nrows: int = 1, ncols: int = 1, size=(7.0, 3.0), **kwargs):
+    fig = Figure(figsize=(size[0] * ncols, size[1] * nrows), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False, **kwargs)
+    return fig, axes.ravel() if axes.size > 1 else axes[0, 0]
+
+
+def _label(name):
+    return f"{LABELS.get(name, name)} [{UNITS.get(name, '-')}]"
+
+
+def plot_signals(trajectory, names, ax=None, **style):
+    """Signals of one trajectory against time."""
+    if ax is None:
+        _, ax = new_axes()
+    for name in names:
+        ax.plot(trajectory.t, trajectory[name], label=LABELS.get(name, name), **style)
+    ax.set_xlabel("time $t$ [s]")
+    unit = {UNITS.get(n, "-") for n in names}
+    ax.set_ylabel(_label(names[0]) if len(names) == 1 else f"[{unit.pop()}]" if len(unit) == 1 else "")
+    ax.grid(True, alpha=0.3)
+    if len(names) > 1:
+        ax.legend(loc="upper right")
+    return ax
+
+
+def plot_comparison(runs: dict, name: str, ax=None, t_ss: float | None = None):
+    """One signal of several trajectories (e.g. uncontrolled and controlled) overlaid."""
+    if ax is None:
+        _, ax = new_axes()
+    for (label, trajectory), width in zip(runs.items(), (1.0, 1.4, 1.2, 1.2, 1.2)):
+        ax.plot(trajectory.t, trajectory[name], label=label, lw=width)
+    if t_ss is not None:
+        ax.axvline(t_ss, color="0.5", ls=":", lw=1, label=f"steady state from {t_ss:g} s")
+    ax.set_xlabel("time $t$ [s]")
+    ax.set_ylabel(_label(name))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right")
+    return ax
+
+
+def plot_cost_history(costs, ax=None, label=None):
+    """Cost ``J`` against iteration number (log scale)."""
+    if ax is None:
+        _, ax = new_axes()
+    ax.semilogy(np.arange(len(costs)), costs, marker="." if len(costs) < 60 else None, label=label)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("cost $J$ [-]")
+    ax.grid(True, which="both", alpha=0.3)
+    return ax
+
+
+def plot_hysteresis(runs: dict, ax=None, t_from: float = 0.0):
+    """Restoring force against suspension deflection: the hysteresis loop."""
+    if ax is None:
+        _, ax = new_axes(size=(5.0, 4.0))
+    for label, trajectory in runs.items():
+        keep = trajectory.t >= t_from
+        ax.plot(trajectory["deflection"][keep], trajectory["restoring_force"][keep], label=label, lw=1)
+    ax.set_xlabel(_label("deflection"))
+    ax.set_ylabel(_label("restoring_force"))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left")
+    return ax
+
+
+def response_figure(trajectory, title: str = ""):
+    """Wheel and body displacement with the road, one panel each."""
+    fig, axes = new_axes(3, 1, size=(8.0, 2.2), sharex=True)
+    for ax, name in zip(axes, ("h", "x1", "x2")):
+        plot_signals(trajectory, [name], ax=ax)
+        ax.set_xlabel("")
+    axes[-1].set_xlabel("time $t$ [s]")
+    if title:
+        fig.suptitle(title)
+    return fig

@@ -51,35 +51,58 @@ def forward(rhs, z0, U, W, p, dt, Z, Y):
         (``Z`` is filled up to row ``k+1``).
     """
     n, nz = U.shape[0], z0.shape[0]
+    nu, nw = U.shape[1], W.shape[1]
     store = Y.shape[0] > 0
+    # The model is called through contiguous scratch buffers rather than row views of
+    # Z, U and W: a view costs a reference-count increment and decrement per call,
+    # which on this small system is most of the cost of a step.
     k1 = np.empty(nz)
     k2 = np.empty(nz)
     k3 = np.empty(nz)
     k4 = np.empty(nz)
     y = np.empty(nz)
-    Z[0, :] = z0
+    z = np.empty(nz)
+    u = np.empty(nu)
+    w0 = np.empty(nw)  # road at t_k, t_k + dt/2, t_k + dt
+    w1 = np.empty(nw)
+    w2 = np.empty(nw)
+    for i in range(nz):
+        z[i] = z0[i]
+        Z[0, i] = z0[i]
+    for j in range(nw):
+        w2[j] = W[0, j]
+    half = 0.5 * dt
+    sixth = dt / 6.0
     for k in range(n):
-        z = Z[k]
-        u = U[k]
-        rhs(z, u, W[2 * k], p, k1)
+        for j in range(nu):
+            u[j] = U[k, j]
+        for j in range(nw):
+            w0[j] = w2[j]
+            w1[j] = W[2 * k + 1, j]
+            w2[j] = W[2 * k + 2, j]
+        rhs(z, u, w0, p, k1)
         for i in range(nz):
-            y[i] = z[i] + 0.5 * dt * k1[i]
+            y[i] = z[i] + half * k1[i]
         if store:
-            Y[k, 0, :] = y
-        rhs(y, u, W[2 * k + 1], p, k2)
+            for i in range(nz):
+                Y[k, 0, i] = y[i]
+        rhs(y, u, w1, p, k2)
         for i in range(nz):
-            y[i] = z[i] + 0.5 * dt * k2[i]
+            y[i] = z[i] + half * k2[i]
         if store:
-            Y[k, 1, :] = y
-        rhs(y, u, W[2 * k + 1], p, k3)
+            for i in range(nz):
+                Y[k, 1, i] = y[i]
+        rhs(y, u, w1, p, k3)
         for i in range(nz):
             y[i] = z[i] + dt * k3[i]
         if store:
-            Y[k, 2, :] = y
-        rhs(y, u, W[2 * k + 2], p, k4)
+            for i in range(nz):
+                Y[k, 2, i] = y[i]
+        rhs(y, u, w2, p, k4)
         finite = True
         for i in range(nz):
-            zi = z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            zi = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            z[i] = zi
             Z[k + 1, i] = zi
             if not (abs(zi) < 1e300):  # also catches NaN
                 finite = False
@@ -132,7 +155,7 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
     ``dJ/du_k = ubar + dt Qu u_k``.
     """
     n, nu = U.shape
-    nz = Z.shape[1]
+    nz, nw = Z.shape[1], W.shape[1]
     A = np.empty((nz, nz))
     B = np.empty((nz, nu))
     lam = np.empty(nz)
@@ -143,45 +166,60 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
     zbar = np.empty(nz)
     ybar = np.empty(nz)
     ubar = np.empty(nu)
+    # Scratch copies instead of row views, as in forward().
+    y = np.empty(nz)
+    u = np.empty(nu)
+    w0 = np.empty(nw)
+    w1 = np.empty(nw)
+    w2 = np.empty(nw)
     for i in range(nz):
         acc = 0.0
         for j in range(nz):
             acc += QT[i, j] * Z[n, j]
         lam[i] = acc
+    for j in range(nw):
+        w0[j] = W[2 * n, j]
     for k in range(n - 1, -1, -1):
-        u = U[k]
+        for j in range(nu):
+            u[j] = U[k, j]
+            ubar[j] = 0.0
+        for j in range(nw):
+            w2[j] = w0[j]
+            w1[j] = W[2 * k + 1, j]
+            w0[j] = W[2 * k, j]
         for i in range(nz):
             kb1[i] = dt / 6.0 * lam[i]
             kb2[i] = dt / 3.0 * lam[i]
             kb3[i] = dt / 3.0 * lam[i]
             kb4[i] = dt / 6.0 * lam[i]
             zbar[i] = lam[i]
-        for j in range(nu):
-            ubar[j] = 0.0
-        jac(Y[k, 2], u, W[2 * k + 2], p, A, B)
+            y[i] = Y[k, 2, i]
+        jac(y, u, w2, p, A, B)
         _accumulate_transpose(A, B, kb4, zbar, ubar, ybar)
         for i in range(nz):
             kb3[i] += dt * ybar[i]
-        jac(Y[k, 1], u, W[2 * k + 1], p, A, B)
+            y[i] = Y[k, 1, i]
+        jac(y, u, w1, p, A, B)
         _accumulate_transpose(A, B, kb3, zbar, ubar, ybar)
         for i in range(nz):
             kb2[i] += 0.5 * dt * ybar[i]
-        jac(Y[k, 0], u, W[2 * k + 1], p, A, B)
+            y[i] = Y[k, 0, i]
+        jac(y, u, w1, p, A, B)
         _accumulate_transpose(A, B, kb2, zbar, ubar, ybar)
         for i in range(nz):
             kb1[i] += 0.5 * dt * ybar[i]
-        jac(Z[k], u, W[2 * k], p, A, B)
+            y[i] = Z[k, i]
+        jac(y, u, w0, p, A, B)
         _accumulate_transpose(A, B, kb1, zbar, ubar, ybar)
         for j in range(nu):
             acc = 0.0
             for i in range(nu):
                 acc += Qu[j, i] * u[i]
             G[k, j] = ubar[j] + dt * acc
-        z = Z[k]
         for i in range(nz):
             acc = 0.0
             for j in range(nz):
-                acc += Qz[i, j] * z[j]
+                acc += Qz[i, j] * y[j]
             lam[i] = zbar[i] + dt * acc
 
 

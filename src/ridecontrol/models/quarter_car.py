@@ -18,8 +18,23 @@ __all__ = ["QuarterCar", "STATE_NAMES"]
 STATE_NAMES = ("x1", "x2", "v1", "v2", "s")
 STATE_UNITS = ("m", "m", "m/s", "m/s", "m")
 
-# Order of the packed parameter vector p.
+# Order of the packed parameter vector p: the physical data, then coefficients derived from
+# them once in ``QuarterCar.__init__`` so that the compiled functions multiply instead of
+# divide (a division costs several multiplications, and rhs/jac run 20000 times a sweep).
 _M1, _M2, _K1, _K2, _R1, _R2, _ALPHA, _A, _BETA, _GAMMA, _P = range(11)
+(_INV_M1, _INV_M2, _KA, _KS,
+ _J20, _J21, _J22, _J23, _J24, _J30, _J31, _J32, _J33, _J34) = range(11, 25)
+
+
+def _pack(v: QuarterCarParams, b: BoucWenParams) -> np.ndarray:
+    ka, ks = b.alpha * v.k2, (1.0 - b.alpha) * v.k2
+    return np.array([
+        v.m1, v.m2, v.k1, v.k2, v.r1, v.r2, b.alpha, b.a, b.beta, b.gamma, b.p,
+        1.0 / v.m1, 1.0 / v.m2, ka, ks,
+        # rows 2 and 3 of df/dz (the linear part of the dynamics)
+        (-v.k1 - ka) / v.m1, ka / v.m1, (-v.r1 - v.r2) / v.m1, v.r2 / v.m1, ks / v.m1,
+        ka / v.m2, -ka / v.m2, v.r2 / v.m2, -v.r2 / v.m2, -ks / v.m2,
+    ])
 
 
 @njit(cache=True)
@@ -27,53 +42,68 @@ def _sign(x):
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
-@njit(RHS_SIGNATURE, cache=True)
+@njit(cache=True)
+def _abs_pow(x, e):
+    """``|x|**e``: products and at most one ``sqrt`` when ``2e`` is an integer up to 8.
+
+    ``pow`` costs about as much as the rest of the right-hand side together; Bouc-Wen
+    exponents are almost always such half-integers (the paper's is 2.5).
+    """
+    a = abs(x)
+    twice = 2.0 * e
+    n = int(twice)
+    if n != twice or n < 1 or n > 8:
+        return a ** e
+    r = np.sqrt(a) if n % 2 == 1 else 1.0
+    for _ in range(n // 2):
+        r *= a
+    return r
+
+
+@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
 def quarter_car_rhs(z, u, w, p, out):
     x1, x2, v1, v2, s = z[0], z[1], z[2], z[3], z[4]
     h, hdot = w[0], w[1]
-    k2 = p[_K2]
     d = x2 - x1
     dd = v2 - v1
-    phi = p[_ALPHA] * k2 * d + (1.0 - p[_ALPHA]) * k2 * s
+    phi = p[_KA] * d + p[_KS] * s
     q1 = -p[_K1] * (x1 - h) - p[_R1] * (v1 - hdot) + phi + p[_R2] * dd
     q2 = -phi - p[_R2] * dd
     out[0] = v1
     out[1] = v2
-    out[2] = (q1 - u[0]) / p[_M1]
-    out[3] = (q2 + u[0]) / p[_M2]
-    out[4] = (p[_A] - (p[_BETA] * _sign(s * dd) + p[_GAMMA]) * abs(s) ** p[_P]) * dd
+    out[2] = (q1 - u[0]) * p[_INV_M1]
+    out[3] = (q2 + u[0]) * p[_INV_M2]
+    out[4] = (p[_A] - (p[_BETA] * _sign(s * dd) + p[_GAMMA]) * _abs_pow(s, p[_P])) * dd
 
 
-@njit(JAC_SIGNATURE, cache=True)
+@njit(JAC_SIGNATURE, cache=True, error_model="numpy")
 def quarter_car_jac(z, u, w, p, dfdz, dfdu):
-    x1, x2, v1, v2, s = z[0], z[1], z[2], z[3], z[4]
-    m1, m2, k1, k2, r1, r2 = p[_M1], p[_M2], p[_K1], p[_K2], p[_R1], p[_R2]
-    alpha, ex = p[_ALPHA], p[_P]
-    dd = v2 - v1
+    s = z[4]
+    dd = z[3] - z[2]
     dfdz[:, :] = 0.0
     dfdz[0, 2] = 1.0
     dfdz[1, 3] = 1.0
-    ka, ks = alpha * k2, (1.0 - alpha) * k2
-    dfdz[2, 0] = (-k1 - ka) / m1
-    dfdz[2, 1] = ka / m1
-    dfdz[2, 2] = (-r1 - r2) / m1
-    dfdz[2, 3] = r2 / m1
-    dfdz[2, 4] = ks / m1
-    dfdz[3, 0] = ka / m2
-    dfdz[3, 1] = -ka / m2
-    dfdz[3, 2] = r2 / m2
-    dfdz[3, 3] = -r2 / m2
-    dfdz[3, 4] = -ks / m2
+    dfdz[2, 0] = p[_J20]
+    dfdz[2, 1] = p[_J21]
+    dfdz[2, 2] = p[_J22]
+    dfdz[2, 3] = p[_J23]
+    dfdz[2, 4] = p[_J24]
+    dfdz[3, 0] = p[_J30]
+    dfdz[3, 1] = p[_J31]
+    dfdz[3, 2] = p[_J32]
+    dfdz[3, 3] = p[_J33]
+    dfdz[3, 4] = p[_J34]
     # The derivative of sign() is taken as zero (SPEC section 4).
     c = p[_BETA] * _sign(s * dd) + p[_GAMMA]
-    abs_s = abs(s)
-    dpsi_ddd = p[_A] - c * abs_s ** ex
+    s_pow = _abs_pow(s, p[_P])
+    dpsi_ddd = p[_A] - c * s_pow
     dfdz[4, 2] = -dpsi_ddd
     dfdz[4, 3] = dpsi_ddd
-    dfdz[4, 4] = -c * ex * abs_s ** (ex - 1.0) * _sign(s) * dd if abs_s > 0.0 else 0.0
+    # d|s|**p/ds = p |s|**(p-1) sign(s) = p |s|**p / s: no second pow.
+    dfdz[4, 4] = -c * p[_P] * (s_pow / s) * dd if s != 0.0 else 0.0
     dfdu[:, 0] = 0.0
-    dfdu[2, 0] = -1.0 / m1
-    dfdu[3, 0] = 1.0 / m2
+    dfdu[2, 0] = -p[_INV_M1]
+    dfdu[3, 0] = p[_INV_M2]
 
 
 class QuarterCar(Model):
@@ -102,8 +132,7 @@ class QuarterCar(Model):
     def __init__(self, vehicle: QuarterCarParams | None = None, bouc_wen: BoucWenParams | None = None):
         self.vehicle = vehicle or QuarterCarParams()
         self.bouc_wen = bouc_wen or BoucWenParams()
-        v, b = self.vehicle, self.bouc_wen
-        self._p = np.array([v.m1, v.m2, v.k1, v.k2, v.r1, v.r2, b.alpha, b.a, b.beta, b.gamma, b.p])
+        self._p = _pack(self.vehicle, self.bouc_wen)
 
     def __repr__(self):
         return f"QuarterCar(vehicle={self.vehicle!r}, bouc_wen={self.bouc_wen!r})"

@@ -120,8 +120,13 @@ class OptimalControlProblem:
         U = self.as_control(u)
         Z = self._forward(U, stages=True)
         self.n_adjoint += 1
-        kernels.adjoint(self.model.jac, Z, self._Y, U, self.W, self.model.p, self.dt,
-                        self.QT, self.Qz, self.Qu, self._G)
+        model = self.model
+        if model.vjp is not None:
+            kernels.adjoint_vjp(model.vjp, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
+                                self._G)
+        else:
+            kernels.adjoint(model.jac, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
+                            self._G)
         return self._cost_of(Z, U), self._G.copy()
 
     def gradient(self, u) -> np.ndarray:

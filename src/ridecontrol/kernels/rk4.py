@@ -6,8 +6,10 @@ Road inputs come precomputed on the half-step grid: ``W[j]`` is ``w(j*dt/2)``, s
 ``k`` reads ``W[2k]``, ``W[2k+1]`` and ``W[2k+2]``.
 
 The kernels know the stepper, not the car: the model enters through its compiled
-``rhs``/``jac`` function pointers (see :mod:`ridecontrol.models.base`). Nothing is
-allocated inside the time loops.
+``rhs``/``jac`` function pointers (see :mod:`ridecontrol.models.base`), or its optional
+``vjp`` (Jacobian-transpose products, :func:`adjoint_vjp`), which skips forming the dense
+Jacobians. Nothing is allocated inside the time loops; the model is called with scratch
+buffers, never with row views (a view costs a reference-count round trip per call).
 """
 
 from __future__ import annotations
@@ -15,9 +17,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, types
 
-from ..models.base import JAC_TYPE, RHS_TYPE
+from ..models.base import JAC_TYPE, RHS_TYPE, VJP_TYPE
 
-__all__ = ["forward", "adjoint", "quadratic_cost"]
+__all__ = ["forward", "adjoint", "adjoint_vjp", "quadratic_cost"]
 
 _f8 = types.float64
 _vec = types.float64[::1]
@@ -221,6 +223,86 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
             for j in range(nz):
                 acc += Qz[i, j] * y[j]
             lam[i] = zbar[i] + dt * acc
+
+
+@njit(
+    types.void(VJP_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat),
+    cache=True, nogil=True, error_model="numpy",
+)
+def adjoint_vjp(vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
+    """:func:`adjoint` through the model's Jacobian-transpose products.
+
+    Same arguments and result as :func:`adjoint`, with ``vjp(z, u, w, p, lam, zbar,
+    ubar)`` (writing ``zbar = f_z' lam`` and ``ubar = f_u' lam``) in place of ``jac``:
+    one call per stage and no dense Jacobian, which halves the reverse sweep of the
+    quarter-car.
+    """
+    n, nu = U.shape
+    nz, nw = Z.shape[1], W.shape[1]
+    lam = np.empty(nz)
+    kb1 = np.empty(nz)
+    kb2 = np.empty(nz)
+    kb3 = np.empty(nz)
+    kb4 = np.empty(nz)
+    zbar = np.empty(nz)
+    ybar = np.empty(nz)
+    ubar = np.empty(nu)
+    ub = np.empty(nu)
+    y = np.empty(nz)
+    u = np.empty(nu)
+    w0 = np.empty(nw)
+    w1 = np.empty(nw)
+    w2 = np.empty(nw)
+    for i in range(nz):
+        acc = 0.0
+        for j in range(nz):
+            acc += QT[i, j] * Z[n, j]
+        lam[i] = acc
+    for j in range(nw):
+        w0[j] = W[2 * n, j]
+    for k in range(n - 1, -1, -1):
+        for j in range(nu):
+            u[j] = U[k, j]
+        for j in range(nw):
+            w2[j] = w0[j]
+            w1[j] = W[2 * k + 1, j]
+            w0[j] = W[2 * k, j]
+        for i in range(nz):
+            kb1[i] = dt / 6.0 * lam[i]
+            kb2[i] = dt / 3.0 * lam[i]
+            kb3[i] = dt / 3.0 * lam[i]
+            kb4[i] = dt / 6.0 * lam[i]
+            y[i] = Y[k, 2, i]
+        vjp(y, u, w2, p, kb4, ybar, ubar)
+        for i in range(nz):
+            zbar[i] = lam[i] + ybar[i]
+            kb3[i] += dt * ybar[i]
+            y[i] = Y[k, 1, i]
+        vjp(y, u, w1, p, kb3, ybar, ub)
+        for j in range(nu):
+            ubar[j] += ub[j]
+        for i in range(nz):
+            zbar[i] += ybar[i]
+            kb2[i] += 0.5 * dt * ybar[i]
+            y[i] = Y[k, 0, i]
+        vjp(y, u, w1, p, kb2, ybar, ub)
+        for j in range(nu):
+            ubar[j] += ub[j]
+        for i in range(nz):
+            zbar[i] += ybar[i]
+            kb1[i] += 0.5 * dt * ybar[i]
+            y[i] = Z[k, i]
+        vjp(y, u, w0, p, kb1, ybar, ub)
+        for j in range(nu):
+            acc = 0.0
+            for i in range(nu):
+                acc += Qu[j, i] * u[i]
+            G[k, j] = ubar[j] + ub[j] + dt * acc
+        for i in range(nz):
+            acc = 0.0
+            for j in range(nz):
+                acc += Qz[i, j] * y[j]
+            lam[i] = zbar[i] + ybar[i] + dt * acc
 
 
 @njit(_f8(_mat, _mat, _mat, _mat, _mat, _f8), cache=True, nogil=True)

@@ -8,6 +8,10 @@ every model, and numba's on-disk cache keeps it between processes):
     writes ``dz/dt`` into ``out``.
 ``jac(z, u, w, p, dfdz, dfdu)``
     writes the Jacobians ``df/dz`` (nz, nz) and ``df/du`` (nz, nu).
+``vjp(z, u, w, p, lam, zbar, ubar)`` (optional, for speed)
+    writes the Jacobian-transpose products ``zbar = (df/dz)' lam`` (nz,) and
+    ``ubar = (df/du)' lam`` (nu,). A model that supplies it gets the faster reverse
+    sweep :func:`ridecontrol.kernels.adjoint_vjp`; it must agree with ``jac``.
 
 ``z`` is the state, ``u`` the control, ``w`` the road inputs at that instant (for the
 quarter-car ``(h, hdot)``), ``p`` the model's parameters packed into a float array.
@@ -21,15 +25,18 @@ from dataclasses import dataclass
 import numpy as np
 from numba import types
 
-__all__ = ["Model", "RHS_SIGNATURE", "JAC_SIGNATURE", "RHS_TYPE", "JAC_TYPE", "Mode"]
+__all__ = ["Model", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE", "RHS_TYPE", "JAC_TYPE", "VJP_TYPE",
+           "Mode"]
 
 _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
 
 RHS_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _vec)
 JAC_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _mat, _mat)
+VJP_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _vec, _vec, _vec)
 RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 JAC_TYPE = types.FunctionType(JAC_SIGNATURE)
+VJP_TYPE = types.FunctionType(VJP_SIGNATURE)
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,8 @@ class Model(ABC):
     Subclasses set the class attributes below and the compiled ``rhs`` and ``jac``
     (decorated with ``numba.njit(RHS_SIGNATURE)`` / ``numba.njit(JAC_SIGNATURE)`` and
     stored with ``staticmethod`` so that ``self.rhs`` is the compiled function itself).
+    ``vjp`` (``numba.njit(VJP_SIGNATURE)``) is optional: ``None`` makes the adjoint
+    sweep form the dense Jacobians with ``jac``.
     """
 
     name: str
@@ -60,6 +69,7 @@ class Model(ABC):
     default_initial_state: tuple[float, ...]
     rhs = None
     jac = None
+    vjp = None
 
     @property
     def n_states(self) -> int:

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from ..params import BoucWenParams, QuarterCarParams
-from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model
+from .base import JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Model
 
 __all__ = ["QuarterCar", "STATE_NAMES"]
 
@@ -106,6 +106,24 @@ def quarter_car_jac(z, u, w, p, dfdz, dfdu):
     dfdu[3, 0] = p[_INV_M2]
 
 
+@njit(VJP_SIGNATURE, cache=True, error_model="numpy")
+def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
+    """``zbar = (df/dz)' lam``, ``ubar = (df/du)' lam``: :func:`quarter_car_jac` transposed, sparsity used."""
+    s = z[4]
+    dd = z[3] - z[2]
+    c = p[_BETA] * _sign(s * dd) + p[_GAMMA]
+    s_pow = _abs_pow(s, p[_P])
+    dpsi_ddd = p[_A] - c * s_pow
+    dpsi_ds = -c * p[_P] * (s_pow / s) * dd if s != 0.0 else 0.0
+    l2, l3, l4 = lam[2], lam[3], lam[4]
+    zbar[0] = p[_J20] * l2 + p[_J30] * l3
+    zbar[1] = p[_J21] * l2 + p[_J31] * l3
+    zbar[2] = lam[0] + p[_J22] * l2 + p[_J32] * l3 - dpsi_ddd * l4
+    zbar[3] = lam[1] + p[_J23] * l2 + p[_J33] * l3 + dpsi_ddd * l4
+    zbar[4] = p[_J24] * l2 + p[_J34] * l3 + dpsi_ds * l4
+    ubar[0] = p[_INV_M2] * l3 - p[_INV_M1] * l2
+
+
 class QuarterCar(Model):
     """The quarter-car of Guida and Pappalardo (2013).
 
@@ -128,6 +146,7 @@ class QuarterCar(Model):
     default_initial_state = (0.001, 0.002, 0.03, 0.04, 0.001)
     rhs = staticmethod(quarter_car_rhs)
     jac = staticmethod(quarter_car_jac)
+    vjp = staticmethod(quarter_car_vjp)
 
     def __init__(self, vehicle: QuarterCarParams | None = None, bouc_wen: BoucWenParams | None = None):
         self.vehicle = vehicle or QuarterCarParams()

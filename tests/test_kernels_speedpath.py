@@ -1,0 +1,92 @@
+"""The fast paths of the compiled kernels: caching, the pow shortcut, the Jacobian-transpose sweep."""
+
+import numpy as np
+import pytest
+from numba.core.caching import NullCache
+from numba.core.registry import CPUDispatcher
+
+from ridecontrol import kernels
+from ridecontrol.config import Config
+from ridecontrol.kernels import rk4
+from ridecontrol.models import quarter_car
+from ridecontrol.params import BoucWenParams, Horizon
+
+
+def _dispatchers(module):
+    return {name: obj for name, obj in vars(module).items() if isinstance(obj, CPUDispatcher)}
+
+
+@pytest.mark.parametrize("module", [rk4, quarter_car], ids=lambda m: m.__name__)
+def test_every_compiled_function_is_cached_on_disk(module):
+    found = _dispatchers(module)
+    assert found, "no compiled functions found"
+    uncached = [name for name, f in found.items() if isinstance(f._cache, NullCache)]
+    assert not uncached, f"compiled without cache=True: {uncached}"
+
+
+@pytest.mark.parametrize("e", [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 0.3, 2.3, 4.5, 7.0])
+def test_abs_pow_matches_pow(e):
+    x = np.array([-1.7, -0.3, -1e-3, 0.0, 2e-6, 0.01, 0.5, 3.0])
+    got = np.array([quarter_car._abs_pow(v, e) for v in x])
+    np.testing.assert_allclose(got, np.abs(x) ** e, rtol=4e-16 * 8, atol=0.0)
+
+
+def _jac_transpose(model, z, u, w, lam):
+    A, B = model.jacobians(z, u, w)
+    return A.T @ lam, B.T @ lam
+
+
+@pytest.mark.parametrize("s, dd", [(0.003, 0.2), (-0.002, 0.1), (0.0, 0.3), (0.004, 0.0), (-0.01, -0.5)])
+def test_vjp_is_the_jacobian_transposed(s, dd):
+    model = Config().model()
+    rng = np.random.default_rng(1)
+    z = np.array([0.01, 0.01 + 0.0, -0.1, -0.1 + dd, s])
+    u, w, lam = np.array([120.0]), np.array([0.02, 0.3]), rng.normal(size=5)
+    zbar, ubar = np.empty(5), np.empty(1)
+    model.vjp(z, u, w, model.p, lam, zbar, ubar)
+    zbar_ref, ubar_ref = _jac_transpose(model, z, u, w, lam)
+    np.testing.assert_allclose(zbar, zbar_ref, rtol=1e-14, atol=1e-14 * np.abs(zbar_ref).max())
+    np.testing.assert_allclose(ubar, ubar_ref, rtol=1e-14)
+
+
+def _short_problem(**bouc_wen):
+    config = Config()
+    if bouc_wen:
+        config = config.replace(bouc_wen=BoucWenParams(**bouc_wen))
+    return config.problem(horizon=Horizon(T=0.5))
+
+
+@pytest.mark.parametrize("bouc_wen", [{}, {"p": 1.7}], ids=["p=2.5", "p=1.7 (pow)"])
+def test_both_reverse_sweeps_give_the_same_gradient(bouc_wen):
+    problem = _short_problem(**bouc_wen)
+    u = np.random.default_rng(2).normal(0.0, 300.0, problem.control_shape)
+    _, g_vjp = problem.cost_and_gradient(u)
+    G = np.empty_like(g_vjp)
+    kernels.adjoint(problem.model.jac, problem._Z, problem._Y, u, problem.W, problem.model.p, problem.dt,
+                    problem.QT, problem.Qz, problem.Qu, G)
+    np.testing.assert_allclose(g_vjp, G, rtol=1e-12, atol=1e-13 * np.abs(G).max())
+
+
+def test_gradient_matches_central_differences():
+    problem = _short_problem()
+    rng = np.random.default_rng(3)
+    u = rng.normal(0.0, 300.0, problem.control_shape)
+    _, g = problem.cost_and_gradient(u)
+    for k in (0, 97, 250, 499):
+        # J is nearly quadratic in u: a large step keeps truncation small and roundoff
+        # (J ~ 1e3 against dJ/du ~ 1e-2) far below the tolerance.
+        e = np.zeros_like(u)
+        h = 0.1
+        e[k, 0] = h
+        fd = (problem.cost(u + e) - problem.cost(u - e)) / (2 * h)
+        assert fd == pytest.approx(g[k, 0], rel=1e-6, abs=1e-9 * np.abs(g).max())
+
+
+def test_forward_reports_the_first_non_finite_step():
+    problem = _short_problem()
+    U = np.zeros(problem.control_shape)
+    U[100:, 0] = 1e300
+    Z = np.empty((problem.n_steps + 1, 5))
+    failed = kernels.forward(problem.model.rhs, problem.z0, U, problem.W, problem.model.p, problem.dt, Z,
+                             np.empty((0, 3, 5)))
+    assert failed == 100

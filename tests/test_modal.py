@@ -1,0 +1,46 @@
+"""Modal analysis against an independent eigen-analysis of the linear 2-DOF system."""
+
+import numpy as np
+import pytest
+from scipy.linalg import eig
+
+from ridecontrol.analysis import modes
+from ridecontrol.models import QuarterCar
+from ridecontrol.params import BoucWenParams, QuarterCarParams
+
+
+def two_dof_modes(v: QuarterCarParams, k2_eff: float):
+    """Quadratic eigenproblem (lam^2 M + lam C + K) q = 0 solved as a generalised problem."""
+    M = np.diag([v.m1, v.m2])
+    C = np.array([[v.r1 + v.r2, -v.r2], [-v.r2, v.r2]])
+    K = np.array([[v.k1 + k2_eff, -k2_eff], [-k2_eff, k2_eff]])
+    Z, I = np.zeros((2, 2)), np.eye(2)
+    lam = eig(np.block([[Z, I], [-K, -C]]), np.block([[I, Z], [Z, M]]), right=False)
+    lam = lam[lam.imag > 0]
+    order = np.argsort(np.abs(lam))
+    return np.abs(lam[order]) / (2 * np.pi), -lam[order].real / np.abs(lam[order])
+
+
+@pytest.mark.parametrize("bouc_wen", [BoucWenParams(), BoucWenParams(alpha=0.2, a=0.7), BoucWenParams(alpha=1.0)])
+def test_modes_match_linear_two_dof(bouc_wen):
+    model = QuarterCar(QuarterCarParams(), bouc_wen)
+    found = modes(model)
+    assert len(found) == 2
+    f_ref, zeta_ref = two_dof_modes(model.vehicle, model.vehicle.k2 * (bouc_wen.alpha + (1 - bouc_wen.alpha) * bouc_wen.a))
+    np.testing.assert_allclose([m.frequency_hz for m in found], f_ref, rtol=1e-10)
+    np.testing.assert_allclose([m.damping_ratio for m in found], zeta_ref, rtol=1e-10)
+
+
+def test_paper_modes_are_near_road_frequencies():
+    f = [m.frequency_hz for m in modes(QuarterCar())]
+    assert 0.8 < f[0] < 1.2 and 8.0 < f[1] < 12.0  # the paper's road excites both (1 and 10 Hz)
+
+
+def test_linearised_model_has_conserved_hysteretic_combination():
+    """s - a*d is conserved by the linearised model: a zero eigenvalue, with left eigenvector e_s - a (e_x2 - e_x1)."""
+    model = QuarterCar()
+    A, B = model.linearise()
+    a = model.bouc_wen.a
+    left = np.array([a, -a, 0.0, 0.0, 1.0])
+    np.testing.assert_allclose(left @ A, 0.0, atol=1e-12)
+    np.testing.assert_allclose(left @ B, 0.0, atol=1e-12)

@@ -102,21 +102,15 @@ class Config:
         if not isinstance(data, dict):
             raise ConfigError("", "a configuration must be a table of sections")
         data = dict(data)
-        model = _table(data.pop("model", {}), "model")
-        model = dict(model)
-        kind = model.pop("kind", "quarter_car")
+        model = dict(_table(data.pop("model", {}), "model"))
+        kind = _kind(model, "model", MODELS, "quarter_car")
         if model:
             raise ConfigError(f"model.{next(iter(model))}", "unknown key")
-        if kind not in MODELS:
-            raise ConfigError("model.kind", f"must be one of {sorted(MODELS)}, got {kind!r}")
         model_cls = MODELS[kind]
         model_params = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
                         for name, section_cls in model_cls.sections.items()}
         road = dict(_table(data.pop("road", {}), "road"))
-        road_kind = road.pop("kind", "harmonic")
-        if road_kind not in ROADS:
-            raise ConfigError("road.kind", f"must be one of {sorted(ROADS)}, got {road_kind!r}")
-        road = validated(ROADS[road_kind], "road", **road)
+        road = validated(ROADS[_kind(road, "road", ROADS, "harmonic")], "road", **road)
         z0 = _initial_state(_table(data.pop("initial_state", {}), "initial_state"), model_cls)
         sections = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
                     for name, section_cls in COMMON_SECTIONS.items()}
@@ -160,6 +154,14 @@ def _table(value, name) -> dict:
     if not isinstance(value, dict):
         raise ConfigError(name, "must be a table (a [section] of keys)")
     return value
+
+
+def _kind(table: dict, section: str, registry: dict, default: str) -> str:
+    """Pop ``kind`` from a section's table and check it names an entry of ``registry``."""
+    kind = table.pop("kind", default)
+    if not isinstance(kind, str) or kind not in registry:
+        raise ConfigError(f"{section}.kind", f"must be one of {sorted(registry)}, got {kind!r}")
+    return kind
 
 
 def _initial_state(values: dict, model_cls) -> tuple[float, ...]:

@@ -30,7 +30,8 @@ def register(sub) -> None:
     parser.set_defaults(run=run)
 
 
-def progress_printer(stream=sys.stdout):
+def progress_printer(stream=None):
+    stream = stream or sys.stdout
     print(f"{'iter':>6}  {'cost J':>16}  {'|grad J|':>11}  {'step':>10}", file=stream, flush=True)
 
     def show(info) -> bool:
@@ -90,4 +91,9 @@ def run(args) -> int:
     write_json(out / "summary.json", summary)
     print(result.message)
     print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {out}")
-    return 0 if result.success else 1
+    return exit_status(result)
+
+
+def exit_status(result) -> int:
+    """0 converged, 130 interrupted (the best control is written), 1 otherwise."""
+    return 0 if result.success else 130 if result.status == 3 else 1

@@ -6,7 +6,7 @@ from ..analysis import amplitude_reduction
 from ..io import save_figure, write_json
 from ..plotting import new_axes, plot_comparison, plot_cost_history, plot_hysteresis, plot_signals
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
-from .optimize import add_solver_options, result_summary, run_solver, write_result
+from .optimize import add_solver_options, exit_status, result_summary, run_solver, write_result
 
 
 def register(sub) -> None:
@@ -95,4 +95,4 @@ def run(args) -> int:
     print()
     print(summary_table(summary))
     print(f"\n{result.message}\nwrote {out}")
-    return 0 if result.success else 1
+    return exit_status(result)

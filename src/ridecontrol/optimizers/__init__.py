@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from .descent import conjugate_gradient, steepest_descent
 from .lbfgs import lbfgs
-from .objective import IterationInfo, Objective, Stop
+from .objective import IterationInfo, Objective, Stop, deferred_interrupt
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "solve", "IterationInfo"]
 
@@ -52,15 +52,17 @@ def solve(problem, method: str = DEFAULT_METHOD, u0=None, *, max_iter: int = 100
         raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
     if not tol >= 0 or not gtol >= 0:
         raise ValueError(f"tol and gtol must be >= 0, got tol={tol!r}, gtol={gtol!r}")
-    obj = Objective(problem, callback)
-    x0 = obj.to_x(u0)
-    try:
-        status, message = METHODS[method](obj, x0, max_iter, tol, gtol)
-    except (KeyboardInterrupt, Stop) as stop:
-        if obj.best_x is None:
-            raise
-        why = "interrupted" if isinstance(stop, KeyboardInterrupt) else str(stop)
-        status, message = 3, f"{why} after {len(obj.costs) - 1} iterations: not converged; warm-start from this control to go on"
+    with deferred_interrupt() as interrupted:
+        obj = Objective(problem, callback, interrupted)
+        x0 = obj.to_x(u0)
+        try:
+            status, message = METHODS[method](obj, x0, max_iter, tol, gtol)
+        except (KeyboardInterrupt, Stop) as stop:
+            if obj.best_x is None:
+                raise
+            why = "interrupted" if isinstance(stop, KeyboardInterrupt) else str(stop)
+            status, message = 3, (f"{why} after {len(obj.costs) - 1} iterations: not converged; "
+                                  "warm-start from this control to go on")
     if obj.best_x is None:  # diverged at the initial control
         obj.best_x, obj.best_cost = x0, float("inf")
     return obj.result(method, status, message)

@@ -7,14 +7,17 @@ depends on the step size.
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..results import OptimizationResult, SimulationDiverged
 
-__all__ = ["Objective", "IterationInfo", "Stop"]
+__all__ = ["Objective", "IterationInfo", "Stop", "deferred_interrupt"]
 
 
 @dataclass(frozen=True)
@@ -32,11 +35,37 @@ class Stop(Exception):
     """Raised inside an optimiser to end it (Ctrl-C or a callback asking to stop)."""
 
 
+@contextmanager
+def deferred_interrupt():
+    """Turn the first Ctrl-C into a flag that the optimiser reads between evaluations.
+
+    An interrupt then never lands inside a compiled sweep or numba's dispatch, and the
+    optimiser stops cleanly with the best point so far. A second Ctrl-C interrupts at once.
+    Outside the main thread (where signals cannot be handled) the flag stays down.
+    """
+    flag = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def handler(signum, frame):
+        if flag.is_set():
+            raise KeyboardInterrupt
+        flag.set()
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class Objective:
     """Flat-vector view of an :class:`OptimalControlProblem`, with history and counters."""
 
-    def __init__(self, problem, callback=None):
+    def __init__(self, problem, callback=None, interrupted: threading.Event | None = None):
         self.problem = problem
+        self.interrupted = interrupted or threading.Event()
         self.scale = np.sqrt(problem.dt)
         self.callback = callback
         self.n_evaluations = 0
@@ -65,6 +94,8 @@ class Objective:
 
     def __call__(self, x) -> tuple[float, np.ndarray]:
         """Cost and gradient with respect to ``x``; ``(inf, nan)`` if the simulation diverges."""
+        if self.interrupted.is_set() and self.best_x is not None:
+            raise Stop("interrupted")
         self.n_evaluations += 1
         try:
             J, G = self.problem.cost_and_gradient(self.to_u(x))
@@ -92,6 +123,8 @@ class Objective:
             info = IterationInfo(len(self.costs) - 1, float(cost), float(grad_norm), float(step), self.to_u(x))
             if self.callback(info):
                 raise Stop("stopped by the callback")
+        if self.interrupted.is_set():
+            raise Stop("interrupted")
 
     def result(self, method, status, message) -> OptimizationResult:
         p = self.problem

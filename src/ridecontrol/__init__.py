@@ -1,1 +1,24 @@
-"""ridecontrol: ride control of a quarter-car with a hysteretic suspension."""
+"""ridecontrol: ride control of a quarter-car with a hysteretic (Bouc-Wen) suspension.
+
+Simulation and iterative adjoint-based optimal control after Guida and Pappalardo,
+FME Transactions 41 (2013) 285-290.
+"""
+
+from .analysis import amplitude_reduction, modes
+from .config import Config, load_config
+from .gradcheck import GradientCheck, check_gradient
+from .models import MODELS, Model, QuarterCar
+from .optimizers import METHODS, solve
+from .params import Actuator, Analysis, BoucWenParams, ConfigError, Horizon, QuarterCarParams, Weights
+from .problem import OptimalControlProblem
+from .results import OptimizationResult, SimulationDiverged, Trajectory
+from .roads import ROADS, FlatRoad, HarmonicRoad
+
+__all__ = [
+    "Config", "load_config", "ConfigError",
+    "QuarterCarParams", "BoucWenParams", "Horizon", "Weights", "Analysis", "Actuator",
+    "Model", "QuarterCar", "MODELS", "HarmonicRoad", "FlatRoad", "ROADS",
+    "OptimalControlProblem", "solve", "METHODS", "OptimizationResult", "Trajectory", "SimulationDiverged",
+    "check_gradient", "GradientCheck", "modes", "amplitude_reduction",
+]
+__version__ = "0.1.0"

@@ -41,9 +41,13 @@ def summary_table(s: dict) -> str:
 
 
 def figures(out, result, uncontrolled, controlled, t_ss) -> None:
-    fig, ax = new_axes()
+    fig, (ax, gap) = new_axes(1, 2, size=(5.0, 3.2))
     plot_cost_history(result.cost_history, ax=ax)
     ax.set_title(f"Cost against iteration ({result.method})")
+    excess = result.cost_history[:-1] - result.cost
+    plot_cost_history(excess[excess > 0], ax=gap)
+    gap.set_ylabel("$J - J_{final}$ [-]")
+    gap.set_title("Distance to the final cost")
     save_figure(fig, out / "cost_history.png")
 
     fig, ax = new_axes()

@@ -127,3 +127,25 @@ def test_ctrl_c_keeps_the_best_control(tmp_path):
     history = read_csv(out / "cost_history.csv")
     assert history["cost"][-1] == pytest.approx(summary["cost_optimal"])
     assert not [p for p in os.listdir(out) if p.endswith(".tmp")]
+
+
+def test_reproduce_writes_everything(tmp_path, short_config, capsys):
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--config", str(short_config), "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "frequency [Hz]" in printed and "reduction x2 [%]" in printed
+    expected = {"summary.json", "control.csv", "trajectory_uncontrolled.csv", "trajectory_controlled.csv",
+                "cost_history.csv", "cost_history.png", "control.png", "displacements.png", "hysteresis.png"}
+    assert expected <= {p.name for p in out.iterdir()}
+    s = json.loads((out / "summary.json").read_text())
+    keys = {"method", "converged", "iterations", "cost_uncontrolled", "cost_optimal", "t_ss", "X1_uncontrolled",
+            "X1_controlled", "X2_uncontrolled", "X2_controlled", "reduction_x1_percent", "reduction_x2_percent",
+            "u_max_abs", "modes", "solve_time_s"}
+    assert keys <= set(s)
+    assert s["method"] == "lbfgs" and s["converged"]
+    assert s["reduction_x2_percent"] == pytest.approx(100 * (1 - s["X2_controlled"] / s["X2_uncontrolled"]))
+    assert s["cost_optimal"] < s["cost_uncontrolled"]
+    for name in ("trajectory_uncontrolled.csv", "trajectory_controlled.csv"):
+        assert (out / name).read_text().splitlines()[0] == "t,x1,x2,v1,v2,s,u,h"
+    assert (out / "control.csv").read_text().splitlines()[0] == "t,u"
+    assert (out / "cost_history.png").read_bytes()[:4] == b"\x89PNG"

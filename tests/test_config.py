@@ -111,8 +111,8 @@ def test_loader_raises_only_config_errors(document):
         return
     event("accepted")
     # An accepted configuration simulates to finite numbers or names the time it diverged.
-    short = config.replace(horizon=Horizon(T=min(config.horizon.T, 0.05), dt=config.horizon.dt)) \
-        if config.horizon.dt <= 0.05 else config
+    dt = config.horizon.dt
+    short = config.replace(horizon=Horizon(T=dt * min(config.horizon.n_steps, 50), dt=dt))
     try:
         problem = short.problem()
         trajectory = problem.simulate()
@@ -120,7 +120,7 @@ def test_loader_raises_only_config_errors(document):
         return
     except SimulationDiverged as error:
         event("diverged")
-        assert 0 < error.t <= short.horizon.T + 1e-12
+        assert 0 < error.t <= short.horizon.T * (1 + 1e-12)
         assert f"{error.t:.6g}" in str(error)
         return
     assert np.all(np.isfinite(trajectory.z))

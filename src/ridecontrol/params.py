@@ -34,6 +34,9 @@ Real = Annotated[float, Strict()]
 Positive = Annotated[Real, Field(gt=0)]
 NonNegative = Annotated[Real, Field(ge=0)]
 
+#: Largest number of time steps of a horizon (the adjoint stores ~30 floats per step).
+MAX_STEPS = 10**8
+
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, use_attribute_docstrings=True)
 
 
@@ -132,6 +135,8 @@ class Horizon:
         ratio = self.T / self.dt
         if abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0) or round(ratio) < 1:
             raise ValueError(f"dt: T/dt = {ratio:g} must be a whole number >= 1 (T = {self.T}, dt = {self.dt})")
+        if ratio > MAX_STEPS:
+            raise ValueError(f"dt: T/dt = {ratio:g} steps is more than the {MAX_STEPS:.0e} this library allows")
         return self
 
     @property

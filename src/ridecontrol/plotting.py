@@ -24,8 +24,15 @@ def new_axes(nrows: int = 1, ncols: int = 1, size=(7.0, 3.0), **kwargs):
     return fig, axes.ravel() if axes.size > 1 else axes[0, 0]
 
 
-def _label(name):
-    return f"{LABELS.get(name, name)} [{UNITS.get(name, '-')}]"
+def _unit(name, trajectory=None):
+    """A signal's unit: the quarter-car names above, else what the trajectory's model declares."""
+    if name in UNITS or trajectory is None:
+        return UNITS.get(name, "-")
+    return trajectory.model.unit(name)
+
+
+def _label(name, trajectory=None):
+    return f"{LABELS.get(name, name)} [{_unit(name, trajectory)}]"
 
 
 def plot_signals(trajectory, names, ax=None, **style):
@@ -35,8 +42,8 @@ def plot_signals(trajectory, names, ax=None, **style):
     for name in names:
         ax.plot(trajectory.t, trajectory[name], label=LABELS.get(name, name), **style)
     ax.set_xlabel("time $t$ [s]")
-    unit = {UNITS.get(n, "-") for n in names}
-    ax.set_ylabel(_label(names[0]) if len(names) == 1 else f"[{unit.pop()}]" if len(unit) == 1 else "")
+    unit = {_unit(n, trajectory) for n in names}
+    ax.set_ylabel(_label(names[0], trajectory) if len(names) == 1 else f"[{unit.pop()}]" if len(unit) == 1 else "")
     ax.grid(True, alpha=0.3)
     if len(names) > 1:
         ax.legend(loc="upper right")
@@ -52,7 +59,7 @@ def plot_comparison(runs: dict, name: str, ax=None, t_ss: float | None = None):
     if t_ss is not None:
         ax.axvline(t_ss, color="0.5", ls=":", lw=1, label=f"steady state from {t_ss:g} s")
     ax.set_xlabel("time $t$ [s]")
-    ax.set_ylabel(_label(name))
+    ax.set_ylabel(_label(name, next(iter(runs.values()), None)))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right")
     return ax
@@ -84,10 +91,12 @@ def plot_hysteresis(runs: dict, ax=None, t_from: float = 0.0):
 
 
 def response_figure(trajectory, title: str = ""):
-    """Wheel and body displacement with the road, one panel each."""
-    fig, axes = new_axes(3, 1, size=(8.0, 2.2), sharex=True)
-    for ax, name in zip(axes, ("h", "x1", "x2")):
-        plot_signals(trajectory, [name], ax=ax)
+    """The model's ``plot_signals`` (quarter-car: road, wheel, body), one panel each."""
+    panels = [[p] if isinstance(p, str) else list(p) for p in trajectory.model.plot_signals]
+    fig, axes = new_axes(len(panels), 1, size=(8.0, 2.2), sharex=True)
+    axes = [axes] if len(panels) == 1 else axes
+    for ax, names in zip(axes, panels):
+        plot_signals(trajectory, names, ax=ax)
         ax.set_xlabel("")
     axes[-1].set_xlabel("time $t$ [s]")
     if title:

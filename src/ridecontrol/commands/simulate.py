@@ -23,7 +23,10 @@ def run(args) -> int:
     out = output_dir(args)
     write_trajectory(out / "trajectory.csv", trajectory)
     t_ss = config.t_ss
-    names = ("x1", "x2")
+    model = problem.model
+    # the states the model plots (quarter-car: x1, x2) get peak and steady-state amplitude
+    plotted = [n for p in model.plot_signals for n in ([p] if isinstance(p, str) else p)]
+    names = [n for n in plotted if n in model.state_names]
     summary = {
         "t_ss": t_ss,
         "peak": {n: trajectory.peak(n) for n in names},
@@ -34,7 +37,8 @@ def run(args) -> int:
     write_json(out / "summary.json", summary)
     save_figure(response_figure(trajectory, "Uncontrolled response (u = 0)"), out / "response.png")
     for n in names:
-        print(f"{n}: peak {summary['peak'][n]:.6g} m, steady-state amplitude (t >= {t_ss:g} s) "
-              f"{summary['steady_state_amplitude'][n]:.6g} m")
+        unit = model.unit(n)
+        print(f"{n}: peak {summary['peak'][n]:.6g} {unit}, steady-state amplitude (t >= {t_ss:g} s) "
+              f"{summary['steady_state_amplitude'][n]:.6g} {unit}")
     print(f"wrote {out}/trajectory.csv, summary.json, response.png")
     return 0

@@ -58,6 +58,10 @@ class Model(ABC):
     #: configuration section name -> parameter class; ``__init__`` takes them by name
     sections: dict[str, type] = {}
     default_initial_state: tuple[float, ...]
+    #: signals ``response_figure`` draws, one panel each; a tuple of names shares a panel
+    plot_signals: tuple = ("h", "x1", "x2")
+    #: units of the signals that are not states (inputs, road inputs, outputs), for labels
+    signal_units: dict[str, str] = {}
     rhs = None
     jac = None
 
@@ -87,6 +91,12 @@ class Model(ABC):
             return self.state_names.index(name)
         except ValueError:
             raise KeyError(f"{self.name} has no state {name!r}; states are {self.state_names}") from None
+
+    def unit(self, name: str) -> str:
+        """Unit of a state or of a signal listed in ``signal_units``; ``"-"`` if unknown."""
+        if name in self.state_names:
+            return self.state_units[self.state_names.index(name)]
+        return self.signal_units.get(name, "-")
 
     def f(self, z, u, w) -> np.ndarray:
         """``dz/dt`` at one point (Python convenience around the compiled ``rhs``)."""

@@ -1,0 +1,263 @@
+"""Half-car (pitch plane) with two Bouc-Wen hysteretic suspensions and two actuators.
+
+The body is a rigid beam with heave ``zb`` at its centre of mass and pitch ``theta``; a
+front and a rear corner each carry an unsprung mass on a tyre, joined to the body by the
+suspension of SPEC section 1 (Bouc-Wen spring, linear damper, actuator in parallel). All
+displacements are measured upward from static equilibrium, so gravity drops out.
+
+Sign convention (ISO 8855 vehicle axes: x forward, y left, z up; pitch is the rotation
+about y, so ``theta > 0`` pitches the nose **down**). With small angles the body points
+above the axles move by
+
+    x_bf = zb - a*theta        (front axle, a ahead of the centre of mass)
+    x_br = zb + b*theta        (rear axle, b behind it)
+
+written ``x_bc = zb + l_c*theta`` with lever ``l_f = -a``, ``l_r = +b``. Per corner
+``c``, the suspension deflection and its rate are ``d_c = x_bc - x1c``,
+``dd_c = vb + l_c*omega - v1c``, and with ``F_c = Phi_c + r2c*dd_c``,
+``Phi_c = alpha*k2c*d_c + (1 - alpha)*k2c*s_c``:
+
+    m1c * dv1c/dt = -k1c*(x1c - h_c) - r1c*(v1c - hdot_c) + F_c - u_c
+    m2  * dvb/dt  = sum_c (u_c - F_c)
+    Iyy * domega/dt = sum_c l_c*(u_c - F_c)
+    ds_c/dt = (A - (beta*sign(s_c*dd_c) + gamma)*|s_c|**p) * dd_c
+
+``u_c > 0`` pushes the body up and the wheel down, as in the quarter-car. The rear wheel
+runs over the front wheel's road one wheelbase later: ``h_r(t) = h(t - (a + b)/V)``.
+
+With ``Iyy = m2*a*b`` the body's mass splits into ``m2*b/(a+b)`` over the front corner
+and ``m2*a/(a+b)`` over the rear with no inertial coupling, and each corner is exactly a
+quarter-car (the tests use this).
+
+State ``z = (x1f, x1r, zb, theta, v1f, v1r, vb, omega, sf, sr)``; inputs
+``u = (u_front, u_rear)`` [N]; road inputs ``w = (hf, hfdot, hr, hrdot)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from pydantic.dataclasses import dataclass
+
+from ..params import STRICT, BoucWenParams, NonNegative, Positive
+from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model
+from .quarter_car import _sign
+
+__all__ = ["HalfCar", "HalfCarParams", "STATE_NAMES"]
+
+STATE_NAMES = ("x1f", "x1r", "zb", "theta", "v1f", "v1r", "vb", "omega", "sf", "sr")
+STATE_UNITS = ("m", "m", "m", "rad", "m/s", "m/s", "m/s", "rad/s", "m", "m")
+
+
+@dataclass(frozen=True, config=STRICT)
+class HalfCarParams:
+    """Body, corners and speed of the half-car: half a mid-size passenger car (one side).
+
+    Defaults: half of a 1500 kg sprung mass; pitch inertia giving a dynamic index
+    ``Iyy/(m2*a*b) = 0.87`` (passenger cars lie near 1); axle loads 54/46 front/rear;
+    ride frequencies about 1.1 Hz front and 1.2 Hz rear (rear stiffer, the flat-ride
+    rule); wheel hop near 12 Hz.
+    """
+
+    m2: Positive = 750.0
+    """Sprung mass, half the body [kg]."""
+    Iyy: Positive = 1100.0
+    """Pitch moment of inertia of the sprung mass about its centre of mass [kg m**2]."""
+    a: Positive = 1.2
+    """Distance from the centre of mass forward to the front axle [m]."""
+    b: Positive = 1.4
+    """Distance from the centre of mass back to the rear axle [m]."""
+    V: Positive = 20.0
+    """Vehicle speed; the rear road is the front road delayed by (a + b)/V [m/s]."""
+    m1f: Positive = 40.0
+    """Front unsprung mass (wheel, hub, brake, part of the axle) [kg]."""
+    m1r: Positive = 40.0
+    """Rear unsprung mass [kg]."""
+    k1f: Positive = 200000.0
+    """Front tyre stiffness [N/m]."""
+    k1r: Positive = 200000.0
+    """Rear tyre stiffness [N/m]."""
+    r1f: NonNegative = 100.0
+    """Front tyre damping [N s/m]."""
+    r1r: NonNegative = 100.0
+    """Rear tyre damping [N s/m]."""
+    k2f: Positive = 20000.0
+    """Front suspension (Bouc-Wen) stiffness [N/m]."""
+    k2r: Positive = 22000.0
+    """Rear suspension (Bouc-Wen) stiffness [N/m]."""
+    r2f: NonNegative = 1500.0
+    """Front suspension damping [N s/m]."""
+    r2r: NonNegative = 1500.0
+    """Rear suspension damping [N s/m]."""
+
+    @property
+    def wheelbase(self) -> float:
+        """``a + b`` [m]."""
+        return self.a + self.b
+
+    @property
+    def delay(self) -> float:
+        """Time for the rear wheel to reach the front wheel's road point, ``(a + b)/V`` [s]."""
+        return (self.a + self.b) / self.V
+
+
+# Packed parameters: body and Bouc-Wen data, then one block of _NC values per corner.
+_M2, _IYY, _ALPHA, _A, _BETA, _GAMMA, _P = range(7)
+_CORNER0, _NC = 7, 6
+_LEVER, _M1, _K1, _R1, _K2, _R2 = range(_NC)  # offsets within a corner block
+# State indices: corner c has x1 at c, v1 at _V1 + c, s at _S + c.
+_ZB, _TH, _V1, _VB, _OM, _S = 2, 3, 4, 6, 7, 8
+
+
+@njit(RHS_SIGNATURE, cache=True)
+def half_car_rhs(z, u, w, p, out):
+    zb, th, vb, om = z[_ZB], z[_TH], z[_VB], z[_OM]
+    alpha = p[_ALPHA]
+    force = 0.0   # on the body, upward
+    moment = 0.0  # on the body, positive pitching the nose down
+    for c in range(2):
+        q = _CORNER0 + _NC * c
+        lever, k2, r2 = p[q + _LEVER], p[q + _K2], p[q + _R2]
+        x1, v1, s = z[c], z[_V1 + c], z[_S + c]
+        d = zb + lever * th - x1
+        dd = vb + lever * om - v1
+        f_susp = alpha * k2 * d + (1.0 - alpha) * k2 * s + r2 * dd
+        tyre = -p[q + _K1] * (x1 - w[2 * c]) - p[q + _R1] * (v1 - w[2 * c + 1])
+        on_body = u[c] - f_susp
+        force += on_body
+        moment += lever * on_body
+        out[c] = v1
+        out[_V1 + c] = (tyre + f_susp - u[c]) / p[q + _M1]
+        out[_S + c] = (p[_A] - (p[_BETA] * _sign(s * dd) + p[_GAMMA]) * abs(s) ** p[_P]) * dd
+    out[_ZB] = vb
+    out[_TH] = om
+    out[_VB] = force / p[_M2]
+    out[_OM] = moment / p[_IYY]
+
+
+@njit(JAC_SIGNATURE, cache=True)
+def half_car_jac(z, u, w, p, dfdz, dfdu):
+    alpha, ex = p[_ALPHA], p[_P]
+    m2, iyy = p[_M2], p[_IYY]
+    dfdz[:, :] = 0.0
+    dfdu[:, :] = 0.0
+    dfdz[_ZB, _VB] = 1.0
+    dfdz[_TH, _OM] = 1.0
+    for c in range(2):
+        q = _CORNER0 + _NC * c
+        lever, m1, k2, r2 = p[q + _LEVER], p[q + _M1], p[q + _K2], p[q + _R2]
+        ix, iv, i_s = c, _V1 + c, _S + c
+        s = z[i_s]
+        dd = z[_VB] + lever * z[_OM] - z[iv]
+        ka, ks = alpha * k2, (1.0 - alpha) * k2
+        dfdz[ix, iv] = 1.0
+        # Suspension force F_c: its partial derivatives, in the order x1, zb, theta, v1, vb, omega, s.
+        cols = (ix, _ZB, _TH, iv, _VB, _OM, i_s)
+        dF = (-ka, ka, ka * lever, -r2, r2, r2 * lever, ks)
+        for j in range(7):
+            dfdz[iv, cols[j]] += dF[j] / m1
+            dfdz[_VB, cols[j]] -= dF[j] / m2
+            dfdz[_OM, cols[j]] -= lever * dF[j] / iyy
+        dfdz[iv, ix] -= p[q + _K1] / m1
+        dfdz[iv, iv] -= p[q + _R1] / m1
+        # Hysteresis; the derivative of sign() is taken as zero (SPEC section 4).
+        coef = p[_BETA] * _sign(s * dd) + p[_GAMMA]
+        abs_s = abs(s)
+        dpsi_ddd = p[_A] - coef * abs_s ** ex
+        dfdz[i_s, iv] = -dpsi_ddd
+        dfdz[i_s, _VB] = dpsi_ddd
+        dfdz[i_s, _OM] = lever * dpsi_ddd
+        dfdz[i_s, i_s] = -coef * ex * abs_s ** (ex - 1.0) * _sign(s) * dd if abs_s > 0.0 else 0.0
+        dfdu[iv, c] = -1.0 / m1
+        dfdu[_VB, c] = 1.0 / m2
+        dfdu[_OM, c] = lever / iyy
+
+
+class HalfCar(Model):
+    """Half-car in the pitch plane with Bouc-Wen suspensions front and rear.
+
+    Parameters
+    ----------
+    vehicle : HalfCarParams
+        Body, corner and speed data; defaults to half a mid-size passenger car.
+    bouc_wen : BoucWenParams
+        Shape of the hysteresis, the same for both suspensions (the stiffnesses ``k2f``,
+        ``k2r`` scale it per axle); defaults to the paper's Table 1.
+
+    Notes
+    -----
+    The model is the pitch-plane extension of the quarter-car of Guida and Pappalardo
+    (2013); see the module docstring for equations and sign conventions.
+    """
+
+    name = "half_car"
+    state_names = STATE_NAMES
+    state_units = STATE_UNITS
+    input_names = ("u_front", "u_rear")
+    road_input_names = ("hf", "hfdot", "hr", "hrdot")
+    signal_units = {"u_front": "N", "u_rear": "N", "hf": "m", "hr": "m", "hfdot": "m/s", "hrdot": "m/s"}
+    plot_signals = (("hf", "hr"), ("x1f", "x1r"), "zb", "theta")
+    sections = {"vehicle": HalfCarParams, "bouc_wen": BoucWenParams}
+    #: each corner starts like the paper's quarter-car: wheels 1 mm and 0.03 m/s, body 2 mm and 0.04 m/s
+    default_initial_state = (0.001, 0.001, 0.002, 0.0, 0.03, 0.03, 0.04, 0.0, 0.001, 0.001)
+    rhs = staticmethod(half_car_rhs)
+    jac = staticmethod(half_car_jac)
+
+    def __init__(self, vehicle: HalfCarParams | None = None, bouc_wen: BoucWenParams | None = None):
+        self.vehicle = vehicle or HalfCarParams()
+        self.bouc_wen = bouc_wen or BoucWenParams()
+        v, bw = self.vehicle, self.bouc_wen
+        self._p = np.array([v.m2, v.Iyy, bw.alpha, bw.a, bw.beta, bw.gamma, bw.p,
+                            -v.a, v.m1f, v.k1f, v.r1f, v.k2f, v.r2f,
+                            +v.b, v.m1r, v.k1r, v.r1r, v.k2r, v.r2r])
+
+    def __repr__(self):
+        return f"HalfCar(vehicle={self.vehicle!r}, bouc_wen={self.bouc_wen!r})"
+
+    @property
+    def p(self) -> np.ndarray:
+        return self._p
+
+    def road_inputs(self, road, t):
+        """``(hf, hfdot, hr, hrdot)`` at ``t``: the rear sees the front road ``(a + b)/V`` later."""
+        t = np.asarray(t, dtype=float)
+        t_rear = t - self.vehicle.delay
+        return np.column_stack([road.h(t), road.hdot(t), road.h(t_rear), road.hdot(t_rear)])
+
+    def outputs(self, z, u, w):
+        """Per-corner suspension and tyre signals, body heave and pitch accelerations.
+
+        ``z`` (n, 10), ``u`` (n, 2), ``w`` (n, 4), all at the same instants. Corner signals
+        carry the suffix ``_front`` / ``_rear``: ``deflection`` ``x_bc - x1c`` [m],
+        ``deflection_rate`` [m/s], ``restoring_force`` ``Phi_c`` and ``suspension_force``
+        ``Phi_c + r2c dd_c`` [N] (compression positive on the wheel), ``tyre_load`` (dynamic,
+        positive pushing the wheel up) [N], ``body_acceleration`` of the body point above
+        the axle and ``wheel_acceleration`` [m/s**2]. Body: ``body_acceleration`` (heave at
+        the centre of mass) [m/s**2] and ``pitch_acceleration`` [rad/s**2].
+        """
+        v, bw = self.vehicle, self.bouc_wen
+        zb, th, vb, om = z[:, _ZB], z[:, _TH], z[:, _VB], z[:, _OM]
+        corners = (("front", -v.a, v.m1f, v.k1f, v.r1f, v.k2f, v.r2f),
+                   ("rear", v.b, v.m1r, v.k1r, v.r1r, v.k2r, v.r2r))
+        out = {}
+        force = np.zeros(len(z))
+        moment = np.zeros(len(z))
+        for c, (where, lever, m1, k1, r1, k2, r2) in enumerate(corners):
+            x1, v1, s = z[:, c], z[:, _V1 + c], z[:, _S + c]
+            d, dd = zb + lever * th - x1, vb + lever * om - v1
+            restoring = bw.alpha * k2 * d + (1.0 - bw.alpha) * k2 * s
+            suspension = restoring + r2 * dd
+            tyre_load = -k1 * (x1 - w[:, 2 * c]) - r1 * (v1 - w[:, 2 * c + 1])
+            on_body = u[:, c] - suspension
+            force += on_body
+            moment += lever * on_body
+            out |= {f"deflection_{where}": d, f"deflection_rate_{where}": dd,
+                    f"restoring_force_{where}": restoring, f"suspension_force_{where}": suspension,
+                    f"tyre_load_{where}": tyre_load,
+                    f"wheel_acceleration_{where}": (tyre_load + suspension - u[:, c]) / m1}
+        heave, pitch = force / v.m2, moment / v.Iyy
+        out["body_acceleration"] = heave
+        out["pitch_acceleration"] = pitch
+        out["body_acceleration_front"] = heave - v.a * pitch
+        out["body_acceleration_rear"] = heave + v.b * pitch
+        return out

@@ -25,10 +25,9 @@ def new_axes(nrows: int = 1, ncols: int = 1, size=(7.0, 3.0), **kwargs):
 
 
 def _unit(name, trajectory=None):
-    """A signal's unit: the quarter-car names above, else what the trajectory's model declares."""
-    if name in UNITS or trajectory is None:
-        return UNITS.get(name, "-")
-    return trajectory.model.unit(name)
+    """A signal's unit: what the trajectory's model declares, else the quarter-car names above."""
+    unit = "-" if trajectory is None else trajectory.model.unit(name)
+    return UNITS.get(name, "-") if unit == "-" else unit
 
 
 def _label(name, trajectory=None):

@@ -131,8 +131,7 @@ class Objective:
         u = self.to_u(self.best_x)
         elapsed = time.perf_counter() - self._t0
         counts = (p.n_forward - self._start[0], p.n_adjoint - self._start[1])
-        trajectory = p.simulate(u)  # bookkeeping sweep, not counted as optimiser work
-        p.n_forward -= 1
+        trajectory = p.simulate(u)  # after the counts: bookkeeping, not optimiser work
         return OptimizationResult(
             success=status == 0, status=status, message=message, method=method, u=u,
             trajectory=trajectory, cost=self.best_cost,

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from ..analysis import amplitude_reduction
 from ..io import save_figure, write_json
+from ..params import ConfigError
 from ..plotting import new_axes, plot_comparison, plot_cost_history, plot_hysteresis, plot_signals
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
-from .optimize import add_solver_options, result_summary, run_solver, write_result
+from .optimize import add_solver_options, exit_status, result_summary, run_solver, write_result
 
 
 def register(sub) -> None:
@@ -41,9 +42,13 @@ def summary_table(s: dict) -> str:
 
 
 def figures(out, result, uncontrolled, controlled, t_ss) -> None:
-    fig, ax = new_axes()
+    fig, (ax, gap) = new_axes(1, 2, size=(5.0, 3.2))
     plot_cost_history(result.cost_history, ax=ax)
     ax.set_title(f"Cost against iteration ({result.method})")
+    excess = result.cost_history[:-1] - result.cost
+    plot_cost_history(excess[excess > 0], ax=gap)
+    gap.set_ylabel("$J - J_{final}$ [-]")
+    gap.set_title("Distance to the final cost")
     save_figure(fig, out / "cost_history.png")
 
     fig, ax = new_axes()
@@ -67,6 +72,9 @@ def figures(out, result, uncontrolled, controlled, t_ss) -> None:
 
 def run(args) -> int:
     config = load(args)
+    if config.model_kind != "quarter_car":  # the paper's figures and amplitudes are of x1, x2
+        raise ConfigError("model.kind", f"reproduce is the paper's quarter-car case, got {config.model_kind!r}; "
+                                        "use `ridecontrol simulate` and `ridecontrol optimize` for other models")
     problem = config.problem()
     model = problem.model
     out = output_dir(args)
@@ -95,4 +103,4 @@ def run(args) -> int:
     print()
     print(summary_table(summary))
     print(f"\n{result.message}\nwrote {out}")
-    return 0 if result.success else 1
+    return exit_status(result)

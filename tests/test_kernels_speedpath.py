@@ -1,5 +1,7 @@
 """The fast paths of the compiled kernels: caching, the pow shortcut, the Jacobian-transpose sweep."""
 
+import sys
+
 import numpy as np
 import pytest
 from numba.core.caching import NullCache
@@ -8,7 +10,7 @@ from numba.core.registry import CPUDispatcher
 from ridecontrol import kernels
 from ridecontrol.config import Config
 from ridecontrol.kernels import rk4
-from ridecontrol.models import quarter_car
+from ridecontrol.models import MODELS, quarter_car
 from ridecontrol.params import BoucWenParams, Horizon
 
 
@@ -16,8 +18,12 @@ def _dispatchers(module):
     return {name: obj for name, obj in vars(module).items() if isinstance(obj, CPUDispatcher)}
 
 
-@pytest.mark.parametrize("module", [rk4, quarter_car], ids=lambda m: m.__name__)
+_MODULES = [rk4, *dict.fromkeys(sys.modules[cls.__module__] for cls in MODELS.values())]
+
+
+@pytest.mark.parametrize("module", _MODULES, ids=lambda m: m.__name__)
 def test_every_compiled_function_is_cached_on_disk(module):
+    # A second process start (e.g. a second `ridecontrol reproduce`) must compile nothing.
     found = _dispatchers(module)
     assert found, "no compiled functions found"
     uncached = [name for name, f in found.items() if isinstance(f._cache, NullCache)]

@@ -142,7 +142,7 @@ def test_reproduce_writes_everything(tmp_path, short_config, capsys):
             "X1_controlled", "X2_uncontrolled", "X2_controlled", "reduction_x1_percent", "reduction_x2_percent",
             "u_max_abs", "modes", "solve_time_s"}
     assert keys <= set(s)
-    assert s["method"] == "lbfgs" and s["converged"]
+    assert s["method"] == "gn" and s["converged"]
     assert s["reduction_x2_percent"] == pytest.approx(100 * (1 - s["X2_controlled"] / s["X2_uncontrolled"]))
     assert s["cost_optimal"] < s["cost_uncontrolled"]
     for name in ("trajectory_uncontrolled.csv", "trajectory_controlled.csv"):

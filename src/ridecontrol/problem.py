@@ -133,7 +133,7 @@ class OptimalControlProblem:
         """``dJ/du``, shape (N, nu)."""
         return self.cost_and_gradient(u)[1]
 
-    def solve(self, method: str = "lbfgs", u0=None, **options):
+    def solve(self, method: str | None = None, u0=None, **options):
         """Minimise ``J``; see :func:`ridecontrol.optimizers.solve` for the options."""
         from .optimizers import solve
 

@@ -5,13 +5,14 @@ from __future__ import annotations
 import sys
 
 from ..io import write_csv, write_json
-from ..optimizers import DEFAULT_METHOD, METHODS
+from ..optimizers import DEFAULT_BOUNDED_METHOD, DEFAULT_METHOD, METHODS
 from .common import add_config, add_output, load, output_dir, write_trajectory
 
 
 def add_solver_options(parser, max_iter: int = 1000) -> None:
-    parser.add_argument("--method", choices=sorted(METHODS), default=DEFAULT_METHOD,
-                        help=f"optimiser (default: {DEFAULT_METHOD}; 'steepest' is the paper's method)")
+    parser.add_argument("--method", choices=sorted(METHODS), default=None,
+                        help=f"optimiser (default: {DEFAULT_METHOD}, or {DEFAULT_BOUNDED_METHOD} with a force "
+                             "limit; 'steepest' is the paper's method)")
     parser.add_argument("--max-iter", type=int, default=max_iter, metavar="N",
                         help=f"iteration limit (default: {max_iter})")
     parser.add_argument("--tol", type=float, default=1e-12, metavar="X",

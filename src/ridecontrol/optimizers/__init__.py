@@ -3,32 +3,38 @@
 from __future__ import annotations
 
 from .descent import conjugate_gradient, steepest_descent
+from .gauss_newton import gauss_newton
 from .lbfgs import lbfgs
 from .objective import IterationInfo, Objective, Stop, deferred_interrupt
 
-__all__ = ["METHODS", "DEFAULT_METHOD", "solve", "IterationInfo"]
+__all__ = ["METHODS", "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "solve", "IterationInfo"]
 
 #: name -> optimiser(objective, x0, max_iter, tol, gtol) -> (status, message)
 METHODS = {
     "steepest": steepest_descent,
     "cg": conjugate_gradient,
     "lbfgs": lbfgs,
+    "gn": gauss_newton,
 }
 
-#: The fastest method that reaches the optimum on the paper's problem.
-DEFAULT_METHOD = "lbfgs"
+#: The fastest method that reaches the optimum on the paper's problem ...
+DEFAULT_METHOD = "gn"
+#: ... and the fastest one that handles the force limit u_max.
+DEFAULT_BOUNDED_METHOD = "lbfgs"
 
 
-def solve(problem, method: str = DEFAULT_METHOD, u0=None, *, max_iter: int = 1000, tol: float = 1e-12,
+def solve(problem, method: str | None = None, u0=None, *, max_iter: int = 1000, tol: float = 1e-12,
           gtol: float = 1e-9, callback=None):
     """Minimise the cost of ``problem`` over the open-loop control.
 
     Parameters
     ----------
     problem : OptimalControlProblem
-    method : {"steepest", "cg", "lbfgs"}
+    method : {"gn", "lbfgs", "cg", "steepest"}, optional
         ``steepest`` is the paper's iterative method; ``cg`` nonlinear conjugate gradient
-        (Polak-Ribiere+); ``lbfgs`` scipy's L-BFGS-B. All use the same adjoint gradient.
+        (Polak-Ribiere+); ``lbfgs`` scipy's L-BFGS-B, all on the adjoint gradient;
+        ``gn`` Gauss-Newton (iterative LQR) with Riccati sweeps, unbounded problems only.
+        Default: ``gn``, or ``lbfgs`` when the problem has a force limit.
     u0 : array_like, shape (N, nu), optional
         Warm start; zero control by default.
     max_iter : int
@@ -46,6 +52,8 @@ def solve(problem, method: str = DEFAULT_METHOD, u0=None, *, max_iter: int = 100
     OptimizationResult
         Interrupting (Ctrl-C) returns the best control found so far with ``status = 3``.
     """
+    if method is None:
+        method = DEFAULT_METHOD if problem.u_max is None else DEFAULT_BOUNDED_METHOD
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
     if not (isinstance(max_iter, int) and max_iter >= 1):

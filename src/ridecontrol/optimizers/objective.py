@@ -69,6 +69,7 @@ class Objective:
         self.scale = np.sqrt(problem.dt)
         self.callback = callback
         self.n_evaluations = 0
+        self.extra_trials = 0  # line-search trials that are not evaluations (Gauss-Newton rollouts)
         self.costs: list[float] = []
         self.grad_norms: list[float] = []
         self.steps: list[float] = []
@@ -137,5 +138,6 @@ class Objective:
             trajectory=trajectory, cost=self.best_cost,
             cost_history=np.array(self.costs), grad_norm_history=np.array(self.grad_norms),
             step_history=np.array(self.steps), n_forward=counts[0], n_adjoint=counts[1],
-            n_linesearch_trials=max(self.n_evaluations - len(self.costs), 0), solve_time_s=elapsed,
+            n_linesearch_trials=max(self.n_evaluations - len(self.costs), 0) + self.extra_trials,
+            solve_time_s=elapsed,
         )

@@ -1,0 +1,264 @@
+"""Compiled Gauss-Newton pieces: RK4 step Jacobians and the backward Riccati sweep.
+
+For ``z_{k+1} = F(z_k, u_k)`` (one RK4 step, SPEC section 4) the step Jacobians
+``A_k = dF/dz`` and ``B_k = dF/du`` follow from the stage Jacobians by the chain rule
+through the four stages. The backward sweep then solves the linear-quadratic
+approximation of the problem around the current trajectory exactly (the Gauss-Newton
+step, as in iterative LQR): second derivatives of the dynamics are left out, those of
+the quadratic cost are exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, types
+
+from ..models.base import JAC_TYPE
+
+__all__ = ["step_jacobians", "riccati_sweep"]
+
+_f8 = types.float64
+_vec = types.float64[::1]
+_mat = types.float64[:, ::1]
+_cube = types.float64[:, :, ::1]
+
+
+@njit(cache=True, nogil=True)
+def _stage(J, G, dy, out, nz, nu):
+    """``out = J dy + [0, G]`` for ``dy`` of shape (nz, nz + nu)."""
+    m = nz + nu
+    for i in range(nz):
+        for c in range(m):
+            acc = 0.0
+            for j in range(nz):
+                acc += J[i, j] * dy[j, c]
+            out[i, c] = acc
+        for c in range(nu):
+            out[i, nz + c] += G[i, c]
+
+
+@njit(
+    types.void(JAC_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _cube, _cube),
+    cache=True, nogil=True, error_model="numpy",
+)
+def step_jacobians(jac, Z, Y, U, W, p, dt, A, B):
+    """RK4 step Jacobians along a trajectory.
+
+    Parameters
+    ----------
+    jac : compiled model Jacobian
+    Z, Y : states (N+1, nz) and stage states (N, 3, nz) from ``rk4.forward``
+    U, W, p, dt : as for ``rk4.forward``
+    A : shape (N, nz, nz), output: ``dz_{k+1}/dz_k``
+    B : shape (N, nz, nu), output: ``dz_{k+1}/du_k``
+    """
+    n, nu = U.shape
+    nz = Z.shape[1]
+    m = nz + nu
+    J = np.empty((nz, nz))
+    G = np.empty((nz, nu))
+    dk = np.empty((nz, m))
+    dy = np.empty((nz, m))
+    acc = np.empty((nz, m))
+    y = np.empty(nz)
+    u = np.empty(nu)
+    coeff = (0.5 * dt, 0.5 * dt, dt)  # y_{i+1} = z + c_i dt k_i
+    weight = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)
+    for k in range(n):
+        u[:] = U[k]
+        # stage 1: dk1 = [J1, G1]
+        y[:] = Z[k]
+        jac(y, u, W[2 * k], p, J, G)
+        for i in range(nz):
+            for c in range(nz):
+                dk[i, c] = J[i, c]
+            for c in range(nu):
+                dk[i, nz + c] = G[i, c]
+        for i in range(nz):
+            for c in range(m):
+                acc[i, c] = weight[0] * dk[i, c]
+        for s in range(3):
+            # dy = [I, 0] + c_s dk ; dk = J_{s+2} dy + [0, G_{s+2}]
+            for i in range(nz):
+                for c in range(m):
+                    dy[i, c] = coeff[s] * dk[i, c]
+                dy[i, i] += 1.0
+            y[:] = Y[k, s]
+            jac(y, u, W[2 * k + 1 + (s // 2)], p, J, G)
+            _stage(J, G, dy, dk, nz, nu)
+            for i in range(nz):
+                for c in range(m):
+                    acc[i, c] += weight[s + 1] * dk[i, c]
+        for i in range(nz):
+            for c in range(nz):
+                A[k, i, c] = acc[i, c]
+            A[k, i, i] += 1.0
+            for c in range(nu):
+                B[k, i, c] = acc[i, nz + c]
+
+
+@njit(cache=True, nogil=True)
+def _cholesky_solve(M, rhs, out, nu, ncol, L):
+    """Solve ``M out = rhs`` for SPD ``M`` (nu, nu), ``rhs`` (nu, ncol). Returns False if not SPD."""
+    for i in range(nu):
+        for j in range(i + 1):
+            acc = M[i, j]
+            for q in range(j):
+                acc -= L[i, q] * L[j, q]
+            if i == j:
+                if acc <= 0.0:
+                    return False
+                L[i, i] = np.sqrt(acc)
+            else:
+                L[i, j] = acc / L[j, j]
+    for c in range(ncol):
+        for i in range(nu):  # forward substitution
+            acc = rhs[i, c]
+            for q in range(i):
+                acc -= L[i, q] * out[q, c]
+            out[i, c] = acc / L[i, i]
+        for i in range(nu - 1, -1, -1):  # back substitution
+            acc = out[i, c]
+            for q in range(i + 1, nu):
+                acc -= L[q, i] * out[q, c]
+            out[i, c] = acc / L[i, i]
+    return True
+
+
+@njit(
+    types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _cube, _vec),
+    cache=True, nogil=True, error_model="numpy",
+)
+def riccati_sweep(A, B, Z, U, dt, QT, Qz, Qu, mu, kff, K, expected):
+    """Backward sweep of the Gauss-Newton (iterative LQR) step.
+
+    Minimises the quadratic model of ``J`` around ``(Z, U)`` over ``du_k = kff_k +
+    K_k dz_k``; ``mu`` is added to the diagonal of ``Q_uu`` (Levenberg-Marquardt).
+
+    Parameters
+    ----------
+    A, B : step Jacobians from :func:`step_jacobians`
+    Z, U : the current trajectory, (N+1, nz) and (N, nu)
+    dt, QT, Qz, Qu : the cost
+    mu : regularisation, >= 0
+    kff : shape (N, nu), output: feedforward step
+    K : shape (N, nu, nz), output: feedback gain
+    expected : shape (2,), output: ``(sum kff' Q_u, sum kff' Q_uu kff)``, so the model
+        predicts the change ``a*e0 + a**2/2*e1`` of ``J`` for the step ``a kff``
+
+    Returns
+    -------
+    bool
+        False if some ``Q_uu`` was not positive definite (raise ``mu`` and retry).
+    """
+    n, nu = U.shape
+    nz = Z.shape[1]
+    Vx = np.empty(nz)
+    Vxx = np.empty((nz, nz))
+    VA = np.empty((nz, nz))
+    VB = np.empty((nz, nu))
+    Qx = np.empty(nz)
+    Qxx = np.empty((nz, nz))
+    Qu_ = np.empty(nu)
+    Quu = np.empty((nu, nu))
+    Qux = np.empty((nu, nz))
+    rhs = np.empty((nu, nz + 1))
+    sol = np.empty((nu, nz + 1))
+    L = np.zeros((nu, nu))
+    for i in range(nz):
+        acc = 0.0
+        for j in range(nz):
+            acc += QT[i, j] * Z[n, j]
+            Vxx[i, j] = QT[i, j]
+        Vx[i] = acc
+    e0 = 0.0
+    e1 = 0.0
+    for k in range(n - 1, -1, -1):
+        Ak = A[k]
+        Bk = B[k]
+        z = Z[k]
+        u = U[k]
+        for i in range(nz):
+            for j in range(nz):
+                acc = 0.0
+                for q in range(nz):
+                    acc += Vxx[i, q] * Ak[q, j]
+                VA[i, j] = acc
+            for j in range(nu):
+                acc = 0.0
+                for q in range(nz):
+                    acc += Vxx[i, q] * Bk[q, j]
+                VB[i, j] = acc
+        for i in range(nz):
+            acc = 0.0
+            for q in range(nz):
+                acc += Qz[i, q] * z[q]
+            acc *= dt
+            for q in range(nz):
+                acc += Ak[q, i] * Vx[q]
+            Qx[i] = acc
+            for j in range(nz):
+                acc = dt * Qz[i, j]
+                for q in range(nz):
+                    acc += Ak[q, i] * VA[q, j]
+                Qxx[i, j] = acc
+        for i in range(nu):
+            acc = 0.0
+            for q in range(nu):
+                acc += Qu[i, q] * u[q]
+            acc *= dt
+            for q in range(nz):
+                acc += Bk[q, i] * Vx[q]
+            Qu_[i] = acc
+            for j in range(nu):
+                acc = dt * Qu[i, j]
+                for q in range(nz):
+                    acc += Bk[q, i] * VB[q, j]
+                Quu[i, j] = acc
+            Quu[i, i] += mu
+            for j in range(nz):
+                acc = 0.0
+                for q in range(nz):
+                    acc += Bk[q, i] * VA[q, j]
+                Qux[i, j] = acc
+        for i in range(nu):
+            rhs[i, 0] = -Qu_[i]
+            for j in range(nz):
+                rhs[i, j + 1] = -Qux[i, j]
+        if not _cholesky_solve(Quu, rhs, sol, nu, nz + 1, L):
+            return False
+        for i in range(nu):
+            kff[k, i] = sol[i, 0]
+            for j in range(nz):
+                K[k, i, j] = sol[i, j + 1]
+        for i in range(nu):
+            Quu[i, i] -= mu  # the value function uses the model's own Q_uu
+        # V_x = Q_x + K' Q_uu kff + K' Q_u + Q_ux' kff ; V_xx = Q_xx + K' Q_uu K + K' Q_ux + Q_ux' K
+        for i in range(nz):
+            acc = Qx[i]
+            for q in range(nu):
+                quk = 0.0
+                for r in range(nu):
+                    quk += Quu[q, r] * kff[k, r]
+                acc += K[k, q, i] * (quk + Qu_[q]) + Qux[q, i] * kff[k, q]
+            Vx[i] = acc
+            for j in range(nz):
+                acc = Qxx[i, j]
+                for q in range(nu):
+                    quK = 0.0
+                    for r in range(nu):
+                        quK += Quu[q, r] * K[k, r, j]
+                    acc += K[k, q, i] * (quK + Qux[q, j]) + Qux[q, i] * K[k, q, j]
+                Vxx[i, j] = acc
+        for i in range(nz):  # keep V_xx symmetric against round-off
+            for j in range(i):
+                s = 0.5 * (Vxx[i, j] + Vxx[j, i])
+                Vxx[i, j] = s
+                Vxx[j, i] = s
+        for i in range(nu):
+            e0 += kff[k, i] * Qu_[i]
+            for j in range(nu):
+                e1 += kff[k, i] * Quu[i, j] * kff[k, j]
+    expected[0] = e0
+    expected[1] = e1
+    return True

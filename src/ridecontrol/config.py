@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .controllers import ControllerParams
 from .models import MODELS
 from .params import Actuator, Analysis, ConfigError, Horizon, Weights, validated
 from .roads import ROADS
@@ -29,6 +30,7 @@ COMMON_SECTIONS: dict[str, type] = {
     "weights": Weights,
     "analysis": Analysis,
     "actuator": Actuator,
+    "controllers": ControllerParams,
 }
 
 

@@ -107,6 +107,42 @@ class OptimalControlProblem:
         Z = self._forward(U, stages=False)
         return Trajectory(self.model, self.t.copy(), Z.copy(), U.copy(), self.W[::2].copy())
 
+    def simulate_policy(self, policy) -> Trajectory:
+        """The trajectory under a feedback policy ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``.
+
+        Parameters
+        ----------
+        policy : Policy
+            With arrays ``u_ff`` (N, nu), ``K`` (N or 1, nu, nz), ``z_ref`` (N, nz), e.g.
+            from :meth:`ridecontrol.controllers.Controller.design` (possibly on another
+            problem: a controller designed on the nominal model, run on this plant).
+
+        Notes
+        -----
+        Saturation uses this problem's actuator limit ``u_max``; ``trajectory.u`` is the
+        force actually applied. See :func:`ridecontrol.kernels.closed_loop`.
+        """
+        n, nu, nz = self.n_steps, self.model.n_inputs, self.model.n_states
+        Uff = self.as_control(policy.u_ff)
+        K = np.ascontiguousarray(policy.K, dtype=float)
+        Zref = np.ascontiguousarray(policy.z_ref, dtype=float)
+        if K.ndim != 3 or K.shape[0] not in (1, n) or K.shape[1:] != (nu, nz):
+            raise ValueError(f"K must have shape (1, {nu}, {nz}) or ({n}, {nu}, {nz}), got {K.shape}")
+        if Zref.shape != (n, nz):
+            raise ValueError(f"z_ref must have shape ({n}, {nz}), got {Zref.shape}")
+        u_max = np.full(nu, np.inf) if self.u_max is None else self.u_max
+        U = np.empty((n, nu))
+        self.n_forward += 1
+        failed = kernels.closed_loop(self.model.rhs, self.z0, Uff, K, Zref, u_max, self.W, self.model.p,
+                                     self.dt, self._Z, U)
+        if failed >= 0:
+            raise SimulationDiverged(float(self.t[failed + 1]))
+        return Trajectory(self.model, self.t.copy(), self._Z.copy(), U, self.W[::2].copy())
+
+    def trajectory_cost(self, trajectory) -> float:
+        """``J`` of a trajectory on this grid (its states and applied control)."""
+        return self._cost_of(np.ascontiguousarray(trajectory.z), np.ascontiguousarray(trajectory.u))
+
     def _cost_of(self, Z, U) -> float:
         return kernels.quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)
 

@@ -8,15 +8,18 @@ vectorised over ``t``. Profiles are frozen, validated dataclasses; :data:`ROADS`
 from __future__ import annotations
 
 from dataclasses import asdict
-from typing import ClassVar
+from functools import cached_property
+from pathlib import Path
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, Strict, model_validator
 from pydantic.dataclasses import dataclass
 
-from .params import STRICT, Positive, Real
+from .params import STRICT, ConfigError, NonNegative, Positive, Real
 
-__all__ = ["RoadProfile", "HarmonicRoad", "FlatRoad", "ROADS"]
+__all__ = ["RoadProfile", "HarmonicRoad", "FlatRoad", "ISO8608Road", "BumpRoad", "MeasuredRoad",
+           "DelayedRoad", "SumRoad", "ROADS", "ISO8608_GD_N0", "ISO8608_N0", "ISO8608_BAND"]
 
 
 class RoadProfile:
@@ -79,5 +82,270 @@ class HarmonicRoad(RoadProfile):
         return np.cos(self._arg(t)) @ (2 * np.pi * np.asarray(self.frequencies) * np.asarray(self.amplitudes))
 
 
+# --- ISO 8608 random road ------------------------------------------------------------
+
+#: ISO 8608 road classes: geometric mean of the displacement PSD ``Gd(n0)`` at the
+#: reference spatial frequency ``n0 = 0.1`` cycles/m [m**3]. Each class is four times the
+#: previous one (a factor 2 in RMS elevation).
+ISO8608_GD_N0: dict[str, float] = {
+    "A": 16e-6, "B": 64e-6, "C": 256e-6, "D": 1024e-6,
+    "E": 4096e-6, "F": 16384e-6, "G": 65536e-6, "H": 262144e-6,
+}
+ISO8608_N0 = 0.1
+"""Reference spatial frequency of ISO 8608 [cycles/m]."""
+
+#: Spatial-frequency range of ISO 8608's classification [cycles/m].
+ISO8608_BAND = (0.011, 2.83)
+
+_EVAL_BLOCK = 4096  # time samples per block when summing many sinusoids (bounded memory)
+
+
+@dataclass(frozen=True, config=STRICT)
+class ISO8608Road(RoadProfile):
+    """Random road of an ISO 8608 class, driven at a constant speed.
+
+    Sum of sinusoids in space, ``h(x) = sum_i A_i cos(2 pi n_i x + phi_i)``, ``x = speed*t``,
+    with ``n_waves`` equally wide bands covering ``[n_min, n_max]``, ``n_i`` the band
+    centres, random phases ``phi_i`` uniform on ``[0, 2 pi)`` drawn from ``seed``, and
+    amplitudes ``A_i = sqrt(2 int_band Gd(n) dn)`` so that each band carries exactly the
+    variance of the PSD ``Gd(n) = Gd(n0) (n/n0)**(-waviness)``. The profile variance is then
+    ``int Gd dn``, which for ``waviness = 2`` is ``Gd(n0) n0**2 (1/n_min - 1/n_max)``.
+
+    References
+    ----------
+    ISO 8608:2016, Mechanical vibration - Road surface profiles - Reporting of measured data.
+    """
+
+    kind: ClassVar[str] = "iso8608"
+
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
+    """ISO 8608 class, A (very good) to H (very poor)."""
+    speed: Positive = 20.0
+    """Vehicle speed [m/s]."""
+    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    """Seed of the random phases: the same seed gives the same road."""
+    n_waves: Annotated[int, Strict(), Field(ge=1, le=100000)] = 1000
+    """Number of sinusoids (spatial-frequency bands)."""
+    n_min: Positive = ISO8608_BAND[0]
+    """Lowest spatial frequency [cycles/m]."""
+    n_max: Positive = ISO8608_BAND[1]
+    """Highest spatial frequency [cycles/m]."""
+    waviness: Positive = 2.0
+    """Exponent w of ``Gd(n) = Gd(n0) (n/n0)**(-w)`` [-]."""
+
+    @model_validator(mode="after")
+    def _band(self):
+        if not self.n_min < self.n_max:
+            raise ValueError(f"n_max: must be > n_min = {self.n_min}, got {self.n_max}")
+        return self
+
+    @property
+    def gd_n0(self) -> float:
+        """``Gd(n0)`` of the class [m**3]."""
+        return ISO8608_GD_N0[self.road_class]
+
+    def _psd_integral(self, lo, hi):
+        """``int_lo^hi Gd(n) dn`` [m**2]."""
+        w, c = self.waviness, self.gd_n0 * ISO8608_N0 ** self.waviness
+        if w == 1.0:
+            return c * np.log(hi / lo)
+        return c * (hi ** (1.0 - w) - lo ** (1.0 - w)) / (1.0 - w)
+
+    @property
+    def variance(self) -> float:
+        """Variance of the elevation, ``int_{n_min}^{n_max} Gd(n) dn`` [m**2]."""
+        return float(self._psd_integral(self.n_min, self.n_max))
+
+    def waves(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(n_i, A_i, phi_i)``: spatial frequencies [cycles/m], amplitudes [m], phases [rad]."""
+        edges = np.linspace(self.n_min, self.n_max, self.n_waves + 1)
+        n = 0.5 * (edges[:-1] + edges[1:])
+        amplitude = np.sqrt(2.0 * self._psd_integral(edges[:-1], edges[1:]))
+        phase = np.random.default_rng(self.seed).uniform(0.0, 2.0 * np.pi, self.n_waves)
+        return n, amplitude, phase
+
+    def _sum(self, t, derivative: bool):
+        n, amplitude, phase = self.waves()
+        omega = 2.0 * np.pi * n * self.speed  # temporal angular frequencies [rad/s]
+        t = np.asarray(t, dtype=float)
+        flat = t.ravel()
+        out = np.empty_like(flat)
+        weights = -omega * amplitude if derivative else amplitude
+        wave = np.sin if derivative else np.cos
+        for start in range(0, flat.size, _EVAL_BLOCK):
+            block = flat[start:start + _EVAL_BLOCK]
+            out[start:start + _EVAL_BLOCK] = wave(np.multiply.outer(block, omega) + phase) @ weights
+        return out.reshape(t.shape)
+
+    def h(self, t):
+        return self._sum(t, derivative=False)
+
+    def hdot(self, t):
+        return self._sum(t, derivative=True)
+
+
+# --- a single bump -------------------------------------------------------------------
+
+
+@dataclass(frozen=True, config=STRICT)
+class BumpRoad(RoadProfile):
+    """One half-cosine bump, ``h = height/2 (1 - cos(2 pi (x - start)/length))`` on
+    ``start <= x <= start + length``, flat elsewhere; ``x = speed*t``.
+
+    ``h`` and ``hdot`` are continuous (``hdot`` has kinks at both ends).
+    """
+
+    kind: ClassVar[str] = "bump"
+
+    height: Real = 0.05
+    """Bump height [m]; negative for a pothole."""
+    length: Positive = 2.0
+    """Bump length along the road [m]."""
+    speed: Positive = 10.0
+    """Vehicle speed [m/s]."""
+    start: NonNegative = 5.0
+    """Distance travelled when the wheel reaches the bump [m] (at ``t = start/speed``)."""
+
+    def _phase(self, t):
+        x = self.speed * np.asarray(t, dtype=float) - self.start
+        on = (x >= 0.0) & (x <= self.length)
+        return 2.0 * np.pi * x / self.length, on
+
+    def h(self, t):
+        theta, on = self._phase(t)
+        return np.where(on, 0.5 * self.height * (1.0 - np.cos(theta)), 0.0)
+
+    def hdot(self, t):
+        theta, on = self._phase(t)
+        return np.where(on, np.pi * self.height * self.speed / self.length * np.sin(theta), 0.0)
+
+
+# --- a measured profile --------------------------------------------------------------
+
+
+@dataclass(frozen=True, config=STRICT)
+class MeasuredRoad(RoadProfile):
+    """A measured profile read from a CSV file with a header line: columns ``t,h``
+    (time [s], elevation [m]) or ``x,h`` (distance [m], elevation [m], needs ``speed``).
+
+    Interpolated by a cubic spline (``hdot`` its exact derivative, continuous) or
+    piecewise linearly (``hdot`` the slope of each segment). Evaluating outside the
+    measured range is an error, never a silent extrapolation. A relative ``file`` is
+    resolved against the working directory.
+    """
+
+    kind: ClassVar[str] = "measured"
+
+    file: str = ""
+    """CSV file with columns t,h or x,h."""
+    speed: Positive | None = None
+    """Vehicle speed [m/s]; required for an x,h profile, not allowed for t,h."""
+    interpolation: Literal["cubic", "linear"] = "cubic"
+    """Interpolant between samples: a not-a-knot cubic spline, or piecewise linear."""
+
+    @model_validator(mode="after")
+    def _load(self):
+        from .io import read_csv
+
+        path = Path(self.file)
+        if not self.file or not path.is_file():
+            raise ValueError(f"file: no such file {self.file!r}")
+        try:
+            columns = read_csv(path)
+        except (ValueError, OSError) as error:
+            raise ValueError(f"file: cannot read {path} as CSV with a header: {error}") from None
+        names = set(columns)
+        if "h" not in names or not names & {"t", "x"} or {"t", "x"} <= names:
+            raise ValueError(f"file: {path} must have columns t,h or x,h; found {sorted(names)}")
+        if "x" in names and self.speed is None:
+            raise ValueError("speed: required for a profile given against distance x")
+        if "t" in names and self.speed is not None:
+            raise ValueError("speed: not used for a profile given against time t; remove it")
+        t = columns["t"] if "t" in names else columns["x"] / self.speed
+        h = columns["h"]
+        if t.size < 4 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(h))):
+            raise ValueError(f"file: {path} needs at least 4 finite samples")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError(f"file: the {'t' if 't' in names else 'x'} column of {path} must increase strictly")
+        object.__setattr__(self, "_samples", (t, h))
+        return self
+
+    @property
+    def t_range(self) -> tuple[float, float]:
+        """First and last measured instant [s]."""
+        t, _ = self._samples
+        return float(t[0]), float(t[-1])
+
+    def _check(self, t):
+        t = np.asarray(t, dtype=float)
+        lo, hi = self.t_range
+        if t.size and (t.min() < lo - 1e-12 or t.max() > hi + 1e-12):
+            raise ConfigError("road.file", f"{self.file} covers t in [{lo:g}, {hi:g}] s but "
+                                           f"[{t.min():g}, {t.max():g}] s is needed; shorten the horizon")
+        return t
+
+    @cached_property
+    def _spline(self):
+        from scipy.interpolate import CubicSpline
+
+        return CubicSpline(*self._samples)
+
+    def h(self, t):
+        t = self._check(t)
+        if self.interpolation == "cubic":
+            return self._spline(t)
+        return np.interp(t, *self._samples)
+
+    def hdot(self, t):
+        t = self._check(t)
+        if self.interpolation == "cubic":
+            return self._spline(t, 1)
+        ts, hs = self._samples
+        slope = np.diff(hs) / np.diff(ts)
+        # the segment [t_i, t_i+1) holds t; the last sample belongs to the last segment
+        return slope[np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(slope) - 1)]
+
+
+# --- compositions (used to perturb a road; not configuration kinds) ------------------
+
+
+class DelayedRoad(RoadProfile):
+    """``road`` reached ``delay`` seconds later: ``h(t) = road.h(t - delay)``."""
+
+    kind = "delayed"
+
+    def __init__(self, road: RoadProfile, delay: float):
+        self.road, self.delay = road, float(delay)
+
+    def h(self, t):
+        return self.road.h(np.asarray(t, dtype=float) - self.delay)
+
+    def hdot(self, t):
+        return self.road.hdot(np.asarray(t, dtype=float) - self.delay)
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "delay": self.delay, "road": self.road.describe()}
+
+
+class SumRoad(RoadProfile):
+    """The elevation of several profiles added, e.g. a harmonic road with extra roughness."""
+
+    kind = "sum"
+
+    def __init__(self, *roads: RoadProfile):
+        self.roads = roads
+
+    def h(self, t):
+        return sum(road.h(t) for road in self.roads)
+
+    def hdot(self, t):
+        return sum(road.hdot(t) for road in self.roads)
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "roads": [road.describe() for road in self.roads]}
+
+
 #: Configuration ``[road] kind`` -> profile class.
-ROADS: dict[str, type[RoadProfile]] = {cls.kind: cls for cls in (HarmonicRoad, FlatRoad)}
+ROADS: dict[str, type[RoadProfile]] = {
+    cls.kind: cls for cls in (HarmonicRoad, FlatRoad, ISO8608Road, BumpRoad, MeasuredRoad)
+}

@@ -2,5 +2,6 @@
 
 from .amplitude import amplitude_reduction
 from .modal import modes
+from .ride import METRICS, ride_metrics
 
-__all__ = ["modes", "amplitude_reduction"]
+__all__ = ["modes", "amplitude_reduction", "ride_metrics", "METRICS"]

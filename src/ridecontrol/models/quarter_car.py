@@ -15,6 +15,9 @@ from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model
 
 __all__ = ["QuarterCar", "STATE_NAMES"]
 
+STANDARD_GRAVITY = 9.80665
+"""[m/s**2]"""
+
 STATE_NAMES = ("x1", "x2", "v1", "v2", "s")
 STATE_UNITS = ("m", "m", "m/s", "m/s", "m")
 
@@ -117,6 +120,11 @@ class QuarterCar(Model):
         """Stiffness of the Bouc-Wen spring linearised about equilibrium, ``k2*(alpha + (1-alpha)*a)`` [N/m]."""
         b = self.bouc_wen
         return self.vehicle.k2 * (b.alpha + (1.0 - b.alpha) * b.a)
+
+    @property
+    def static_tyre_load(self) -> float:
+        """Tyre load at rest, ``(m1 + m2) g`` [N]; the ``tyre_load`` output is the change from it."""
+        return (self.vehicle.m1 + self.vehicle.m2) * STANDARD_GRAVITY
 
     def road_inputs(self, road, t):
         t = np.asarray(t, dtype=float)

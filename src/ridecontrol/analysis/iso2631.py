@@ -1,0 +1,81 @@
+"""ISO 2631-1 frequency weighting Wk (vertical whole-body vibration, seated/standing).
+
+The weighting is the product of four analogue filters (ISO 2631-1:1997 Annex A,
+ISO 8041): band limiting (2nd-order Butterworth high-pass at ``f1`` and low-pass at
+``f2``), the acceleration-velocity transition and the upward step,
+
+    H_h(s) = s^2 / (s^2 + w1 s / Q1 + w1^2)
+    H_l(s) = w2^2 / (s^2 + w2 s / Q2 + w2^2)
+    H_t(s) = (1 + s / w3) / (1 + s / (Q4 w4) + s^2 / w4^2)
+    H_s(s) = (1 + s / (Q5 w5) + s^2 / w5^2) / (1 + s / (Q6 w6) + s^2 / w6^2) * (w5 / w6)^2
+
+with ``wi = 2 pi fi``. :func:`wk_analog` gives the exact ``H(j 2 pi f)``; :func:`wk_sos` a
+digital filter for a sampling rate ``fs``, each section mapped by the bilinear transform
+pre-warped at its own characteristic frequency: at ``fs = 1 kHz`` (``dt = 1 ms``) the
+digital magnitude is within 0.25 % of the analytic one over 0.5-31.5 Hz.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal
+
+__all__ = ["WK", "wk_analog", "wk_sos", "wk_filter", "weighted_rms"]
+
+#: Wk parameters [Hz] and quality factors [-] of ISO 2631-1:1997 Table A.2.
+WK = {"f1": 0.4, "Q1": 1 / np.sqrt(2), "f2": 100.0, "Q2": 1 / np.sqrt(2),
+      "f3": 12.5, "f4": 12.5, "Q4": 0.63, "f5": 2.37, "Q5": 0.91, "f6": 3.35, "Q6": 0.91}
+
+
+def _sections():
+    """The four analogue sections as ``(b, a, prewarp frequency [Hz])``, coefficients in s."""
+    w = {k: 2 * np.pi * v for k, v in WK.items() if k.startswith("f")}
+    q = WK
+    w1, w2, w3, w4, w5, w6 = (w[f"f{i}"] for i in range(1, 7))
+    return [
+        ([1.0, 0.0, 0.0], [1.0, w1 / q["Q1"], w1 ** 2], WK["f1"]),
+        ([w2 ** 2], [1.0, w2 / q["Q2"], w2 ** 2], WK["f2"]),
+        ([1 / w3, 1.0], [1 / w4 ** 2, 1 / (q["Q4"] * w4), 1.0], WK["f4"]),
+        (np.array([1 / w5 ** 2, 1 / (q["Q5"] * w5), 1.0]) * (w5 / w6) ** 2,
+         [1 / w6 ** 2, 1 / (q["Q6"] * w6), 1.0], np.sqrt(WK["f5"] * WK["f6"])),
+    ]
+
+
+def wk_analog(f) -> np.ndarray:
+    """The analytic weighting ``H(j 2 pi f)`` (complex), ``f`` in Hz."""
+    s = 2j * np.pi * np.asarray(f, dtype=float)
+    out = np.ones_like(s)
+    for b, a, _ in _sections():
+        out = out * np.polyval(b, s) / np.polyval(a, s)
+    return out
+
+
+def wk_sos(fs: float) -> np.ndarray:
+    """Second-order sections of the digital Wk filter at sampling rate ``fs`` [Hz].
+
+    Raises
+    ------
+    ValueError
+        If ``fs`` is below 200 Hz: the band-limiting pole at 100 Hz must lie below Nyquist.
+    """
+    if not fs >= 2 * WK["f2"]:
+        raise ValueError(f"the Wk filter needs a sampling rate >= {2 * WK['f2']:g} Hz (dt <= "
+                         f"{1 / (2 * WK['f2']):g} s), got {fs:g} Hz")
+    sos = []
+    for b, a, f_warp in _sections():
+        # s = 2 fs' (z-1)/(z+1) with fs' = pi f / tan(pi f / fs) maps f_warp to itself
+        f_warp = min(f_warp, 0.45 * fs)
+        bz, az = signal.bilinear(b, a, fs=np.pi * f_warp / np.tan(np.pi * f_warp / fs))
+        sos.append(np.concatenate([bz, az]) / az[0])
+    return np.array(sos)
+
+
+def wk_filter(acceleration, dt: float) -> np.ndarray:
+    """The Wk-weighted acceleration, same shape as ``acceleration`` (filtered from rest)."""
+    return signal.sosfilt(wk_sos(1.0 / dt), np.asarray(acceleration, dtype=float))
+
+
+def weighted_rms(acceleration, dt: float) -> float:
+    """``a_w``: RMS of the Wk-weighted acceleration over the whole record [m/s**2]."""
+    aw = wk_filter(acceleration, dt)
+    return float(np.sqrt(np.mean(aw ** 2)))

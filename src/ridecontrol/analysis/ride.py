@@ -1,0 +1,82 @@
+"""Ride metrics of a trajectory: comfort, suspension travel, road holding, actuator effort.
+
+All averages are over the grid samples with ``t >= t_from`` (the whole horizon by
+default); forces use the control held on each step (:attr:`Trajectory.u_grid`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .iso2631 import wk_filter
+
+__all__ = ["ride_metrics", "METRICS", "at_bound_fraction"]
+
+#: name -> (unit, description), in the order tables list them.
+METRICS: dict[str, tuple[str, str]] = {
+    "rms_body_acceleration": ("m/s^2", "RMS body acceleration"),
+    "peak_body_acceleration": ("m/s^2", "peak |body acceleration|"),
+    "wk_rms_body_acceleration": ("m/s^2", "ISO 2631-1 Wk-weighted RMS body acceleration a_w"),
+    "rms_suspension_travel": ("m", "RMS suspension deflection x2 - x1"),
+    "max_suspension_travel": ("m", "max |x2 - x1|"),
+    "rms_tyre_load_ratio": ("-", "RMS dynamic tyre load / static load (m1 + m2) g"),
+    "contact_loss_fraction": ("-", "fraction of time with total tyre load <= 0"),
+    "rms_force": ("N", "RMS actuator force"),
+    "peak_force": ("N", "peak |actuator force|"),
+    "mean_power": ("W", "mean actuator power u (v2 - v1); > 0 the actuator supplies energy"),
+    "at_bound_fraction": ("-", "fraction of time with |u| at the force bound u_max"),
+}
+
+
+def at_bound_fraction(u, u_max, rtol: float = 1e-9) -> float:
+    """Fraction of samples of ``u`` with ``|u| >= u_max (1 - rtol)``; 0 without a bound."""
+    u = np.asarray(u, dtype=float)
+    if u_max is None or u.size == 0:
+        return 0.0
+    return float(np.mean(np.abs(u) >= np.asarray(u_max) * (1.0 - rtol)))
+
+
+def _rms(x) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float]:
+    """The :data:`METRICS` of a quarter-car trajectory.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        Of a model whose ``outputs`` give ``body_acceleration``, ``deflection``,
+        ``deflection_rate`` and ``tyre_load`` (dynamic, [N]), and which has a
+        ``static_tyre_load`` [N].
+    u_max : float, optional
+        Actuator force limit [N], for ``at_bound_fraction``.
+    t_from : float
+        Start of the averaging window [s]. The Wk filter runs over the whole record
+        (from rest) and is averaged over the window.
+
+    Returns
+    -------
+    dict
+        Metric name -> value, in SI units (see :data:`METRICS`).
+    """
+    keep = trajectory.t >= t_from - 1e-12
+    dt = float(trajectory.t[1] - trajectory.t[0])
+    acc = trajectory["body_acceleration"]
+    travel = trajectory["deflection"][keep]
+    u = trajectory.u_grid[:, 0][keep]
+    static = trajectory.model.static_tyre_load
+    tyre = trajectory["tyre_load"][keep]
+    return {
+        "rms_body_acceleration": _rms(acc[keep]),
+        "peak_body_acceleration": float(np.max(np.abs(acc[keep]))),
+        "wk_rms_body_acceleration": _rms(wk_filter(acc, dt)[keep]),
+        "rms_suspension_travel": _rms(travel),
+        "max_suspension_travel": float(np.max(np.abs(travel))),
+        "rms_tyre_load_ratio": _rms(tyre) / static,
+        "contact_loss_fraction": float(np.mean(static + tyre <= 0.0)),
+        "rms_force": _rms(u),
+        "peak_force": float(np.max(np.abs(u))),
+        "mean_power": float(np.mean(u * trajectory["deflection_rate"][keep])),
+        "at_bound_fraction": at_bound_fraction(u, u_max),
+    }

@@ -1,0 +1,92 @@
+"""Compiled closed-loop RK4 sweep: an affine, saturated state-feedback policy.
+
+The policy is evaluated once per step, at the grid state, and held over the step (as
+the open-loop control of :func:`ridecontrol.kernels.rk4.forward`):
+
+    u_k = sat_{u_max}( u_ff_k - K_k (z_k - z_ref_k) )
+
+``sat`` clips each input to ``[-u_max, u_max]``: the actuator's limit, applied here
+explicitly and reported by the caller, never hidden in the model. Passive (``u_ff = 0,
+K = 0``), skyhook, LQR, the open-loop optimum (``K = 0``) and tracking are all instances.
+The step arithmetic is that of ``rk4.forward``, so with ``K = 0`` and no bound the two
+sweeps agree bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, types
+
+from ..models.base import RHS_TYPE
+
+__all__ = ["closed_loop"]
+
+_f8 = types.float64
+_vec = types.float64[::1]
+_mat = types.float64[:, ::1]
+_cube = types.float64[:, :, ::1]
+
+
+@njit(
+    types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _vec, _mat, _vec, _f8, _mat, _mat),
+    cache=True, nogil=True, error_model="numpy",
+)
+def closed_loop(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U):
+    """RK4 sweep under ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``.
+
+    Parameters
+    ----------
+    rhs : compiled model right-hand side
+    z0 : shape (nz,)
+    Uff : shape (N, nu), feedforward
+    K : shape (N, nu, nz) or (1, nu, nz), feedback gain (time-varying, or one gain)
+    Zref : shape (N, nz), reference states (any values where ``K`` is zero)
+    u_max : shape (nu,), force limits (``inf``: unbounded)
+    W : shape (2N+1, nw), road inputs on the half-step grid
+    p : model parameters
+    dt : step [s]
+    Z : shape (N+1, nz), output: states on the grid
+    U : shape (N, nu), output: the applied (saturated) control
+
+    Returns
+    -------
+    int
+        ``-1`` on success, else the first step ``k`` whose ``z_{k+1}`` is not finite.
+    """
+    n, nu = Uff.shape
+    nz = z0.shape[0]
+    varying = K.shape[0] > 1
+    k1 = np.empty(nz)
+    k2 = np.empty(nz)
+    k3 = np.empty(nz)
+    k4 = np.empty(nz)
+    y = np.empty(nz)
+    Z[0, :] = z0
+    for k in range(n):
+        z = Z[k]
+        gain = K[k] if varying else K[0]
+        for j in range(nu):
+            acc = Uff[k, j]
+            for i in range(nz):
+                acc -= gain[j, i] * (z[i] - Zref[k, i])
+            U[k, j] = min(max(acc, -u_max[j]), u_max[j])
+        u = U[k]
+        rhs(z, u, W[2 * k], p, k1)
+        for i in range(nz):
+            y[i] = z[i] + 0.5 * dt * k1[i]
+        rhs(y, u, W[2 * k + 1], p, k2)
+        for i in range(nz):
+            y[i] = z[i] + 0.5 * dt * k2[i]
+        rhs(y, u, W[2 * k + 1], p, k3)
+        for i in range(nz):
+            y[i] = z[i] + dt * k3[i]
+        rhs(y, u, W[2 * k + 2], p, k4)
+        finite = True
+        for i in range(nz):
+            zi = z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            Z[k + 1, i] = zi
+            if not (abs(zi) < 1e300):  # also catches NaN
+                finite = False
+        if not finite:
+            return k
+    return -1

@@ -21,6 +21,7 @@ from .controllers import ControllerParams
 from .models import MODELS
 from .params import Actuator, Analysis, ConfigError, Horizon, Weights, validated
 from .roads import ROADS
+from .robustness import RobustnessParams
 
 __all__ = ["Config", "load_config", "COMMON_SECTIONS"]
 
@@ -31,6 +32,7 @@ COMMON_SECTIONS: dict[str, type] = {
     "analysis": Analysis,
     "actuator": Actuator,
     "controllers": ControllerParams,
+    "robustness": RobustnessParams,
 }
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 __all__ = ["new_axes", "plot_signals", "plot_comparison", "plot_cost_history", "plot_hysteresis",
-           "response_figure"]
+           "response_figure", "plot_runs", "comparison_figure", "retained_figure"]
 
 UNITS = {"x1": "m", "x2": "m", "v1": "m/s", "v2": "m/s", "s": "m", "u": "N", "h": "m",
          "deflection": "m", "restoring_force": "N", "body_acceleration": "m/s$^2$"}
@@ -90,6 +90,61 @@ def response_figure(trajectory, title: str = ""):
         plot_signals(trajectory, [name], ax=ax)
         ax.set_xlabel("")
     axes[-1].set_xlabel("time $t$ [s]")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+
+def plot_runs(runs: dict, name: str, ax=None):
+    """One signal of any number of trajectories overlaid, line styles cycling so that
+    coinciding curves (e.g. tracking on the nominal plant and the optimum) stay visible."""
+    if ax is None:
+        _, ax = new_axes()
+    for i, (label, trajectory) in enumerate(runs.items()):
+        # earlier curves wider, so a later one lying on top of it leaves both colours visible
+        ax.plot(trajectory.t, trajectory[name], label=label, lw=max(2.2 - 0.4 * i, 0.6))
+    ax.set_xlabel("time $t$ [s]")
+    ax.set_ylabel(_label(name))
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def comparison_figure(runs: dict, title: str = ""):
+    """Body acceleration, suspension travel and actuator force of several controllers."""
+    fig, axes = new_axes(3, 1, size=(9.0, 2.6), sharex=True)
+    for ax, name in zip(axes, ("body_acceleration", "deflection", "u")):
+        plot_runs(runs, name, ax=ax)
+        ax.set_xlabel("")
+    axes[-1].set_xlabel("time $t$ [s]")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside upper center", fontsize="small",
+               ncol=min(len(runs), 5))
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def retained_figure(plants, controllers, values: dict, title: str = ""):
+    """Grouped bars: the fraction of its nominal benefit each controller keeps on each plant.
+
+    ``values`` maps a panel title to an array (len(plants), len(controllers)); ``nan``
+    (no nominal benefit to keep) is drawn as a hatched gap at zero.
+    """
+    fig, axes = new_axes(len(values), 1, size=(10.0, 3.2))
+    axes = np.atleast_1d(axes)
+    x = np.arange(len(plants))
+    width = 0.8 / max(len(controllers), 1)
+    for ax, (panel, v) in zip(axes, values.items()):
+        for j, name in enumerate(controllers):
+            ax.bar(x + (j - (len(controllers) - 1) / 2) * width, 100 * np.nan_to_num(v[:, j], nan=0.0),
+                   width, label=name, hatch=None)
+        ax.axhline(100, color="0.3", lw=0.8, ls="--")
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xticks(x, plants, rotation=20, ha="right", fontsize="small")
+        ax.set_ylabel("benefit kept [%]")
+        ax.set_title(panel, fontsize="medium")
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].legend(loc="best", fontsize="small", ncol=len(controllers))
     if title:
         fig.suptitle(title)
     return fig

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from ..analysis import ride_metrics
 from ..io import write_csv, write_json
 from ..optimizers import DEFAULT_METHOD, METHODS
 from .common import add_config, add_output, load, output_dir, write_trajectory
@@ -86,7 +87,12 @@ def run(args) -> int:
     out = output_dir(args)
     result = run_solver(args, problem)
     write_result(out, result)
-    summary = result_summary(result) | {"cost_uncontrolled": problem.cost(None), "config": config.to_dict()}
+    summary = result_summary(result) | {
+        "cost_uncontrolled": problem.cost(None),
+        "ride": ride_metrics(result.trajectory, config.u_max),
+        "ride_uncontrolled": ride_metrics(problem.simulate(), config.u_max),
+        "config": config.to_dict(),
+    }
     write_json(out / "summary.json", summary)
     print(result.message)
     print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {out}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..analysis import ride_metrics
 from ..io import save_figure, write_json
 from ..plotting import response_figure
 from .common import add_config, add_output, load, output_dir, write_trajectory
@@ -29,6 +30,7 @@ def run(args) -> int:
         "peak": {n: trajectory.peak(n) for n in names},
         "steady_state_amplitude": {n: trajectory.peak(n, t_ss) for n in names},
         "cost": problem.cost(trajectory.u),
+        "ride": ride_metrics(trajectory, config.u_max),
         "road": config.road.describe(),
     }
     write_json(out / "summary.json", summary)

@@ -1,0 +1,108 @@
+"""``ridecontrol compare``: the controllers side by side on the configured road and vehicle."""
+
+from __future__ import annotations
+
+import math
+
+from ..comparison import COLUMNS, compare
+from ..controllers import CONTROLLERS, build_controllers
+from ..io import save_figure, write_json, write_text
+from ..plotting import comparison_figure
+from .common import add_config, add_output, load, output_dir, write_trajectory
+
+#: Short column headings of the printed table (unit in brackets).
+SHORT = {
+    "J": "J", "rms_body_acceleration": "a_rms", "peak_body_acceleration": "a_peak",
+    "wk_rms_body_acceleration": "a_w(Wk)", "rms_suspension_travel": "trav_rms",
+    "max_suspension_travel": "trav_max", "rms_tyre_load_ratio": "tyre_rms", "contact_loss_fraction": "no_contact",
+    "rms_force": "u_rms", "peak_force": "u_peak", "mean_power": "P_mean", "at_bound_fraction": "at_bound",
+}
+
+
+def add_controllers_option(parser) -> None:
+    parser.add_argument("--controllers", metavar="LIST",
+                        help=f"comma-separated controllers (default: [controllers] names); "
+                             f"available: {','.join(CONTROLLERS)}")
+
+
+def chosen_controllers(args, config):
+    names = None
+    if args.controllers:
+        names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    return build_controllers(config.sections["controllers"], names)
+
+
+def register(sub) -> None:
+    parser = sub.add_parser("compare", help="compare passive, skyhook, LQR, the optimum and tracking",
+                            description="Design the chosen controllers on the configured vehicle and road, "
+                                        "run each through the same closed-loop simulation (with the actuator "
+                                        "limit of [actuator]), and write comparison.csv, comparison.png, "
+                                        "summary.json and one trajectory per controller.")
+    add_config(parser)
+    add_controllers_option(parser)
+    add_output(parser, "out/compare")
+    parser.set_defaults(run=run)
+
+
+def _fmt(value: float) -> str:
+    return f"{value:.4g}"
+
+
+def format_table(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
+    """A fixed-width table: one row per entry of ``rows``, one column per :data:`COLUMNS` key."""
+    keys = list(COLUMNS)
+    head = [first_heading, *(f"{SHORT[k]}" for k in keys)]
+    units = ["", *(f"[{COLUMNS[k][0]}]" for k in keys)]
+    body = [[name, *(_fmt(r[k]) for k in keys)] for name, r in rows.items()]
+    widths = [max(len(line[i]) for line in (head, units, *body)) for i in range(len(head))]
+    lines = [head, units, *body]
+    return "\n".join("  ".join(cell.rjust(w) if i else cell.ljust(w) for i, (cell, w) in enumerate(zip(line, widths)))
+                     for line in lines)
+
+
+def table_csv(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
+    keys = list(COLUMNS)
+    lines = [",".join([first_heading, *keys])]
+    lines += [",".join([name, *(repr(float(r[k])) for k in keys)]) for name, r in rows.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _json_safe(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def run(args) -> int:
+    config = load(args)
+    controllers = chosen_controllers(args, config)
+    problem = config.problem()
+    out = output_dir(args)
+    evaluations = compare(problem, controllers, progress=lambda c: print(f"designing {c.label} ...", flush=True))
+    rows = {e.name: e.row() for e in evaluations}
+    table = format_table("controller", rows)
+    write_text(out / "comparison.csv", table_csv("controller", rows))
+    for e in evaluations:
+        write_trajectory(out / f"trajectory_{e.name}.csv", e.trajectory)
+    u_max = config.u_max
+    title = (f"{config.road.kind} road, " + (f"|u| <= {u_max:g} N" if u_max else "unbounded actuator"))
+    save_figure(comparison_figure({e.label: e.trajectory for e in evaluations}, title), out / "comparison.png")
+    summary = {
+        "columns": {k: {"unit": u, "description": d} for k, (u, d) in COLUMNS.items()},
+        "controllers": {e.name: {"label": e.label, "design": e.policy.info, **e.row()} for e in evaluations},
+        "road": config.road.describe(),
+        "config": config.to_dict(),
+    }
+    write_json(out / "summary.json", _json_safe(summary))
+    print()
+    print(table)
+    print(f"\nwrote {out}/comparison.csv, comparison.png, summary.json, trajectory_<controller>.csv")
+    not_converged = [e.name for e in evaluations if e.policy.info.get("converged") is False]
+    if not_converged:
+        print(f"warning: the optimiser did not converge for {', '.join(not_converged)}; raise "
+              f"[controllers] max_iter")
+    return 0

@@ -1,0 +1,61 @@
+"""``ridecontrol robustness``: how much of its benefit each controller keeps on a perturbed plant."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..io import save_figure, write_json, write_text
+from ..plotting import retained_figure
+from ..robustness import retained_matrix, robustness_study
+from .common import add_config, add_output, load, output_dir
+from .compare import _json_safe, add_controllers_option, chosen_controllers
+
+
+def register(sub) -> None:
+    parser = sub.add_parser("robustness", help="controllers designed on the nominal model, run on perturbed plants",
+                            description="Design the controllers on the nominal model and road, then run them "
+                                        "on plants with the sprung mass, tyre stiffness and hysteresis changed, "
+                                        "the road delayed and roughened ([robustness] section). Benefit = "
+                                        "reduction of J (and of the Wk-weighted RMS body acceleration) "
+                                        "relative to passive on the same plant; retained = perturbed / nominal "
+                                        "benefit. Writes robustness.csv, robustness.png and summary.json.")
+    add_config(parser)
+    add_controllers_option(parser)
+    add_output(parser, "out/robustness")
+    parser.set_defaults(run=run)
+
+
+def _matrix_table(title: str, plants, names, values) -> str:
+    head = [title, *names]
+    body = [[p, *("-" if np.isnan(v) else f"{100 * v:.1f}" for v in row)] for p, row in zip(plants, values)]
+    widths = [max(len(line[i]) for line in (head, *body)) for i in range(len(head))]
+    return "\n".join("  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(line, widths)))
+                     for line in (head, *body))
+
+
+def run(args) -> int:
+    config = load(args)
+    controllers = [c for c in chosen_controllers(args, config) if c.name != "passive"]
+    out = output_dir(args)
+    rows, plants = robustness_study(config, controllers, config.sections["robustness"],
+                                    progress=lambda c: print(f"designing {c.label} ...", flush=True))
+    fields = list(rows[0].as_dict()) if rows else []
+    csv = [",".join(fields)] + [",".join(str(v) for v in r.as_dict().values()) for r in rows]
+    write_text(out / "robustness.csv", "\n".join(csv) + "\n")
+    labels = {p.name: p.label for p in plants}
+    panels = {}
+    for key, what in (("retained_cost", "cost J"), ("retained_wk", "Wk-weighted RMS body acceleration")):
+        plant_names, names, values = retained_matrix(rows, key)
+        panels[f"benefit over passive kept: {what}"] = values
+        print(f"\nbenefit kept [% of nominal], {what} ('-': no nominal benefit)")
+        print(_matrix_table("plant", plant_names, names, values))
+    fig = retained_figure([labels[p] for p in plant_names], names, panels,
+                          "Controllers designed on the nominal model, run on perturbed plants")
+    save_figure(fig, out / "robustness.png")
+    write_json(out / "summary.json", _json_safe({
+        "plants": [{"name": p.name, "label": p.label, "road": p.problem.road.describe()} for p in plants],
+        "rows": [r.as_dict() for r in rows],
+        "config": config.to_dict(),
+    }))
+    print(f"\nwrote {out}/robustness.csv, robustness.png, summary.json")
+    return 0

@@ -1,0 +1,51 @@
+"""Run controllers on one problem and tabulate cost and ride metrics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .analysis.ride import METRICS, ride_metrics
+from .controllers import Controller, Policy, design_all
+
+__all__ = ["Evaluation", "evaluate", "compare", "COLUMNS"]
+
+#: Table columns: the cost, then the ride metrics.
+COLUMNS: dict[str, tuple[str, str]] = {"J": ("-", "cost J of the paper (weights of [weights])"), **METRICS}
+
+
+@dataclass(eq=False)
+class Evaluation:
+    """One controller on one plant.
+
+    Attributes
+    ----------
+    name, label : str, the controller
+    policy : Policy, as designed (possibly on another plant)
+    trajectory : Trajectory, on this plant, with the applied force
+    cost : float, ``J`` of the trajectory
+    metrics : dict, :func:`ridecontrol.analysis.ride.ride_metrics`
+    """
+
+    name: str
+    label: str
+    policy: Policy
+    trajectory: object
+    cost: float
+    metrics: dict
+
+    def row(self) -> dict[str, float]:
+        """``J`` and the metrics, in :data:`COLUMNS` order."""
+        return {"J": self.cost, **self.metrics}
+
+
+def evaluate(problem, policy: Policy, label: str | None = None) -> Evaluation:
+    """Run ``policy`` on ``problem`` (the plant) and measure it."""
+    trajectory = problem.simulate_policy(policy)
+    return Evaluation(policy.name, label or policy.name, policy, trajectory, problem.trajectory_cost(trajectory),
+                      ride_metrics(trajectory, problem.u_max))
+
+
+def compare(problem, controllers: list[Controller], progress=None) -> list[Evaluation]:
+    """Design each controller on ``problem`` and run it there; ``progress(controller)`` before each design."""
+    policies = design_all(controllers, problem, progress)
+    return [evaluate(problem, policy, c.label) for c, policy in zip(controllers, policies)]

@@ -1,0 +1,149 @@
+"""Robustness: controllers designed on the nominal model, run on perturbed plants.
+
+The benefit of a controller on a plant is what it saves relative to the passive
+suspension on that same plant, for the cost ``J`` and for the Wk-weighted RMS body
+acceleration ``a_w``; the retained fraction is ``benefit(perturbed) / benefit(nominal)``
+(1: as good as designed; 0: no better than passive; < 0: worse than passive). It is
+undefined (``nan``) when the nominal benefit is not positive.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, Strict
+from pydantic.dataclasses import dataclass as pydantic_dataclass
+
+from .comparison import evaluate
+from .controllers import Passive, design_all
+from .params import STRICT, NonNegative, Positive
+from .roads import DelayedRoad, ISO8608Road, SumRoad
+
+__all__ = ["RobustnessParams", "Plant", "perturbed_plants", "robustness_study", "RobustnessRow"]
+
+Fraction = Annotated[float, Strict(), Field(gt=0, lt=1)]
+
+
+@pydantic_dataclass(frozen=True, config=STRICT)
+class RobustnessParams:
+    """Plant perturbations of ``ridecontrol robustness`` (configuration section ``[robustness]``)."""
+
+    mass_change: Fraction = 0.2
+    """Relative change of the sprung mass m2, applied up and down [-]."""
+    tyre_change: Fraction = 0.2
+    """Relative change of the tyre stiffness k1, applied up and down [-]."""
+    hysteresis_change: Fraction = 0.5
+    """Relative change of the Bouc-Wen beta and gamma together, up and down [-]."""
+    road_delay: NonNegative = 0.02
+    """Time shift of the road, as if met that much later [s]."""
+    roughness_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "B"
+    """ISO 8608 class of the roughness added to the nominal road."""
+    roughness_speed: Positive = 20.0
+    """Speed for the added roughness when the road has no speed of its own [m/s]."""
+    roughness_seed: Annotated[int, Strict(), Field(ge=0)] = 1
+    """Seed of the added roughness."""
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A labelled plant: the problem that a policy is run on."""
+
+    name: str
+    label: str
+    problem: object
+
+
+def perturbed_plants(config, params: RobustnessParams | None = None) -> list[Plant]:
+    """The nominal plant, then each perturbation of it (same grid, weights and actuator)."""
+    params = params or RobustnessParams()
+    vehicle, bouc_wen = config.model_params["vehicle"], config.model_params["bouc_wen"]
+    plants = [Plant("nominal", "nominal", config.problem())]
+
+    def scaled(name, label, section, obj, **factors):
+        changed = dataclasses.replace(obj, **{k: getattr(obj, k) * f for k, f in factors.items()})
+        plants.append(Plant(name, label, config.replace(**{section: changed}).problem()))
+
+    for sign in (+1, -1):
+        c = 1 + sign * params.mass_change
+        scaled(f"m2{sign * params.mass_change:+.0%}", f"sprung mass m2 x {c:g}", "vehicle", vehicle, m2=c)
+    for sign in (+1, -1):
+        c = 1 + sign * params.tyre_change
+        scaled(f"k1{sign * params.tyre_change:+.0%}", f"tyre stiffness k1 x {c:g}", "vehicle", vehicle, k1=c)
+    for sign in (+1, -1):
+        c = 1 + sign * params.hysteresis_change
+        scaled(f"hysteresis{sign * params.hysteresis_change:+.0%}", f"Bouc-Wen beta, gamma x {c:g}",
+               "bouc_wen", bouc_wen, beta=c, gamma=c)
+    road = config.road
+    plants.append(Plant(f"road_delay_{params.road_delay:g}s", f"road {params.road_delay * 1e3:g} ms late",
+                        config.problem(road=DelayedRoad(road, params.road_delay))))
+    rough = ISO8608Road(road_class=params.roughness_class, speed=getattr(road, "speed", params.roughness_speed),
+                        seed=params.roughness_seed)
+    plants.append(Plant(f"roughness_{params.roughness_class}", f"road + ISO class {params.roughness_class} roughness",
+                        config.problem(road=SumRoad(road, rough))))
+    return plants
+
+
+@dataclass(frozen=True)
+class RobustnessRow:
+    """One controller (designed on the nominal plant) on one plant."""
+
+    plant: str
+    controller: str
+    cost: float
+    cost_passive: float
+    wk: float
+    wk_passive: float
+    at_bound_fraction: float
+    retained_cost: float
+    retained_wk: float
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _retained(benefit, nominal) -> float:
+    return benefit / nominal if nominal > 0 else float("nan")
+
+
+def robustness_study(config, controllers, params: RobustnessParams | None = None, progress=None):
+    """Design ``controllers`` on the nominal plant of ``config``, run them on every plant.
+
+    Returns
+    -------
+    rows : list of RobustnessRow
+        One per plant and controller (passive left out: its benefit is zero by definition).
+    plants : list of Plant
+    """
+    plants = perturbed_plants(config, params)
+    nominal = plants[0].problem
+    policies = design_all(controllers, nominal, progress)
+    passive = Passive().design(nominal)
+    rows, benefit0 = [], {}
+    for plant in plants:
+        base = evaluate(plant.problem, passive)
+        j0, wk0 = base.cost, base.metrics["wk_rms_body_acceleration"]
+        for policy in policies:
+            if policy.name == "passive":
+                continue
+            e = evaluate(plant.problem, policy)
+            wk = e.metrics["wk_rms_body_acceleration"]
+            benefit = (j0 - e.cost, wk0 - wk)
+            benefit0.setdefault(policy.name, benefit)  # the nominal plant comes first
+            b0 = benefit0[policy.name]
+            rows.append(RobustnessRow(plant.name, policy.name, e.cost, j0, wk, wk0,
+                                      e.metrics["at_bound_fraction"],
+                                      _retained(benefit[0], b0[0]), _retained(benefit[1], b0[1])))
+    return rows, plants
+
+
+def retained_matrix(rows, key: str):
+    """``(plants, controllers, values)``: ``values[i, j]`` the ``key`` of controller j on plant i."""
+    plants = list(dict.fromkeys(r.plant for r in rows))
+    names = list(dict.fromkeys(r.controller for r in rows))
+    values = np.full((len(plants), len(names)), np.nan)
+    for r in rows:
+        values[plants.index(r.plant), names.index(r.controller)] = getattr(r, key)
+    return plants, names, values

@@ -21,7 +21,11 @@ The LQR design model: the quarter-car linearised about equilibrium has an uncont
 eigenvalue at zero (``s - a d`` is conserved; SPEC section 5), so no Riccati solution
 exists for the 5-state model. The design uses the stabilisable 4-state realisation on
 ``(x1, x2, v1, v2)`` obtained by putting ``s = a d`` (the Bouc-Wen spring becomes a linear
-spring of stiffness ``k2 (alpha + (1 - alpha) a)``), and the gain on ``s`` is zero.
+spring of stiffness ``k2 (alpha + (1 - alpha) a)``), and the gain on ``s`` is zero. Its
+default weights are the paper's: ``R = Qu`` and ``Q = T' Qz T``, the state weight ``Qz``
+seen on that subspace (see :func:`mechanical_realisation`). The gain solves the
+continuous-time Riccati equation; the design checks that the loop with the force held
+over each step ``dt`` is stable.
 """
 
 from __future__ import annotations
@@ -53,7 +57,7 @@ class ControllerParams:
     skyhook_gain: Positive = 2500.0
     """Skyhook damping c_sky of u = -c_sky v2 [N s/m]."""
     lqr_Q: NonNegative | tuple[NonNegative, ...] | None = None
-    """LQR state weight on (x1, x2, v1, v2): a scalar or the diagonal; the cost's Qz when omitted."""
+    """LQR state weight on (x1, x2, v1, v2): a scalar or the diagonal; when omitted, the cost's Qz seen on s = a d."""
     lqr_R: Positive | None = None
     """LQR input weight [1/N**2]; the cost's Qu when omitted."""
     method: Literal["steepest", "cg", "lbfgs"] = "lbfgs"
@@ -148,9 +152,9 @@ def mechanical_realisation(model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     A : shape (4, 4), B : shape (4, 1)
         ``d/dt (x1, x2, v1, v2) = A (x1, x2, v1, v2) + B u``
     T : shape (5, 4)
-        Embedding of the mechanical state in the full state, ``z = T q`` (so ``A = (A5 T)[:4]``
-        for the Jacobian ``A5`` at equilibrium); a 4-state gain ``K4`` acts on ``z`` as
-        ``K4 T'`` (zero on ``s``).
+        Embedding of the mechanical state ``q`` in the full state, ``z = T q`` (so ``A = (A5 T)[:4]``
+        for the Jacobian ``A5`` at equilibrium, and ``T' Qz T`` is the cost's state weight seen
+        on that subspace).
     """
     names = ("x1", "x2", "v1", "v2")
     idx = [model.state_index(n) for n in names]
@@ -194,9 +198,9 @@ class LQR(Controller):
         if rho >= 1.0:
             raise ConfigError("horizon.dt", f"the LQR loop held over dt = {problem.dt:g} s is unstable "
                                             f"(spectral radius {rho:.4f}); reduce dt or raise lqr_R")
-        # T' maps the gain on (x1, x2, v1, v2) to z; the -a, a entries on s are removed.
-        K = K4 @ T.T
-        K[:, problem.model.state_index("s")] = 0.0
+        # the mechanical states are components of z: K5 = [K4 on x1, x2, v1, v2; 0 on s]
+        K = np.zeros((problem.model.n_inputs, problem.model.n_states))
+        K[:, [problem.model.state_index(n) for n in ("x1", "x2", "v1", "v2")]] = K4
         return K
 
     def design(self, problem, cache=None):

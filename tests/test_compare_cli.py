@@ -1,0 +1,86 @@
+"""The compare and robustness commands, end to end on a short horizon."""
+
+import json
+
+import numpy as np
+
+from ridecontrol.cli import main
+from ridecontrol.io import read_csv
+
+SHORT_ISO = """
+[road]
+kind = "iso8608"
+road_class = "C"
+speed = 20.0
+seed = 1
+n_waves = 200
+
+[initial_state]
+x1 = 0.0
+x2 = 0.0
+v1 = 0.0
+v2 = 0.0
+s = 0.0
+
+[actuator]
+u_max = 3000.0
+
+[horizon]
+T = 0.5
+dt = 0.001
+
+[controllers]
+skyhook_gain = 2000.0
+"""
+
+
+def _config(tmp_path):
+    path = tmp_path / "iso.toml"
+    path.write_text(SHORT_ISO)
+    return str(path)
+
+
+def test_compare_writes_table_figure_and_summary(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "--config", _config(tmp_path), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for name in ("passive", "skyhook", "lqr", "optimal", "tracking", "a_w(Wk)"):
+        assert name in printed
+    lines = (out / "comparison.csv").read_text().splitlines()
+    assert lines[0].startswith("controller,J,rms_body_acceleration,")
+    assert [line.split(",")[0] for line in lines[1:]] == ["passive", "skyhook", "lqr", "optimal", "tracking"]
+    summary = json.loads((out / "summary.json").read_text())
+    rows = summary["controllers"]
+    assert rows["optimal"]["J"] < rows["passive"]["J"]
+    assert rows["tracking"]["J"] == rows["optimal"]["J"]
+    assert summary["road"]["seed"] == 1
+    assert (out / "comparison.png").stat().st_size > 10000
+    skyhook = read_csv(out / "trajectory_skyhook.csv")
+    assert np.allclose(skyhook["u"][:-1], -2000.0 * skyhook["v2"][:-1])
+
+
+def test_compare_subset_and_errors(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "--config", _config(tmp_path), "--controllers", "passive,lqr", "--out", str(out)]) == 0
+    assert len((out / "comparison.csv").read_text().splitlines()) == 3
+    assert main(["compare", "--config", _config(tmp_path), "--controllers", "passive", "--out", str(out)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["compare", "--config", _config(tmp_path), "--controllers", "pid", "--out", str(tmp_path / "x")]) == 2
+    assert "pid" in capsys.readouterr().err
+
+
+def test_robustness_writes_retained_benefits(tmp_path, capsys):
+    out = tmp_path / "rob"
+    assert main(["robustness", "--config", _config(tmp_path), "--controllers", "skyhook,optimal,tracking",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "benefit kept" in printed and "m2+20%" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    plants = [p["name"] for p in summary["plants"]]
+    assert plants[0] == "nominal" and len(plants) == 9
+    nominal = [r for r in summary["rows"] if r["plant"] == "nominal"]
+    # retained is 1 on the nominal plant, or undefined (null) without a nominal benefit
+    assert all(r["retained_cost"] in (1.0, None) for r in nominal)
+    assert {r["controller"]: r["retained_cost"] for r in nominal}["optimal"] == 1.0
+    assert (out / "robustness.csv").read_text().startswith("plant,controller,cost,")
+    assert (out / "robustness.png").stat().st_size > 10000

@@ -84,3 +84,10 @@ def test_robustness_writes_retained_benefits(tmp_path, capsys):
     assert {r["controller"]: r["retained_cost"] for r in nominal}["optimal"] == 1.0
     assert (out / "robustness.csv").read_text().startswith("plant,controller,cost,")
     assert (out / "robustness.png").stat().st_size > 10000
+
+
+def test_roughness_must_not_reuse_the_road_seed(tmp_path, capsys):
+    path = tmp_path / "same_seed.toml"
+    path.write_text(SHORT_ISO + "\n[robustness]\nroughness_seed = 1\n")
+    assert main(["robustness", "--config", str(path), "--controllers", "skyhook", "--out", str(tmp_path / "r")]) == 2
+    assert "robustness.roughness_seed" in capsys.readouterr().err

@@ -117,7 +117,7 @@ def comparison_figure(runs: dict, title: str = ""):
         plot_runs(runs, name, ax=ax)
         ax.set_xlabel("")
     axes[-1].set_xlabel("time $t$ [s]")
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside upper center", fontsize="small",
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small",
                ncol=min(len(runs), 5))
     if title:
         fig.suptitle(title)

@@ -19,7 +19,7 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 from .comparison import evaluate
 from .controllers import Passive, design_all
-from .params import STRICT, NonNegative, Positive
+from .params import STRICT, ConfigError, NonNegative, Positive
 from .roads import DelayedRoad, ISO8608Road, SumRoad
 
 __all__ = ["RobustnessParams", "Plant", "perturbed_plants", "robustness_study", "RobustnessRow"]
@@ -43,8 +43,8 @@ class RobustnessParams:
     """ISO 8608 class of the roughness added to the nominal road."""
     roughness_speed: Positive = 20.0
     """Speed for the added roughness when the road has no speed of its own [m/s]."""
-    roughness_seed: Annotated[int, Strict(), Field(ge=0)] = 1
-    """Seed of the added roughness."""
+    roughness_seed: Annotated[int, Strict(), Field(ge=0)] = 8608
+    """Seed of the added roughness; must differ from an ISO 8608 road's own seed."""
 
 
 @dataclass(frozen=True)
@@ -79,6 +79,9 @@ def perturbed_plants(config, params: RobustnessParams | None = None) -> list[Pla
     road = config.road
     plants.append(Plant(f"road_delay_{params.road_delay:g}s", f"road {params.road_delay * 1e3:g} ms late",
                         config.problem(road=DelayedRoad(road, params.road_delay))))
+    if getattr(road, "seed", None) == params.roughness_seed:
+        raise ConfigError("robustness.roughness_seed", f"must differ from road.seed = {road.seed}: the same "
+                                                       "phases would only scale the road, not roughen it")
     rough = ISO8608Road(road_class=params.roughness_class, speed=getattr(road, "speed", params.roughness_speed),
                         seed=params.roughness_seed)
     plants.append(Plant(f"roughness_{params.roughness_class}", f"road + ISO class {params.roughness_class} roughness",

@@ -46,7 +46,7 @@ def run(args) -> int:
     panels = {}
     for key, what in (("retained_cost", "cost J"), ("retained_wk", "Wk-weighted RMS body acceleration")):
         plant_names, names, values = retained_matrix(rows, key)
-        panels[f"benefit over passive kept: {what}"] = values
+        panels[f"benefit over passive kept: {what} (no bar: no benefit on the nominal plant)"] = values
         print(f"\nbenefit kept [% of nominal], {what} ('-': no nominal benefit)")
         print(_matrix_table("plant", plant_names, names, values))
     fig = retained_figure([labels[p] for p in plant_names], names, panels,

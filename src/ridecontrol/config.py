@@ -17,9 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .controllers import ControllerParams
 from .models import MODELS
 from .params import Actuator, Analysis, ConfigError, Horizon, Weights, validated
 from .roads import ROADS
+from .robustness import RobustnessParams
 
 __all__ = ["Config", "load_config", "COMMON_SECTIONS"]
 
@@ -29,6 +31,8 @@ COMMON_SECTIONS: dict[str, type] = {
     "weights": Weights,
     "analysis": Analysis,
     "actuator": Actuator,
+    "controllers": ControllerParams,
+    "robustness": RobustnessParams,
 }
 
 

@@ -66,6 +66,9 @@ class Model(ABC):
     road_input_names: tuple[str, ...]
     #: configuration section name -> parameter class; ``__init__`` takes them by name
     sections: dict[str, type] = {}
+    #: suffixes of the per-corner outputs ``deflection``, ``deflection_rate`` and ``tyre_load``,
+    #: one corner per input (the actuator acting across that corner's suspension)
+    corners: tuple[str, ...] = ("",)
     default_initial_state: tuple[float, ...]
     #: signals ``response_figure`` draws, one panel each; a tuple of names shares a panel
     plot_signals: tuple = ("h", "x1", "x2")
@@ -95,6 +98,11 @@ class Model(ABC):
     @abstractmethod
     def outputs(self, z: np.ndarray, u: np.ndarray, w: np.ndarray) -> dict[str, np.ndarray]:
         """Derived signals (forces, deflections, accelerations) along a trajectory."""
+
+    @property
+    def static_tyre_loads(self) -> tuple[float, ...]:
+        """Tyre load of each corner at rest [N] (for ride metrics); models that have tyres say."""
+        raise NotImplementedError(f"{self.name} does not define static tyre loads")
 
     def state_index(self, name: str) -> int:
         try:

@@ -41,7 +41,7 @@ from pydantic.dataclasses import dataclass
 
 from ..params import STRICT, BoucWenParams, NonNegative, Positive
 from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model
-from .quarter_car import _sign
+from .quarter_car import STANDARD_GRAVITY, _sign
 
 __all__ = ["HalfCar", "HalfCarParams", "STATE_NAMES"]
 
@@ -194,6 +194,7 @@ class HalfCar(Model):
     state_names = STATE_NAMES
     state_units = STATE_UNITS
     input_names = ("u_front", "u_rear")
+    corners = ("_front", "_rear")
     road_input_names = ("hf", "hfdot", "hr", "hrdot")
     signal_units = {"u_front": "N", "u_rear": "N", "hf": "m", "hr": "m", "hfdot": "m/s", "hrdot": "m/s"}
     plot_signals = (("hf", "hr"), ("x1f", "x1r"), "zb", "theta")
@@ -223,6 +224,14 @@ class HalfCar(Model):
         t = np.asarray(t, dtype=float)
         t_rear = t - self.vehicle.delay
         return np.column_stack([road.h(t), road.hdot(t), road.h(t_rear), road.hdot(t_rear)])
+
+    @property
+    def static_tyre_loads(self) -> tuple[float, float]:
+        """Front and rear tyre loads at rest [N]: the body's weight split by the lever rule, plus the wheels'."""
+        v = self.vehicle
+        front = v.m2 * v.b / (v.a + v.b) + v.m1f
+        rear = v.m2 * v.a / (v.a + v.b) + v.m1r
+        return (front * STANDARD_GRAVITY, rear * STANDARD_GRAVITY)
 
     def outputs(self, z, u, w):
         """Per-corner suspension and tyre signals, body heave and pitch accelerations.

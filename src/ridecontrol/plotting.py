@@ -103,15 +103,15 @@ def response_figure(trajectory, title: str = ""):
     return fig
 
 
-
 def plot_runs(runs: dict, name: str, ax=None):
     """One signal of any number of trajectories overlaid, line styles cycling so that
     coinciding curves (e.g. tracking on the nominal plant and the optimum) stay visible."""
     if ax is None:
         _, ax = new_axes()
     for i, (label, trajectory) in enumerate(runs.items()):
-        # earlier curves wider, so a later one lying on top of it leaves both colours visible
-        ax.plot(trajectory.t, trajectory[name], label=label, lw=max(2.2 - 0.4 * i, 0.6))
+        # earlier curves wider and later ones dashed, so coinciding curves leave both visible
+        ax.plot(trajectory.t, trajectory[name], label=label, lw=max(2.2 - 0.4 * i, 0.8),
+                ls="-" if i < 4 else (0, (4, 2)))
     ax.set_xlabel("time $t$ [s]")
     ax.set_ylabel(_label(name))
     ax.grid(True, alpha=0.3)

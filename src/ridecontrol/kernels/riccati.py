@@ -25,16 +25,19 @@ _cube = types.float64[:, :, ::1]
 
 @njit(cache=True, nogil=True)
 def _stage(J, G, dy, out, nz, nu):
-    """``out = J dy + [0, G]`` for ``dy`` of shape (nz, nz + nu)."""
+    """``out = J dy + [0, G]`` for ``dy`` of shape (nz, nz + nu); zero entries of ``J``
+    (most of a mechanical model's) are skipped."""
     m = nz + nu
     for i in range(nz):
         for c in range(m):
-            acc = 0.0
-            for j in range(nz):
-                acc += J[i, j] * dy[j, c]
-            out[i, c] = acc
+            out[i, c] = 0.0
         for c in range(nu):
-            out[i, nz + c] += G[i, c]
+            out[i, nz + c] = G[i, c]
+        for j in range(nz):
+            a = J[i, j]
+            if a != 0.0:
+                for c in range(m):
+                    out[i, c] += a * dy[j, c]
 
 
 @njit(
@@ -53,42 +56,50 @@ def step_jacobians(jac, Z, Y, U, W, p, dt, A, B):
     B : shape (N, nz, nu), output: ``dz_{k+1}/du_k``
     """
     n, nu = U.shape
-    nz = Z.shape[1]
+    nz, nw = Z.shape[1], W.shape[1]
     m = nz + nu
     J = np.empty((nz, nz))
     G = np.empty((nz, nu))
     dk = np.empty((nz, m))
     dy = np.empty((nz, m))
     acc = np.empty((nz, m))
+    # the model is called through scratch buffers, not row views (see rk4.forward)
     y = np.empty(nz)
     u = np.empty(nu)
-    coeff = (0.5 * dt, 0.5 * dt, dt)  # y_{i+1} = z + c_i dt k_i
-    weight = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)
+    w = np.empty(nw)
+    sixth = dt / 6.0
     for k in range(n):
-        u[:] = U[k]
+        for j in range(nu):
+            u[j] = U[k, j]
         # stage 1: dk1 = [J1, G1]
-        y[:] = Z[k]
-        jac(y, u, W[2 * k], p, J, G)
+        for i in range(nz):
+            y[i] = Z[k, i]
+        for j in range(nw):
+            w[j] = W[2 * k, j]
+        jac(y, u, w, p, J, G)
         for i in range(nz):
             for c in range(nz):
                 dk[i, c] = J[i, c]
             for c in range(nu):
                 dk[i, nz + c] = G[i, c]
-        for i in range(nz):
             for c in range(m):
-                acc[i, c] = weight[0] * dk[i, c]
+                acc[i, c] = sixth * dk[i, c]
         for s in range(3):
-            # dy = [I, 0] + c_s dk ; dk = J_{s+2} dy + [0, G_{s+2}]
+            # stage s + 2 at y = z + c dt k_{s+1}: dy = [I, 0] + c dt dk ; dk = J dy + [0, G]
+            c_dt = dt if s == 2 else 0.5 * dt
             for i in range(nz):
                 for c in range(m):
-                    dy[i, c] = coeff[s] * dk[i, c]
+                    dy[i, c] = c_dt * dk[i, c]
                 dy[i, i] += 1.0
-            y[:] = Y[k, s]
-            jac(y, u, W[2 * k + 1 + (s // 2)], p, J, G)
+                y[i] = Y[k, s, i]
+            for j in range(nw):
+                w[j] = W[2 * k + 1 + s // 2, j]
+            jac(y, u, w, p, J, G)
             _stage(J, G, dy, dk, nz, nu)
+            b_dt = sixth if s == 2 else 2.0 * sixth
             for i in range(nz):
                 for c in range(m):
-                    acc[i, c] += weight[s + 1] * dk[i, c]
+                    acc[i, c] += b_dt * dk[i, c]
         for i in range(nz):
             for c in range(nz):
                 A[k, i, c] = acc[i, c]

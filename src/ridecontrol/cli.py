@@ -16,7 +16,7 @@ from .params import ConfigError
 from .results import SimulationDiverged
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("config", "simulate", "modal", "optimize", "reproduce")
+COMMANDS = ("config", "simulate", "modal", "optimize", "reproduce", "sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -11,7 +11,7 @@ import numpy as np
 
 from .params import ConfigError
 
-__all__ = ["prepare_output_dir", "write_text", "write_json", "write_csv", "save_figure", "read_csv"]
+__all__ = ["prepare_output_dir", "write_text", "write_bytes", "write_json", "write_csv", "save_figure", "read_csv"]
 
 
 def prepare_output_dir(path, force: bool = False) -> Path:
@@ -41,6 +41,10 @@ def _atomic(path: Path, write, mode: str) -> Path:
 
 def write_text(path, text: str) -> Path:
     return _atomic(path, lambda f: f.write(text), "w")
+
+
+def write_bytes(path, data: bytes) -> Path:
+    return _atomic(path, lambda f: f.write(data), "wb")
 
 
 def write_json(path, data) -> Path:

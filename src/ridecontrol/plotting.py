@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 __all__ = ["new_axes", "plot_signals", "plot_comparison", "plot_cost_history", "plot_hysteresis",
-           "response_figure"]
+           "response_figure", "plot_sweep"]
 
 UNITS = {"x1": "m", "x2": "m", "v1": "m/s", "v2": "m/s", "s": "m", "u": "N", "h": "m",
          "deflection": "m", "restoring_force": "N", "body_acceleration": "m/s$^2$"}
@@ -93,3 +93,52 @@ def response_figure(trajectory, title: str = ""):
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _positions(values):
+    """Numbers stay numbers; anything else (lists, names) becomes categories 0, 1, ..."""
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return np.asarray(values, dtype=float), None
+    labels = list(dict.fromkeys(map(str, values)))
+    return np.array([labels.index(str(v)) for v in values], dtype=float), labels
+
+
+def plot_sweep(x, y, groups=None, x_label="", y_label="", group_label=None, ax=None, max_lines=8):
+    """A metric of sweep cases against one swept value, one line per value of another.
+
+    Where several cases share ``x`` within a group (more axes were swept), their points are
+    drawn and the line joins their means. Beyond ``max_lines`` numeric groups the points
+    are coloured by group value instead.
+    """
+    if ax is None:
+        _, ax = new_axes(size=(6.5, 4.0))
+    xs, x_ticks = _positions(x)
+    y = np.asarray(y, dtype=float)
+    if groups is None:
+        groups = [None] * len(xs)
+    g_values, g_labels = _positions(groups) if groups[0] is not None else (np.zeros(len(xs)), None)
+    unique = np.unique(g_values)
+    if g_labels is None and groups[0] is not None and len(unique) > max_lines:
+        points = ax.scatter(xs, y, c=g_values, cmap="viridis", s=18)
+        ax.figure.colorbar(points, ax=ax, label=group_label)
+    else:
+        for g in unique:
+            keep = g_values == g
+            xg, yg = xs[keep], y[keep]
+            at = np.unique(xg)
+            mean = np.array([yg[xg == v].mean() for v in at])
+            if groups[0] is None:
+                label = None
+            else:
+                label = g_labels[int(g)] if g_labels is not None else f"{g:g}"
+            line, = ax.plot(at, mean, marker="o", ms=4, label=label)
+            if len(at) < len(xg):
+                ax.plot(xg, yg, ".", color=line.get_color(), alpha=0.5)
+        if groups[0] is not None:
+            ax.legend(title=group_label, fontsize=8, title_fontsize=8, loc="best")
+    if x_ticks is not None:
+        ax.set_xticks(range(len(x_ticks)), x_ticks, rotation=20, fontsize=8)
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    ax.grid(True, alpha=0.3)
+    return ax

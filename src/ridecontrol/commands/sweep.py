@@ -1,0 +1,61 @@
+"""``ridecontrol sweep``: a scenario study, every case on Dask."""
+
+from __future__ import annotations
+
+import sys
+
+from ..io import prepare_output_dir
+from ..params import ConfigError
+
+
+def register(sub) -> None:
+    parser = sub.add_parser(
+        "sweep", help="run a scenario study (a sweep file) on Dask",
+        description="Run every case of a sweep file: a base configuration varied along axes, each case "
+                    "simulated or optimised. By default on a local Dask cluster of --workers processes; "
+                    "with --scheduler on an existing cluster. One line per finished case on stderr; each "
+                    "result is saved as it finishes (DIR/cases/<id>.json), then collected into "
+                    "DIR/results.csv (and .parquet with pyarrow) and DIR/summary.png. Exit 1 when a case "
+                    "failed (the others still run).")
+    parser.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
+    parser.add_argument("--out", metavar="DIR", default="out/sweep", help="output folder (default: out/sweep)")
+    parser.add_argument("--workers", type=int, metavar="N",
+                        help="worker processes of the local cluster, 1 thread each (default: the cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run on the existing Dask cluster there, e.g. tcp://127.0.0.1:8786")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the cases already in DIR, run only the others")
+    parser.add_argument("--force", action="store_true", help="start afresh in a non-empty DIR")
+    parser.add_argument("--quiet", action="store_true", help="no line per finished case")
+    parser.set_defaults(run=run)
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def run(args) -> int:
+    from ..executor import dask_client, default_workers, run_sweep
+    from ..sweep import load_sweep
+
+    if args.resume and args.force:
+        raise ConfigError("--resume", "cannot be combined with --force (which starts afresh)")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", f"must be >= 1, got {args.workers}")
+    sweep = load_sweep(args.sweep)
+    out = prepare_output_dir(args.out, force=args.force or args.resume)
+    n = len(sweep.cases)
+    where = args.scheduler or f"a local cluster of {args.workers or default_workers()} worker processes"
+    _stderr(f"sweep: {n} {sweep.work.name} cases on {where}")
+    log = (lambda line: None if line.startswith("[") else _stderr(line)) if args.quiet else _stderr
+    with dask_client(args.workers, args.scheduler) as client:
+        result = run_sweep(sweep, out, client, resume=args.resume, log=log)
+    failed = result.failed
+    rate = f", {result.cases_per_second:.3g} cases/s" if result.computed else ""
+    print(f"{len(result.records)} cases: {len(result.records) - len(failed)} ok, {len(failed)} failed "
+          f"({result.computed} run in {result.elapsed_s:.1f} s on {result.workers} workers{rate}; "
+          f"{result.skipped} resumed)")
+    for record in failed:
+        print(f"  case {record['index']} ({record['id']}, {record['overrides']}): {record['error']}")
+    print(f"wrote {out}/results.csv, summary.json, summary.png, cases/")
+    return 1 if failed else 0

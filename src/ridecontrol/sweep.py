@@ -1,0 +1,534 @@
+"""Scenario studies: one configuration varied along axes, each case run on Dask.
+
+A sweep file (TOML) says what to vary and what to compute for every case::
+
+    base = "car.toml"              # optional: a configuration file, relative to this file
+
+    [config.horizon]               # optional: configuration sections, merged over ``base``
+    T = 0.5
+
+    [work]                         # what each case computes (see WORKS)
+    kind = "optimize"
+    method = "lbfgs"
+
+    [axes]                         # configuration keys by dotted name, in this order
+    "vehicle.m2" = [250.0, 300.0, 350.0]                            # a list of values
+    "vehicle.k2" = { start = 8e3, stop = 16e3, num = 5 }            # a range (log = true: geometric)
+    "road.amplitudes.0" = { random = "uniform", low = 0.05, high = 0.15, num = 4, seed = 1 }
+
+    combine = "grid"               # every combination (default), or "zip": the i-th value of every axis
+
+A key ``section.name.I`` sets entry ``I`` of a list-valued key (``road.amplitudes.0`` is H1).
+Each case is the base configuration with one value per axis; its id is a hash of those
+values (:func:`case_id`), so the same case keeps its id when axes are extended. A case whose
+configuration is invalid, whose simulation diverges or whose optimisation does not converge
+is a failed case with a message, never a crash of the sweep.
+
+Work types live in the registry :data:`WORKS`; a new one is a :class:`Work` passed to
+:func:`register_work`. Its ``run`` function is module-level (Dask ships it by reference) and
+either returns the case's metrics or raises :class:`CaseFailed`.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from pydantic import Field, model_validator
+from pydantic.dataclasses import dataclass as pydantic_dataclass
+
+from .config import COMMON_SECTIONS, Config
+from .params import STRICT, ConfigError, NonNegative, validated
+from .results import SimulationDiverged
+
+__all__ = ["Sweep", "Case", "Work", "WORKS", "register_work", "CaseFailed", "load_sweep", "parse_sweep",
+           "case_id", "run_case"]
+
+
+# --- work types ------------------------------------------------------------------------
+
+
+class CaseFailed(Exception):
+    """A case ran but its result is not usable (e.g. not converged); ``metrics`` what it got."""
+
+    def __init__(self, message: str, metrics: dict | None = None):
+        super().__init__(message)
+        self.metrics = metrics or {}
+
+
+@dataclass(frozen=True)
+class Work:
+    """A kind of work done for every case of a sweep.
+
+    Attributes
+    ----------
+    name : str
+        ``[work] kind`` in sweep files.
+    options : type
+        Frozen (pydantic) dataclass of the other ``[work]`` keys, validated strictly.
+    run : callable
+        ``run(config: Config, options) -> dict`` of metrics (numbers or bools); raises
+        :class:`CaseFailed`, :class:`ConfigError` or :class:`SimulationDiverged` for a failed
+        case. Must be a module-level function so that Dask workers can import it.
+    metrics : tuple of str
+        Table columns, in order.
+    main_metric : str
+        Plotted in the summary figure unless ``[plot] metric`` says otherwise.
+    timing : tuple of str
+        Metrics that measure time: they vary between runs, so determinism checks skip them.
+    units : dict
+        Metric -> unit, for axis labels.
+    """
+
+    name: str
+    options: type
+    run: Callable[[Config, Any], dict]
+    metrics: tuple[str, ...]
+    main_metric: str
+    timing: tuple[str, ...] = ()
+    units: dict = field(default_factory=dict)
+
+
+#: ``[work] kind`` -> :class:`Work`.
+WORKS: dict[str, Work] = {}
+
+
+def register_work(work: Work) -> Work:
+    """Add a work type to :data:`WORKS` (replacing one of the same name)."""
+    if work.main_metric not in work.metrics or not set(work.timing) <= set(work.metrics):
+        raise ValueError(f"work {work.name!r}: main_metric and timing must be among its metrics")
+    WORKS[work.name] = work
+    return work
+
+
+@pydantic_dataclass(frozen=True, config=STRICT)
+class SimulateOptions:
+    """``[work] kind = "simulate"``: the uncontrolled response; no options."""
+
+
+def simulate_case(config: Config, options: SimulateOptions) -> dict:
+    """Steady-state amplitudes ``X1``, ``X2`` (``t >= t_ss``) [m] and the cost ``J(0)``."""
+    problem = config.problem()
+    trajectory = problem.simulate()
+    return {
+        "X1": trajectory.peak("x1", config.t_ss),
+        "X2": trajectory.peak("x2", config.t_ss),
+        "cost": problem.cost(trajectory.u),
+    }
+
+
+def _methods():
+    from .optimizers import METHODS
+
+    return tuple(sorted(METHODS))
+
+
+@pydantic_dataclass(frozen=True, config=STRICT)
+class OptimizeOptions:
+    """``[work] kind = "optimize"``: the optimal open-loop control of each case."""
+
+    method: str = "lbfgs"
+    """Optimiser: "lbfgs", "cg" or "steepest" (the paper's)."""
+    max_iter: int = Field(default=1000, ge=1)
+    """Iteration limit [-]."""
+    tol: NonNegative = 1e-12
+    """Stop when one iteration lowers J by less than this fraction [-]."""
+    gtol: NonNegative = 1e-9
+    """Stop when the gradient norm falls to this fraction of its initial value [-]."""
+
+    @model_validator(mode="after")
+    def _known_method(self):
+        if self.method not in _methods():
+            raise ValueError(f"method: must be one of {list(_methods())}, got {self.method!r}")
+        return self
+
+
+def optimize_case(config: Config, options: OptimizeOptions) -> dict:
+    """Costs, steady-state amplitudes and their reductions, work counters of the optimum."""
+    from .analysis import amplitude_reduction
+
+    problem = config.problem()
+    uncontrolled = problem.simulate()
+    cost_uncontrolled = problem.cost(uncontrolled.u)
+    result = problem.solve(options.method, max_iter=options.max_iter, tol=options.tol, gtol=options.gtol)
+    metrics = {"cost_uncontrolled": cost_uncontrolled, "cost_optimal": result.cost}
+    if math.isfinite(result.cost):
+        t_ss = config.t_ss
+        x1_u, x1_c, red1 = amplitude_reduction(uncontrolled, result.trajectory, "x1", t_ss)
+        x2_u, x2_c, red2 = amplitude_reduction(uncontrolled, result.trajectory, "x2", t_ss)
+        metrics |= {"X1_uncontrolled": x1_u, "X1_controlled": x1_c, "X2_uncontrolled": x2_u,
+                    "X2_controlled": x2_c, "reduction_x1_percent": red1, "reduction_x2_percent": red2,
+                    "u_max_abs": float(np.abs(result.u).max())}
+    metrics |= {"iterations": result.iterations, "converged": bool(result.success),
+                "solve_time_s": result.solve_time_s}
+    if not result.success:
+        raise CaseFailed(result.message, metrics)
+    return metrics
+
+
+register_work(Work(
+    name="simulate", options=SimulateOptions, run=simulate_case,
+    metrics=("X1", "X2", "cost"), main_metric="X2",
+    units={"X1": "m", "X2": "m", "cost": "-"},
+))
+register_work(Work(
+    name="optimize", options=OptimizeOptions, run=optimize_case,
+    metrics=("cost_uncontrolled", "cost_optimal", "X1_uncontrolled", "X1_controlled", "X2_uncontrolled",
+             "X2_controlled", "reduction_x1_percent", "reduction_x2_percent", "u_max_abs", "iterations",
+             "converged", "solve_time_s"),
+    main_metric="reduction_x2_percent", timing=("solve_time_s",),
+    units={"cost_uncontrolled": "-", "cost_optimal": "-", "X1_uncontrolled": "m", "X1_controlled": "m",
+           "X2_uncontrolled": "m", "X2_controlled": "m", "reduction_x1_percent": "%",
+           "reduction_x2_percent": "%", "u_max_abs": "N", "iterations": "-", "solve_time_s": "s"},
+))
+
+
+# --- the sweep description -------------------------------------------------------------
+
+
+def case_id(overrides: dict) -> str:
+    """A stable id of a case: 12 hex digits of the SHA-256 of its canonical JSON."""
+    text = json.dumps(overrides, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case: its position in the sweep, id, and the value of every axis."""
+
+    index: int
+    id: str
+    overrides: dict
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep description; build it with :func:`load_sweep` or :func:`parse_sweep`.
+
+    Attributes
+    ----------
+    base : dict
+        The base configuration as given (partial tables), before the axes are applied.
+    config : Config
+        The validated base configuration.
+    work : Work
+    options : object
+        Validated ``[work]`` options of ``work``.
+    axes : dict
+        Dotted key -> list of values, in the order of the file.
+    combine : {"grid", "zip"}
+    plot_metric : str
+    """
+
+    base: dict
+    config: Config
+    work: Work
+    options: Any
+    axes: dict
+    combine: str = "grid"
+    plot_metric: str = ""
+
+    @property
+    def cases(self) -> list[Case]:
+        keys = list(self.axes)
+        rows = (itertools.product(*self.axes.values()) if self.combine == "grid"
+                else zip(*self.axes.values()))
+        cases = []
+        for index, values in enumerate(rows):
+            overrides = dict(zip(keys, values))
+            cases.append(Case(index, case_id(overrides), overrides))
+        return cases
+
+    def case_config(self, case: Case) -> dict:
+        """The configuration of ``case`` as a dict for :meth:`Config.from_dict` (not validated)."""
+        return apply_overrides(self.base, self.config.to_dict(), case.overrides)
+
+    def fingerprint(self) -> dict:
+        """What fixes the result of a case beyond its overrides: the base and the work."""
+        return {"config": self.config.to_dict(), "work": {"kind": self.work.name, **_options_dict(self.options)}}
+
+
+def _options_dict(options) -> dict:
+    return {name: getattr(options, name) for name in type(options).__dataclass_fields__}
+
+
+def apply_overrides(base: dict, full: dict, overrides: dict) -> dict:
+    """``base`` with every ``section.key[.index]`` of ``overrides`` set; ``full`` supplies defaults of lists."""
+    data = copy.deepcopy(base)
+    for key, value in overrides.items():
+        section, name, *index = key.split(".")
+        table = data.setdefault(section, {})
+        if index:
+            values = list(table.get(name, full[section][name]))
+            values[int(index[0])] = value
+            value = values
+        table[name] = value
+    return data
+
+
+_SWEEP_KEYS = ("base", "config", "work", "axes", "combine", "plot")
+_SPEC_KEYS = {"values", "start", "stop", "num", "log", "random", "low", "high", "seed"}
+
+
+def load_sweep(path) -> Sweep:
+    """Read and validate a sweep file (``base`` is relative to its folder)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ConfigError("SWEEP", f"cannot read {path}: {error.strerror or error}") from None
+    try:
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ConfigError("SWEEP", f"{path} is not valid TOML: {error}") from None
+    return parse_sweep(data, path.parent)
+
+
+def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
+    """Validate a parsed sweep document; every error names the offending key."""
+    data = dict(data)
+    for key in data:
+        if key not in _SWEEP_KEYS:
+            raise ConfigError(key, f"unknown key; a sweep file has {list(_SWEEP_KEYS)}")
+    base = _base(data.get("base"), Path(folder))
+    for section, table in _table(data.get("config", {}), "config").items():
+        if not isinstance(table, dict):
+            raise ConfigError(f"config.{section}", "must be a table of configuration keys")
+        base[section] = {**_table(base.get(section, {}), section), **table}
+    try:
+        config = Config.from_dict(base)
+    except ConfigError as error:
+        raise ConfigError(error.key, f"{error.rule} (in the base configuration of the sweep)") from None
+    work_table = dict(_table(data.get("work", {}), "work"))
+    kind = work_table.pop("kind", "simulate")
+    if kind not in WORKS:
+        raise ConfigError("work.kind", f"must be one of {sorted(WORKS)}, got {kind!r}")
+    work = WORKS[kind]
+    options = validated(work.options, "work", **work_table)
+    combine = data.get("combine", "grid")
+    if combine not in ("grid", "zip"):
+        raise ConfigError("combine", f'must be "grid" or "zip", got {combine!r}')
+    axes = _axes(_table(data.get("axes"), "axes") if "axes" in data else {}, config.to_dict())
+    if not axes:
+        raise ConfigError("axes", 'at least one axis is required, e.g. "vehicle.m2" = [250.0, 300.0]')
+    if combine == "zip" and len({len(v) for v in axes.values()}) > 1:
+        lengths = {k: len(v) for k, v in axes.items()}
+        raise ConfigError("combine", f'"zip" needs axes of equal length, got {lengths}')
+    plot = dict(_table(data.get("plot", {}), "plot"))
+    metric = plot.pop("metric", work.main_metric)
+    if plot:
+        raise ConfigError(f"plot.{next(iter(plot))}", 'unknown key; [plot] has "metric"')
+    if metric not in work.metrics:
+        raise ConfigError("plot.metric", f"must be a metric of {kind!r}: {list(work.metrics)}, got {metric!r}")
+    return Sweep(base=base, config=config, work=work, options=options, axes=axes, combine=combine,
+                 plot_metric=metric)
+
+
+def _table(value, name) -> dict:
+    if not isinstance(value, dict):
+        raise ConfigError(name, "must be a table")
+    return value
+
+
+def _base(path, folder: Path) -> dict:
+    if path is None:
+        return {}
+    if not isinstance(path, str):
+        raise ConfigError("base", "must be the path of a configuration file (a string)")
+    file = folder / path
+    try:
+        return tomllib.loads(file.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise ConfigError("base", f"cannot read {file}: {error.strerror or error}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ConfigError("base", f"{file} is not valid TOML: {error}") from None
+
+
+def _flatten(table: dict, prefix: str = "") -> dict:
+    """Axis specs by dotted key; ``vehicle.m2 = [...]`` unquoted arrives as nested tables."""
+    flat = {}
+    for key, value in table.items():
+        name = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict) and not (_SPEC_KEYS & set(value)):
+            flat |= _flatten(value, name)
+        else:
+            flat[name] = value
+    return flat
+
+
+def _axes(table: dict, full: dict) -> dict:
+    swept_kinds = {key.split(".")[0] for key in _flatten(table) if key in ("model.kind", "road.kind")}
+    axes = {}
+    for key, spec in _flatten(table).items():
+        where = f'axes."{key}"'
+        base_value = _check_key(key, full, where, swept_kinds)
+        values = _axis_values(spec, where, base_value)
+        values = [_resolve(v, base_value, f"{where}.values[{i}]") for i, v in enumerate(values)]
+        seen = set()
+        for i, v in enumerate(values):
+            text = json.dumps(v, sort_keys=True)
+            if text in seen:
+                raise ConfigError(f"{where}.values[{i}]", f"repeats the value {v!r}: every case must be distinct")
+            seen.add(text)
+        axes[key] = values
+    return axes
+
+
+_MISSING = object()
+
+
+def _check_key(key: str, full: dict, where: str, swept_kinds: set) -> object:
+    """The base value of ``key``; errors for a key that no configuration has."""
+    parts = key.split(".")
+    if len(parts) not in (2, 3) or not all(parts):
+        raise ConfigError(where, 'must be "section.key" or "section.key.INDEX", e.g. "vehicle.m2"')
+    section, name = parts[0], parts[1]
+    if section not in full:
+        raise ConfigError(where, f"unknown section {section!r}; sections are {list(full)}")
+    if name not in full[section]:
+        free = section == "road" and "road" in swept_kinds or (
+            "model" in swept_kinds and section not in ("road", "model", *COMMON_SECTIONS))
+        if free and len(parts) == 2:
+            return _MISSING  # checked per case: the key depends on the swept kind
+        raise ConfigError(where, f"unknown key {name!r} of [{section}]; keys are {list(full[section])}")
+    value = full[section][name]
+    if len(parts) == 3:
+        if not isinstance(value, list):
+            raise ConfigError(where, f"{section}.{name} is not a list; sweep it as \"{section}.{name}\"")
+        if not parts[2].isdigit() or int(parts[2]) >= len(value):
+            raise ConfigError(where, f"index must be 0..{len(value) - 1} ({section}.{name} = {value})")
+        value = value[int(parts[2])]
+    return value
+
+
+def _axis_values(spec, where: str, base_value) -> list:
+    if isinstance(spec, list):
+        spec = {"values": spec}
+    if not isinstance(spec, dict):
+        raise ConfigError(where, "must be a list of values, a range {start, stop, num} or "
+                                 "random samples {random, low, high, num, seed}")
+    spec = dict(spec)
+    if "values" in spec:
+        values = spec.pop("values")
+        _no_more(spec, where)
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where}.values", "must be a non-empty list")
+        return values
+    numeric = base_value is _MISSING or base_value is None or _is_number(base_value)
+    if not numeric:
+        raise ConfigError(where, f"ranges and random samples need a numeric key; the base value is {base_value!r}")
+    log = spec.pop("log", False)
+    if not isinstance(log, bool):
+        raise ConfigError(f"{where}.log", "must be true or false")
+    num = spec.pop("num", None)
+    if not isinstance(num, int) or isinstance(num, bool) or num < 1:
+        raise ConfigError(f"{where}.num", f"must be an integer >= 1, got {num!r}")
+    if "random" in spec:
+        kind = spec.pop("random")
+        if kind not in ("uniform", "loguniform"):
+            raise ConfigError(f"{where}.random", f'must be "uniform" or "loguniform", got {kind!r}')
+        low, high = (_number(spec.pop(k, None), f"{where}.{k}") for k in ("low", "high"))
+        seed = spec.pop("seed", None)
+        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+            raise ConfigError(f"{where}.seed", f"must be an integer >= 0 (samples are reproducible), got {seed!r}")
+        _no_more(spec, where)
+        if not low < high:
+            raise ConfigError(f"{where}.high", f"must be > low = {low}, got {high}")
+        if kind == "loguniform" and low <= 0:
+            raise ConfigError(f"{where}.low", f"must be > 0 for loguniform, got {low}")
+        rng = np.random.default_rng(seed)
+        samples = (np.exp(rng.uniform(np.log(low), np.log(high), num)) if kind == "loguniform"
+                   else rng.uniform(low, high, num))
+        return [_tidy(v) for v in samples]
+    start, stop = (_number(spec.pop(k, None), f"{where}.{k}") for k in ("start", "stop"))
+    _no_more(spec, where)
+    if log and not (start > 0 and stop > 0):
+        raise ConfigError(f"{where}.start", "a log range needs start > 0 and stop > 0")
+    if num > 1 and start == stop:
+        raise ConfigError(f"{where}.stop", f"must differ from start = {start} when num > 1")
+    values = np.geomspace(start, stop, num) if log else np.linspace(start, stop, num)
+    return [_tidy(v) for v in values]
+
+
+def _no_more(spec: dict, where: str) -> None:
+    if spec:
+        raise ConfigError(f"{where}.{next(iter(spec))}",
+                          "unknown key; an axis is {values}, {start, stop, num, log} or "
+                          "{random, low, high, num, seed}")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _number(v, where: str) -> float:
+    if not _is_number(v) or not math.isfinite(v):
+        raise ConfigError(where, f"must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _tidy(v) -> float:
+    """12 significant digits: ``linspace`` noise (0.30000000000000004) out of tables and ids."""
+    return float(f"{float(v):.12g}")
+
+
+def _resolve(value, base_value, where: str):
+    """``value`` as the configuration will hold it (ints become floats where the base is a float)."""
+    if isinstance(value, dict) or not isinstance(value, (int, float, str, bool, list)):
+        raise ConfigError(where, f"must be a number, string, boolean or list, got {type(value).__name__}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(where, "must be finite")
+    if isinstance(base_value, list):
+        if not isinstance(value, list):
+            raise ConfigError(where, f"must be a list like the base value {base_value}; "
+                                     f"to sweep one entry use an axis key ending in .INDEX")
+        return [_resolve(v, base_value[0] if base_value else None, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, list):
+        return [_resolve(v, None, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(base_value, float) and _is_number(value):
+        return float(value)
+    return value
+
+
+# --- one case, as a Dask task ----------------------------------------------------------
+
+
+def run_case(case: Case, config: dict, run: Callable, options) -> dict:
+    """Run one case; the record that :mod:`ridecontrol.commands.sweep` writes as JSON.
+
+    Module-level so that a worker imports it once: the compiled kernels load from numba's
+    on-disk cache on first use in each worker process and stay loaded for every later case.
+    Never raises for a failed case: the error is in the record.
+    """
+    record = {"index": case.index, "id": case.id, "overrides": case.overrides, "status": "ok", "error": None,
+              "metrics": {}}
+    started = time.perf_counter()
+    try:
+        record["metrics"] = run(Config.from_dict(config), options)
+    except CaseFailed as error:
+        record |= {"status": "failed", "error": str(error), "metrics": error.metrics}
+    except (ConfigError, SimulationDiverged) as error:
+        record |= {"status": "failed", "error": str(error)}
+    except Exception as error:  # a bug or an unforeseen failure: still only this case fails
+        record |= {"status": "failed", "error": f"{type(error).__name__}: {error}"}
+    record["metrics"] = {k: _finite_or_none(v) for k, v in record["metrics"].items()}
+    record["wall_time_s"] = time.perf_counter() - started
+    return record
+
+
+def _finite_or_none(v):
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    v = float(v)
+    return v if math.isfinite(v) else None

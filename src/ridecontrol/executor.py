@@ -299,8 +299,12 @@ def write_outputs(run: SweepRun) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
+        table = pa.Table.from_pylist(rows) if rows else pa.table({c: pa.array([], pa.null()) for c in columns})
+        for i, column in enumerate(table.schema):
+            if pa.types.is_null(column.type):  # no case gave a value: still a typed column
+                kind = pa.string() if column.name in ("case_id", "status", "error") else pa.float64()
+                table = table.set_column(i, column.name, table.column(i).cast(kind))
         buffer = pa.BufferOutputStream()
-        table = pa.Table.from_pylist(rows, schema=None) if rows else pa.table({c: [] for c in columns})
         pq.write_table(table, buffer)
         write_bytes(run.out / "results.parquet", buffer.getvalue().to_pybytes())
     write_json(run.out / "summary.json", summary(run))

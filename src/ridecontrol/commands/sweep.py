@@ -57,5 +57,7 @@ def run(args) -> int:
           f"{result.skipped} resumed)")
     for record in failed:
         print(f"  case {record['index']} ({record['id']}, {record['overrides']}): {record['error']}")
-    print(f"wrote {out}/results.csv, summary.json, summary.png, cases/")
+    files = ["results.csv", *(["results.parquet"] if (out / "results.parquet").exists() else []),
+             "summary.json", *(["summary.png"] if (out / "summary.png").exists() else []), "cases/"]
+    print(f"wrote {out}/{', '.join(files)}")
     return 1 if failed else 0

@@ -258,7 +258,7 @@ def dask_cluster(folder: Path, n_workers: int, nanny: bool = True):
             proc.terminate()
         for proc in procs:
             try:
-                proc.wait(timeout=15)
+                proc.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
@@ -335,11 +335,12 @@ max_iter = {max_iter}
         assert row["converged"] == "False" and row["iterations"] == "2"
 
 
-def test_the_example_runs_as_written(scheduler, tmp_path):
+@pytest.mark.parametrize("example, n", [(EXAMPLE, 40), (EXAMPLE.with_name("sweep_montecarlo.toml"), 60)])
+def test_the_examples_run_as_written(scheduler, tmp_path, example, n):
     out = tmp_path / "out"
-    assert main(["sweep", str(EXAMPLE), "--out", str(out), "--scheduler", scheduler, "--quiet"]) == 0
+    assert main(["sweep", str(example), "--out", str(out), "--scheduler", scheduler, "--quiet"]) == 0
     rows = table(out)
-    assert len(rows) == 40 and all(r["status"] == "ok" for r in rows)
+    assert len(rows) == n and all(r["status"] == "ok" for r in rows)
 
 
 def test_a_worker_killed_mid_sweep_loses_no_case(tmp_path):
@@ -377,3 +378,36 @@ kind = "optimize"
     assert not list((out / "cases").glob(".*"))  # no temporary file left behind
     rows = table(out)
     assert [int(r["index"]) for r in rows] == list(range(12))
+
+
+def test_an_interrupted_sweep_keeps_what_finished_and_resumes(scheduler, tmp_path):
+    text = """
+[config.horizon]
+T = 1.5
+[work]
+kind = "optimize"
+[axes]
+"vehicle.m2" = { start = 250.0, stop = 350.0, num = 12 }
+"""
+    path, out = write(tmp_path, text), tmp_path / "out"
+    sweep = subprocess.Popen([sys.executable, "-m", "ridecontrol.cli", "sweep", str(path), "--out", str(out),
+                              "--scheduler", scheduler], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / "cases").glob("*.json")):
+            assert sweep.poll() is None, sweep.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        sweep.send_signal(signal.SIGINT)
+        _, stderr = sweep.communicate(timeout=60)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+    assert sweep.returncode == 130, stderr
+    assert "--resume" in stderr
+    saved = {p.stem: json.loads(p.read_text()) for p in (out / "cases").glob("*.json")}
+    assert 1 <= len(saved) < 12
+    assert {r["case_id"] for r in table(out)} == set(saved)  # the table of what finished
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", scheduler, "--resume", "--quiet"]) == 0
+    assert summary(out)["resumed"] == len(saved) and summary(out)["computed"] == 12 - len(saved)
+    assert len(table(out)) == 12

@@ -171,7 +171,10 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
         elapsed = time.perf_counter() - started
         pending = len(futures)
         if futures:
-            client.cancel(list(futures))
+            try:
+                client.cancel(list(futures))
+            except Exception:  # the cluster is gone: nothing left to cancel
+                pass
         run = SweepRun(sweep=sweep, out=out, records=sorted(records.values(), key=lambda r: r["index"]),
                        computed=n - len(done), skipped=len(done), elapsed_s=elapsed, workers=workers,
                        lost=lost, pending=pending)
@@ -180,17 +183,27 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
 
 
 def _check_workers(client, log, timeout: float = 60.0) -> int:
-    """Wait for a worker; warn when workers run another ridecontrol than this client."""
+    """Wait for a worker, warm the workers up; warn when they run another ridecontrol than this client."""
     try:
         client.wait_for_workers(1, timeout=timeout)
     except TimeoutError:
         raise ConfigError("--scheduler", f"no worker joined the cluster within {timeout:g} s") from None
     mine = _version()
-    versions = client.run(_version)
+    versions = client.run(_warm_up)
     other = {addr: v for addr, v in versions.items() if v != mine}
     if other:
         log(f"warning: workers run other ridecontrol versions than {mine}: {other}")
     return sum(client.nthreads().values())
+
+
+def _warm_up() -> str:
+    """Load the compiled kernels in a worker (from numba's disk cache) before its first case."""
+    from .config import Config
+    from .params import Horizon
+
+    problem = Config().replace(horizon=Horizon(T=0.002, dt=0.001)).problem()
+    problem.cost_and_gradient(None)
+    return _version()
 
 
 def _version() -> str:

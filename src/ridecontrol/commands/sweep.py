@@ -48,8 +48,14 @@ def run(args) -> int:
     where = args.scheduler or f"a local cluster of {args.workers or default_workers()} worker processes"
     _stderr(f"sweep: {n} {sweep.work.name} cases on {where}")
     log = (lambda line: None if line.startswith("[") else _stderr(line)) if args.quiet else _stderr
-    with dask_client(args.workers, args.scheduler) as client:
-        result = run_sweep(sweep, out, client, resume=args.resume, log=log)
+    try:
+        with dask_client(args.workers, args.scheduler) as client:
+            result = run_sweep(sweep, out, client, resume=args.resume, log=log)
+    except KeyboardInterrupt:
+        saved = sum(1 for c in sweep.cases if (out / "cases" / f"{c.id}.json").exists())
+        _stderr(f"interrupted: {saved} of {n} cases are saved in {out}/cases; "
+                f"rerun with --resume to finish the others")
+        raise
     failed = result.failed
     rate = f", {result.cases_per_second:.3g} cases/s" if result.computed else ""
     print(f"{len(result.records)} cases: {len(result.records) - len(failed)} ok, {len(failed)} failed "

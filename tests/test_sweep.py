@@ -411,3 +411,25 @@ kind = "optimize"
     assert main(["sweep", str(path), "--out", str(out), "--scheduler", scheduler, "--resume", "--quiet"]) == 0
     assert summary(out)["resumed"] == len(saved) and summary(out)["computed"] == 12 - len(saved)
     assert len(table(out)) == 12
+
+
+def kernel_loads():
+    """Per compiled kernel of this process: (loads from numba's disk cache, compilations, signatures)."""
+    from ridecontrol.kernels import rk4
+
+    return {name: (sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()), len(f.signatures))
+            for name in ("forward", "adjoint", "quadratic_cost") for f in [getattr(rk4, name)]}
+
+
+def test_workers_load_the_kernels_from_disk_once_not_per_case(tmp_path):
+    from ridecontrol.executor import _warm_up, dask_client, run_sweep
+
+    _warm_up()  # make sure the on-disk cache exists, as after any earlier run
+    sweep = parse_sweep({"config": {"horizon": {"T": 0.3}}, "work": {"kind": "optimize"},
+                         "axes": {"vehicle.m2": [250.0, 300.0, 350.0, 400.0]}})
+    with dask_client(1) as client:
+        run = run_sweep(sweep, tmp_path / "out", client)
+        loads = client.run(kernel_loads)
+    assert run.computed == 4 and not run.failed
+    (per_worker,) = loads.values()
+    assert per_worker == {"forward": (1, 0, 1), "adjoint": (1, 0, 1), "quadratic_cost": (1, 0, 1)}

@@ -44,7 +44,7 @@ def default_workers() -> int:
 
 
 @contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None, timeout: float = 30.0):
+def dask_client(workers: int | None = None, scheduler: str | None = None, timeout: float = 10.0):
     """A Dask client: of an existing cluster at ``scheduler``, or of a new local one.
 
     The local cluster has ``workers`` processes (default: :func:`default_workers`) with one

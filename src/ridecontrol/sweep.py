@@ -39,6 +39,7 @@ import math
 import time
 import tomllib
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Callable
 
@@ -237,7 +238,7 @@ class Sweep:
     combine: str = "grid"
     plot_metric: str = ""
 
-    @property
+    @cached_property
     def cases(self) -> list[Case]:
         keys = list(self.axes)
         rows = (itertools.product(*self.axes.values()) if self.combine == "grid"
@@ -250,7 +251,11 @@ class Sweep:
 
     def case_config(self, case: Case) -> dict:
         """The configuration of ``case`` as a dict for :meth:`Config.from_dict` (not validated)."""
-        return apply_overrides(self.base, self.config.to_dict(), case.overrides)
+        return apply_overrides(self.base, self._full, case.overrides)
+
+    @cached_property
+    def _full(self) -> dict:
+        return self.config.to_dict()
 
     def fingerprint(self) -> dict:
         """What fixes the result of a case beyond its overrides: the base and the work."""

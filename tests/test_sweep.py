@@ -90,6 +90,19 @@ def test_ranges_random_samples_and_zip():
                                         "bouc_wen.alpha": alphas[1]}
 
 
+def test_the_documented_sweep_file_is_valid(tmp_path):
+    import textwrap
+
+    import ridecontrol.sweep
+
+    doc = ridecontrol.sweep.__doc__
+    example = textwrap.dedent(doc[doc.index("::") + 2:doc.index("\nand, at the top")])
+    write(tmp_path, "", "car.toml")
+    sweep = load_sweep(write(tmp_path, example))
+    assert list(sweep.axes) == ["vehicle.m2", "vehicle.k2", "road.amplitudes.0"]
+    assert len(sweep.cases) == 3 * 5 * 4
+
+
 def test_base_file_and_inline_config(tmp_path):
     write(tmp_path, "[vehicle]\nm1 = 45.0\n[horizon]\nT = 2.0\n", "car.toml")
     sweep = load_sweep(write(tmp_path, 'base = "car.toml"\n[config.horizon]\nT = 0.5\n'

@@ -7,7 +7,7 @@ A sweep file (TOML) says what to vary and what to compute for every case::
     [config.horizon]               # optional: configuration sections, merged over ``base``
     T = 0.5
 
-    [work]                         # what each case computes (see WORKS)
+    [work]                         # what each case computes (see WORKS; default "simulate")
     kind = "optimize"
     method = "lbfgs"
 
@@ -16,7 +16,11 @@ A sweep file (TOML) says what to vary and what to compute for every case::
     "vehicle.k2" = { start = 8e3, stop = 16e3, num = 5 }            # a range (log = true: geometric)
     "road.amplitudes.0" = { random = "uniform", low = 0.05, high = 0.15, num = 4, seed = 1 }
 
-    combine = "grid"               # every combination (default), or "zip": the i-th value of every axis
+    [plot]                         # optional: the metric of the summary figure (default: the work's main one)
+    metric = "reduction_x2_percent"
+
+and, at the top, ``combine = "grid"`` (every combination, the default) or ``combine = "zip"``
+(the i-th value of every axis together: Monte Carlo samples).
 
 A key ``section.name.I`` sets entry ``I`` of a list-valued key (``road.amplitudes.0`` is H1).
 Each case is the base configuration with one value per axis; its id is a hash of those
@@ -25,8 +29,9 @@ configuration is invalid, whose simulation diverges or whose optimisation does n
 is a failed case with a message, never a crash of the sweep.
 
 Work types live in the registry :data:`WORKS`; a new one is a :class:`Work` passed to
-:func:`register_work`. Its ``run`` function is module-level (Dask ships it by reference) and
-either returns the case's metrics or raises :class:`CaseFailed`.
+:func:`register_work` when its module is imported (import that module at the end of this
+one so that sweep files can name it). Its ``run`` function is module-level (Dask ships it
+by reference) and either returns the case's metrics or raises :class:`CaseFailed`.
 """
 
 from __future__ import annotations
@@ -281,7 +286,8 @@ def apply_overrides(base: dict, full: dict, overrides: dict) -> dict:
 
 
 _SWEEP_KEYS = ("base", "config", "work", "axes", "combine", "plot")
-_SPEC_KEYS = {"values", "start", "stop", "num", "log", "random", "low", "high", "seed"}
+#: A table with one of these keys describes an axis; any other table nests dotted keys.
+_SPEC_MARKERS = {"values", "start", "stop", "random"}
 
 
 def load_sweep(path) -> Sweep:
@@ -363,7 +369,7 @@ def _flatten(table: dict, prefix: str = "") -> dict:
     flat = {}
     for key, value in table.items():
         name = f"{prefix}.{key}" if prefix else key
-        if isinstance(value, dict) and not (_SPEC_KEYS & set(value)):
+        if isinstance(value, dict) and not (_SPEC_MARKERS & set(value)):
             flat |= _flatten(value, name)
         else:
             flat[name] = value

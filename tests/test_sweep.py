@@ -247,7 +247,8 @@ def dask_cluster(folder: Path, n_workers: int, nanny: bool = True):
     try:
         procs.append(subprocess.Popen(
             [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
-             "--no-dashboard", "--scheduler-file", str(info)], stdout=log, stderr=log))
+             "--no-dashboard", "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(info)],
+            stdout=log, stderr=log))
         deadline = time.monotonic() + 60
         address = None
         while address is None:
@@ -260,7 +261,8 @@ def dask_cluster(folder: Path, n_workers: int, nanny: bool = True):
         assert address.startswith("tcp://127.0.0.1:")
         workers = [subprocess.Popen(
             [sys.executable, "-m", "dask", "worker", address, "--nworkers", "1", "--nthreads", "1",
-             "--host", "127.0.0.1", "--no-dashboard", "--nanny" if nanny else "--no-nanny"],
+             "--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
+             "--nanny" if nanny else "--no-nanny"],
             stdout=log, stderr=log) for _ in range(n_workers)]
         procs += workers
         with Client(address, timeout=30) as client:

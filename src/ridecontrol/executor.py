@@ -70,8 +70,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ConfigError("--workers", f"must be >= 1, got {n}")
+    # no dashboard; the scheduler's small HTTP server (health, metrics) on loopback only
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                      worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
         yield client
 
 

@@ -200,12 +200,12 @@ def _check_workers(client, log, timeout: float = 60.0) -> int:
 
 
 def _warm_up() -> str:
-    """Load the compiled kernels in a worker (from numba's disk cache) before its first case."""
+    """Load the compiled kernels (from numba's disk cache) and the optimisers in a worker before its first case."""
     from .config import Config
     from .params import Horizon
 
     problem = Config().replace(horizon=Horizon(T=0.002, dt=0.001)).problem()
-    problem.cost_and_gradient(None)
+    problem.solve("lbfgs", max_iter=1)  # also imports the optimisers (scipy.optimize)
     return _version()
 
 

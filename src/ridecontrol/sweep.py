@@ -9,7 +9,7 @@ A sweep file (TOML) says what to vary and what to compute for every case::
 
     [work]                         # what each case computes (see WORKS; default "simulate")
     kind = "optimize"
-    method = "lbfgs"
+    method = "gn"
 
     [axes]                         # configuration keys by dotted name, in this order
     "vehicle.m2" = [250.0, 300.0, 350.0]                            # a list of values
@@ -142,8 +142,8 @@ def _methods():
 class OptimizeOptions:
     """``[work] kind = "optimize"``: the optimal open-loop control of each case."""
 
-    method: str = "lbfgs"
-    """Optimiser: "lbfgs", "cg" or "steepest" (the paper's)."""
+    method: str | None = None
+    """Optimiser: "gn", "lbfgs", "cg" or "steepest" (the paper's); the default (gn, or lbfgs with u_max) when omitted."""
     max_iter: int = Field(default=1000, ge=1)
     """Iteration limit [-]."""
     tol: NonNegative = 1e-12
@@ -153,7 +153,7 @@ class OptimizeOptions:
 
     @model_validator(mode="after")
     def _known_method(self):
-        if self.method not in _methods():
+        if self.method is not None and self.method not in _methods():
             raise ValueError(f"method: must be one of {list(_methods())}, got {self.method!r}")
         return self
 

@@ -4,21 +4,24 @@ Simulation and iterative adjoint-based optimal control after Guida and Pappalard
 FME Transactions 41 (2013) 285-290.
 """
 
-from .analysis import amplitude_reduction, modes
+from .analysis import amplitude_reduction, modes, ride_metrics
 from .config import Config, load_config
+from .controllers import CONTROLLERS
 from .gradcheck import GradientCheck, check_gradient
 from .models import MODELS, Model, QuarterCar
+from .models.half_car import HalfCar, HalfCarParams
 from .optimizers import METHODS, solve
 from .params import Actuator, Analysis, BoucWenParams, ConfigError, Horizon, QuarterCarParams, Weights
 from .problem import OptimalControlProblem
 from .results import OptimizationResult, SimulationDiverged, Trajectory
-from .roads import ROADS, FlatRoad, HarmonicRoad
+from .roads import ROADS, BumpRoad, FlatRoad, HarmonicRoad, ISO8608Road, MeasuredRoad
 
 __all__ = [
     "Config", "load_config", "ConfigError",
     "QuarterCarParams", "BoucWenParams", "Horizon", "Weights", "Analysis", "Actuator",
-    "Model", "QuarterCar", "MODELS", "HarmonicRoad", "FlatRoad", "ROADS",
+    "Model", "QuarterCar", "HalfCar", "HalfCarParams", "MODELS",
+    "HarmonicRoad", "ISO8608Road", "BumpRoad", "MeasuredRoad", "FlatRoad", "ROADS", "CONTROLLERS",
     "OptimalControlProblem", "solve", "METHODS", "OptimizationResult", "Trajectory", "SimulationDiverged",
-    "check_gradient", "GradientCheck", "modes", "amplitude_reduction",
+    "check_gradient", "GradientCheck", "modes", "amplitude_reduction", "ride_metrics",
 ]
 __version__ = "0.1.0"

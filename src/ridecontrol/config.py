@@ -23,7 +23,7 @@ from .params import Actuator, Analysis, ConfigError, Horizon, Weights, validated
 from .roads import ROADS
 from .robustness import RobustnessParams
 
-__all__ = ["Config", "load_config", "COMMON_SECTIONS"]
+__all__ = ["Config", "load_config", "read_toml", "COMMON_SECTIONS"]
 
 #: Sections every configuration has: name -> dataclass.
 COMMON_SECTIONS: dict[str, type] = {
@@ -194,17 +194,19 @@ def _toml_value(value) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
-def load_config(path: str | Path | None = None) -> Config:
-    """Read and validate a TOML configuration; ``None`` gives the paper's case."""
-    if path is None:
-        return Config()
+def read_toml(path: str | Path, key: str = "--config") -> dict:
+    """Parse a TOML file; an unreadable or invalid file is a :class:`ConfigError` under ``key``."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
-        raise ConfigError("--config", f"cannot read {path}: {error.strerror or error}") from None
+        raise ConfigError(key, f"cannot read {path}: {error.strerror or error}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError("--config", f"{path} is not valid TOML: {error}") from None
-    return Config.from_dict(data)
+        raise ConfigError(key, f"{path} is not valid TOML: {error}") from None
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Read and validate a TOML configuration; ``None`` gives the paper's case."""
+    return Config() if path is None else Config.from_dict(read_toml(path))

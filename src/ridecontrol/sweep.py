@@ -42,7 +42,6 @@ import itertools
 import json
 import math
 import time
-import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -52,7 +51,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
-from .config import COMMON_SECTIONS, Config
+from .config import COMMON_SECTIONS, Config, read_toml
 from .params import STRICT, ConfigError, NonNegative, validated
 from .results import SimulationDiverged
 
@@ -293,15 +292,7 @@ _SPEC_MARKERS = {"values", "start", "stop", "random"}
 def load_sweep(path) -> Sweep:
     """Read and validate a sweep file (``base`` is relative to its folder)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ConfigError("SWEEP", f"cannot read {path}: {error.strerror or error}") from None
-    try:
-        data = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError("SWEEP", f"{path} is not valid TOML: {error}") from None
-    return parse_sweep(data, path.parent)
+    return parse_sweep(read_toml(path, "SWEEP"), path.parent)
 
 
 def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
@@ -355,13 +346,7 @@ def _base(path, folder: Path) -> dict:
         return {}
     if not isinstance(path, str):
         raise ConfigError("base", "must be the path of a configuration file (a string)")
-    file = folder / path
-    try:
-        return tomllib.loads(file.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ConfigError("base", f"cannot read {file}: {error.strerror or error}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError("base", f"{file} is not valid TOML: {error}") from None
+    return read_toml(folder / path, "base")
 
 
 def _flatten(table: dict, prefix: str = "") -> dict:

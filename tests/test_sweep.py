@@ -149,6 +149,17 @@ def test_invalid_combination_is_a_failed_case_not_an_error():
     assert "vehicle.m2" in records[1]["error"] and records[1]["metrics"] == {}
 
 
+def test_compare_work_runs_every_controller_per_case():
+    """The skyhook gain swept: skyhook's columns change with it, the other controllers' do not."""
+    sweep = parse_sweep({"config": {"horizon": {"T": 0.2}}, "work": {"kind": "compare"},
+                         "axes": {"controllers.skyhook_gain": [1000.0, 4000.0]}})
+    low, high = (run_case(c, sweep.case_config(c), sweep.work.run, sweep.options)["metrics"] for c in sweep.cases)
+    assert set(low) == set(WORKS["compare"].metrics)
+    assert low["skyhook.rms_force"] < high["skyhook.rms_force"]
+    assert low["passive.J"] == high["passive.J"] and low["passive.rms_force"] == 0.0
+    assert low["optimal.J"] == high["optimal.J"] < low["passive.J"]
+
+
 def peak_road(config, options):
     if options.scale < 0:
         raise CaseFailed("negative scale", {"peak_h": None})

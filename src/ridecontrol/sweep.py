@@ -7,7 +7,7 @@ A sweep file (TOML) says what to vary and what to compute for every case::
     [config.horizon]               # optional: configuration sections, merged over ``base``
     T = 0.5
 
-    [work]                         # what each case computes (see WORKS; default "simulate")
+    [work]                         # what each case computes: "simulate" (default), "optimize", "compare"
     kind = "optimize"
     method = "gn"
 
@@ -194,6 +194,39 @@ register_work(Work(
     units={"cost_uncontrolled": "-", "cost_optimal": "-", "X1_uncontrolled": "m", "X1_controlled": "m",
            "X2_uncontrolled": "m", "X2_controlled": "m", "reduction_x1_percent": "%",
            "reduction_x2_percent": "%", "u_max_abs": "N", "iterations": "-", "solve_time_s": "s"},
+))
+
+#: Per controller, the columns of a ``compare`` case (see :data:`ridecontrol.comparison.COLUMNS`).
+COMPARE_METRICS = ("J", "wk_rms_body_acceleration", "max_suspension_travel", "rms_tyre_load_ratio", "rms_force")
+_COMPARE_UNITS = {"J": "-", "wk_rms_body_acceleration": "m/s^2", "max_suspension_travel": "m",
+                  "rms_tyre_load_ratio": "-", "rms_force": "N"}
+
+
+def _all_controllers():
+    from .controllers import CONTROLLERS
+
+    return tuple(CONTROLLERS)
+
+
+@pydantic_dataclass(frozen=True, config=STRICT)
+class CompareOptions:
+    """``[work] kind = "compare"``: every comparison controller on each case (settings: ``[controllers]``)."""
+
+
+def compare_case(config: Config, options: CompareOptions) -> dict:
+    """``<controller>.<metric>`` for every controller and :data:`COMPARE_METRICS`."""
+    from .comparison import compare
+    from .controllers import build_controllers
+
+    evaluations = compare(config.problem(), build_controllers(config.sections["controllers"], _all_controllers()))
+    return {f"{e.name}.{m}": e.row()[m] for e in evaluations for m in COMPARE_METRICS}
+
+
+register_work(Work(
+    name="compare", options=CompareOptions, run=compare_case,
+    metrics=tuple(f"{c}.{m}" for c in _all_controllers() for m in COMPARE_METRICS),
+    main_metric="tracking.wk_rms_body_acceleration",
+    units={f"{c}.{m}": u for c in _all_controllers() for m, u in _COMPARE_UNITS.items()},
 ))
 
 

@@ -262,7 +262,6 @@ def main(argv=None) -> int:
         p.cost_and_gradient(u)
         times[p.n_steps] = best_time(lambda: p.cost_and_gradient(u), reps)
         print(f"N = {p.n_steps:7d}  gradient {times[p.n_steps] * 1e3:9.3f} ms")
-        del p, u
     ns = sorted(times)
     for a, b in zip(ns, ns[1:]):
         print(f"t({b}) / t({a}) = {times[b] / times[a]:.2f}  (target <= 12)")

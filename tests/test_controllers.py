@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ridecontrol import kernels
 from ridecontrol.analysis import ride_metrics
 from ridecontrol.comparison import compare, evaluate
 from ridecontrol.config import Config

@@ -62,7 +62,7 @@ class ControllerParams:
     """LQR input weight [1/N**2]; the cost's Qu when omitted."""
     method: Literal["gn", "lbfgs", "cg", "steepest"] | None = None
     """Optimiser of the open-loop optimum (optimal, tracking); when omitted, the default (gn, or lbfgs with u_max)."""
-    max_iter: Annotated[int, Strict(), Field(ge=1)] = 3000
+    max_iter: Annotated[int, Strict(), Field(ge=1)] = 1000
     """Iteration limit of that optimiser."""
     tol: NonNegative = 1e-12
     """Relative-decrease stopping tolerance of that optimiser."""

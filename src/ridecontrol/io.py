@@ -15,23 +15,43 @@ __all__ = ["prepare_output_dir", "write_text", "write_bytes", "write_json", "wri
 
 
 def prepare_output_dir(path, force: bool = False) -> Path:
-    """Create ``path`` if needed; refuse an existing non-empty folder unless ``force``."""
+    """Check that results may be written into folder ``path``; create nothing yet.
+
+    An existing non-empty folder needs ``force``. The folder itself is created with the
+    first file written into it, so a run that fails before it has results leaves nothing.
+    """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ConfigError("--out", f"{path} exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()) and not force:
-        raise ConfigError("--out", f"{path} is not empty; pass --force to overwrite the files ridecontrol writes there")
-    path.mkdir(parents=True, exist_ok=True)
+    if path.is_dir():
+        if any(path.iterdir()) and not force:
+            raise ConfigError("--out", f"{path} is not empty; pass --force to overwrite the files ridecontrol writes there")
+        existing = path
+    else:
+        existing = next(parent for parent in path.absolute().parents if parent.exists())
+        if not existing.is_dir():
+            raise ConfigError("--out", f"cannot create {path}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError("--out", f"cannot write into {existing}: permission denied")
     return path
+
+
+def _file_mode() -> int:
+    """The mode an ordinary new file gets under the process's umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 def _atomic(path: Path, write, mode: str) -> Path:
     """Write through a temporary file in the same folder, then rename: never a half-written file."""
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, mode) as handle:
             write(handle)
+        os.chmod(tmp, _file_mode())  # mkstemp makes it private; results are ordinary files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -5,12 +5,15 @@ from __future__ import annotations
 import sys
 
 from ..analysis import ride_metrics
-from ..io import write_csv, write_json
-from ..optimizers import DEFAULT_BOUNDED_METHOD, DEFAULT_METHOD, METHODS
+import numpy as np
+
+from ..io import read_csv, write_csv, write_json
+from ..params import ConfigError
+from ..optimizers import DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS
 from .common import add_config, add_output, load, output_dir, write_trajectory
 
 
-def add_solver_options(parser, max_iter: int = 1000) -> None:
+def add_solver_options(parser, max_iter: int = DEFAULT_MAX_ITER) -> None:
     parser.add_argument("--method", choices=sorted(METHODS), default=None,
                         help=f"optimiser (default: {DEFAULT_METHOD}, or {DEFAULT_BOUNDED_METHOD} with a force "
                              "limit; 'steepest' is the paper's method)")
@@ -18,6 +21,8 @@ def add_solver_options(parser, max_iter: int = 1000) -> None:
                         help=f"iteration limit (default: {max_iter})")
     parser.add_argument("--tol", type=float, default=1e-12, metavar="X",
                         help="stop when one iteration lowers J by less than this fraction (default: 1e-12)")
+    parser.add_argument("--warm-start", metavar="FILE", help="start from this control (a control.csv written "
+                                                              "by optimize) instead of u = 0")
     parser.add_argument("--quiet", action="store_true", help="no progress line per iteration")
 
 
@@ -44,16 +49,41 @@ def progress_printer(stream=None):
     return show
 
 
-def run_solver(args, problem):
-    """Validate the solver arguments, then solve with progress unless ``--quiet``."""
-    from ..params import ConfigError
-
+def check_solver_args(args, problem) -> None:
+    """Refuse bad solver arguments before anything runs or is written."""
     if args.max_iter < 1:
         raise ConfigError("--max-iter", f"must be >= 1, got {args.max_iter}")
     if not args.tol >= 0:
         raise ConfigError("--tol", f"must be >= 0, got {args.tol}")
+    if args.method == "gn" and problem.u_max is not None:
+        raise ConfigError("--method", "gn does not handle the force limit [actuator] u_max; "
+                                      "use lbfgs (the default then), cg or steepest")
+    args.u0 = None if args.warm_start is None else read_control(args.warm_start, problem)
+
+
+def read_control(path, problem):
+    """A control written by ``optimize`` (``control.csv``: ``t`` and one column per input)."""
+    try:
+        table = read_csv(path)
+    except (OSError, ValueError) as error:
+        raise ConfigError("--warm-start", f"cannot read {path}: {error}") from None
+    names = problem.model.input_names
+    missing = [n for n in ("t", *names) if n not in table]
+    if missing:
+        raise ConfigError("--warm-start", f"{path} has no column {missing[0]!r}; expected t,{','.join(names)}")
+    u = np.column_stack([table[n] for n in names])
+    if u.shape[0] != problem.n_steps or not np.allclose(table["t"], problem.t[:-1]):
+        raise ConfigError("--warm-start", f"{path} has {u.shape[0]} rows; the horizon needs {problem.n_steps} "
+                                          f"at t = k*{problem.dt:g} s")
+    if not np.all(np.isfinite(u)):
+        raise ConfigError("--warm-start", f"{path} has values that are not finite numbers")
+    return u
+
+
+def run_solver(args, problem):
+    """Solve with progress unless ``--quiet`` (after :func:`check_solver_args`)."""
     callback = None if args.quiet else progress_printer()
-    return problem.solve(args.method, max_iter=args.max_iter, tol=args.tol, callback=callback)
+    return problem.solve(args.method, u0=args.u0, max_iter=args.max_iter, tol=args.tol, callback=callback)
 
 
 def result_summary(result) -> dict:
@@ -86,6 +116,7 @@ def write_result(out, result) -> None:
 def run(args) -> int:
     config = load(args)
     problem = config.problem()
+    check_solver_args(args, problem)
     out = output_dir(args)
     result = run_solver(args, problem)
     write_result(out, result)

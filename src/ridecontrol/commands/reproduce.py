@@ -7,7 +7,7 @@ from ..io import save_figure, write_json
 from ..params import ConfigError
 from ..plotting import new_axes, plot_comparison, plot_cost_history, plot_hysteresis, plot_signals
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
-from .optimize import add_solver_options, exit_status, result_summary, run_solver, write_result
+from .optimize import add_solver_options, check_solver_args, exit_status, result_summary, run_solver, write_result
 
 
 def register(sub) -> None:
@@ -17,7 +17,7 @@ def register(sub) -> None:
                                         "the figures, written into --out.")
     add_config(parser)
     add_output(parser, "out/reproduce")
-    add_solver_options(parser, max_iter=5000)
+    add_solver_options(parser)
     parser.set_defaults(run=run)
 
 
@@ -77,6 +77,7 @@ def run(args) -> int:
                                         "use `ridecontrol simulate` and `ridecontrol optimize` for other models")
     problem = config.problem()
     model = problem.model
+    check_solver_args(args, problem)
     out = output_dir(args)
     print("Modes of the system linearised about equilibrium")
     print(modes_table(model))

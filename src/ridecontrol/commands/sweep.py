@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from ..io import prepare_output_dir
 from ..params import ConfigError
@@ -44,7 +43,6 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", f"must be >= 1, got {args.workers}")
     sweep = load_sweep(args.sweep)
-    existed = Path(args.out).exists()
     out = prepare_output_dir(args.out, force=args.force or args.resume)
     n = len(sweep.cases)
     where = args.scheduler or f"a local cluster of {args.workers or default_workers()} worker processes"
@@ -53,10 +51,6 @@ def run(args) -> int:
     try:
         with dask_client(args.workers, args.scheduler) as client:
             result = run_sweep(sweep, out, client, resume=args.resume, log=log)
-    except ConfigError:
-        if not existed and not any(out.iterdir()):
-            out.rmdir()  # no cluster to run on: leave no trace
-        raise
     except KeyboardInterrupt:
         saved = sum(1 for c in sweep.cases if (out / "cases" / f"{c.id}.json").exists())
         _stderr(f"interrupted: {saved} of {n} cases are saved in {out}/cases; "

@@ -7,7 +7,7 @@ from .gauss_newton import gauss_newton
 from .lbfgs import lbfgs
 from .objective import IterationInfo, Objective, Stop, deferred_interrupt
 
-__all__ = ["METHODS", "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "solve", "IterationInfo"]
+__all__ = ["METHODS", "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "DEFAULT_MAX_ITER", "solve", "IterationInfo"]
 
 #: name -> optimiser(objective, x0, max_iter, tol, gtol) -> (status, message)
 METHODS = {
@@ -17,13 +17,16 @@ METHODS = {
     "gn": gauss_newton,
 }
 
+#: Iteration limit unless one is given (the paper's steepest descent needs ~640 on its case).
+DEFAULT_MAX_ITER = 1000
+
 #: The fastest method that reaches the optimum on the paper's problem ...
 DEFAULT_METHOD = "gn"
 #: ... and the fastest one that handles the force limit u_max.
 DEFAULT_BOUNDED_METHOD = "lbfgs"
 
 
-def solve(problem, method: str | None = None, u0=None, *, max_iter: int = 1000, tol: float = 1e-12,
+def solve(problem, method: str | None = None, u0=None, *, max_iter: int = DEFAULT_MAX_ITER, tol: float = 1e-12,
           gtol: float = 1e-9, callback=None):
     """Minimise the cost of ``problem`` over the open-loop control.
 

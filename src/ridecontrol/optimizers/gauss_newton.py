@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import closed_loop, quadratic_cost, riccati_sweep, step_jacobians
+from ..params import ConfigError
 from .objective import Objective
 
 __all__ = ["gauss_newton"]
@@ -26,7 +27,7 @@ MU_START = 1e-8  # Levenberg-Marquardt regularisation, relative to the scale of 
 def gauss_newton(obj: Objective, x0, max_iter, tol, gtol):
     p = obj.problem
     if p.u_max is not None:
-        raise ValueError("method 'gn' does not handle the force limit u_max; use 'lbfgs', 'cg' or 'steepest'")
+        raise ConfigError("method", "gn does not handle the force limit u_max; use lbfgs, cg or steepest")
     model, n, nz, nu = p.model, p.n_steps, p.model.n_states, p.model.n_inputs
     f, g = obj(x0)  # also leaves the trajectory and its stage states in the problem's buffers
     if not np.isfinite(f):
@@ -48,27 +49,15 @@ def gauss_newton(obj: Objective, x0, max_iter, tol, gtol):
     for _ in range(max_iter):
         Z = p._Z.copy()
         step_jacobians(model.jac, Z, p._Y, U, p.W, model.p, p.dt, A, B)
-        while not riccati_sweep(A, B, Z, U, p.dt, p.QT, p.Qz, p.Qu, mu, kff, K, expected):
-            mu = max(10.0 * mu, MU_START * mu_scale)
-        predicted, curvature = expected
-        accepted, alpha = False, 1.0
-        while alpha >= MIN_STEP:
-            p.n_forward += 1
-            obj.extra_trials += 1
-            diverged = closed_loop(model.rhs, p.z0, U + alpha * kff, -K, Z[:-1], unbounded, p.W, model.p,
-                                   p.dt, Z_new, U_new)
-            if diverged < 0:
-                f_try = quadratic_cost(Z_new, U_new, p.QT, p.Qz, p.Qu, p.dt)
-                change = alpha * predicted + 0.5 * alpha**2 * curvature  # < 0
-                if f_try < f and f - f_try >= -ACCEPT * change:
-                    accepted = True
-                    break
-            alpha *= 0.5
-        if not accepted:
-            if mu < 1e6 * mu_scale:  # lean towards gradient descent and try again
-                mu = max(100.0 * mu, MU_START * mu_scale)
-                continue
-            return 2, "the Gauss-Newton step found no decrease; try method 'lbfgs'. The result is the best control found"
+        while True:  # a new step for the same linearisation, more regularised each time
+            while not riccati_sweep(A, B, Z, U, p.dt, p.QT, p.Qz, p.Qu, mu, kff, K, expected):
+                mu = max(10.0 * mu, MU_START * mu_scale)
+            alpha = _line_search(obj, U, Z, f, kff, K, expected, Z_new, U_new, unbounded)
+            if alpha is not None:
+                break
+            if mu >= 1e6 * mu_scale:
+                return 2, "the Gauss-Newton step found no decrease; try method 'lbfgs'. The result is the best control found"
+            mu = max(100.0 * mu, MU_START * mu_scale)  # lean towards gradient descent
         obj.extra_trials -= 1  # the accepted rollout is the iteration itself, not a trial
         mu = mu / 10.0 if alpha == 1.0 else mu
         U = U_new.copy()
@@ -83,3 +72,23 @@ def gauss_newton(obj: Objective, x0, max_iter, tol, gtol):
         if gnorm <= gtol * gnorm0:
             return 0, f"converged: gradient norm reduced by {gnorm / gnorm0:.2e} <= gtol {gtol:.1e}"
     return 1, f"iteration limit {max_iter} reached; raise max_iter or warm-start from this result"
+
+
+def _line_search(obj, U, Z, f, kff, K, expected, Z_new, U_new, unbounded):
+    """Halve ``a`` until the rollout of ``u = U + a kff + K (z_new - z)`` lowers J by at least
+    ``ACCEPT`` of the predicted decrease; ``Z_new, U_new`` then hold it. None if no ``a`` does."""
+    p = obj.problem
+    predicted, curvature = expected
+    alpha = 1.0
+    while alpha >= MIN_STEP:
+        p.n_forward += 1
+        obj.extra_trials += 1
+        diverged = closed_loop(p.model.rhs, p.z0, U + alpha * kff, -K, Z[:-1], unbounded, p.W, p.model.p,
+                               p.dt, Z_new, U_new)
+        if diverged < 0:
+            f_try = quadratic_cost(Z_new, U_new, p.QT, p.Qz, p.Qu, p.dt)
+            change = alpha * predicted + 0.5 * alpha**2 * curvature  # < 0
+            if f_try < f and f - f_try >= -ACCEPT * change:
+                return alpha
+        alpha *= 0.5
+    return None

@@ -25,13 +25,19 @@ def lbfgs(obj: Objective, x0, max_iter, tol, gtol, memory: int = 20):
         x_last, f, g = obj.last  # L-BFGS-B reports an iterate right after evaluating it
         if not np.array_equal(x_last, x):
             f, g = obj(x)
-        obj.record(x, f, obj.projected_gradient_norm(x, g), step)
+        gnorm = obj.projected_gradient_norm(x, g)
+        obj.record(x, f, gnorm, step)
+        if gnorm <= gtol * gnorm0:  # the same gradient test as the other methods
+            last["gnorm"] = gnorm
+            raise StopIteration
 
     bounds = None if obj.lower is None else list(zip(obj.lower, obj.upper))
     out = minimize(obj, x0, jac=True, method="L-BFGS-B", bounds=bounds, callback=callback,
                    options={"maxiter": max_iter, "maxfun": 20 * max_iter + 20, "ftol": tol,
-                            "gtol": gtol * float(np.max(np.abs(g0))), "maxcor": memory})
+                            "gtol": 0.0, "maxcor": memory})
     message = str(out.message)
+    if "gnorm" in last:
+        return 0, f"converged: gradient norm reduced by {last['gnorm'] / gnorm0:.2e} <= gtol {gtol:.1e}"
     if out.status == 0:
         return 0, f"converged: {message}"
     if out.status == 1:

@@ -5,7 +5,7 @@ Usage::
     pip install '.[bench]'
     python benchmarks/bench_solver.py [--repeat 3] [--skip-reproduce]
 
-Both solvers minimise the same discrete cost (SPEC section 4): RK4 with the control held
+Both solvers minimise the same discrete cost (docs/method.md, section 4): RK4 with the control held
 on each step, the road at the exact stage times t_k, t_k + dt/2, t_k + dt (the same
 half-step samples ``problem.W`` feed both), and
 ``J = 1/2 z_N' QT z_N + dt sum_k 1/2 (z_k' Qz z_k + Qu u_k^2)``, ``sign(0) = 0``.
@@ -69,7 +69,7 @@ def casadi_nlp(problem):
         phi = alpha * k2 * d + (1 - alpha) * k2 * s
         q1 = -k1 * (x1 - w[0]) - r1 * (v1 - w[1]) + phi + r2 * dd
         q2 = -phi - r2 * dd
-        # casadi.sign(0) = 0 and its derivative is zero, as SPEC section 4 asks.
+        # casadi.sign(0) = 0 and its derivative is zero, as docs/method.md, section 4 asks.
         psi = (a - (beta * ca.sign(s * dd) + gamma) * ca.fabs(s) ** pexp) * dd
         return ca.vertcat(v1, v2, (q1 - u) / m1, (q2 + u) / m2, psi)
 

@@ -101,9 +101,51 @@ def test_optimize_writes_a_loadable_result(tmp_path, short_config, capsys):
     assert len(read_csv(out / "control.csv")["u"]) == 500
 
 
-def test_bad_solver_arguments(tmp_path):
-    assert main(["optimize", "--max-iter", "0", "--out", str(tmp_path / "a")]) == 2
-    assert not (tmp_path / "a").exists() or not any((tmp_path / "a").iterdir())
+@pytest.mark.parametrize("args,key", [
+    (["--max-iter", "0"], "--max-iter"),
+    (["--tol", "nan"], "--tol"),
+    (["--method", "gn", "--config", "BOUNDED"], "--method"),
+    (["--warm-start", "missing.csv"], "--warm-start"),
+])
+@pytest.mark.parametrize("command", ["optimize", "reproduce"])
+def test_bad_solver_arguments_write_nothing(command, args, key, tmp_path, capsys):
+    bounded = tmp_path / "bounded.toml"
+    bounded.write_text(SHORT + "[actuator]\nu_max = 500.0\n")
+    args = [str(bounded) if a == "BOUNDED" else a for a in args]
+    assert main([command, *args, "--out", str(tmp_path / "a")]) == 2
+    assert key in capsys.readouterr().err
+    assert not (tmp_path / "a").exists()
+
+
+def test_out_below_a_file_is_refused(tmp_path, short_config, capsys):
+    (tmp_path / "afile").write_text("x")
+    assert main(["simulate", "--config", str(short_config), "--out", str(tmp_path / "afile" / "sub")]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_results_are_ordinary_files(tmp_path, short_config):
+    old = os.umask(0o022)
+    try:
+        assert main(["simulate", "--config", str(short_config), "--out", str(tmp_path / "s")]) == 0
+    finally:
+        os.umask(old)
+    assert {oct(p.stat().st_mode & 0o777) for p in (tmp_path / "s").iterdir()} == {"0o644"}
+
+
+def test_warm_start_from_a_written_control(tmp_path, short_config, capsys):
+    first = tmp_path / "first"
+    assert main(["optimize", "--config", str(short_config), "--out", str(first), "--quiet"]) == 0
+    again = tmp_path / "again"
+    assert main(["optimize", "--config", str(short_config), "--out", str(again), "--quiet",
+                 "--warm-start", str(first / "control.csv")]) == 0
+    a = json.loads((first / "summary.json").read_text())
+    b = json.loads((again / "summary.json").read_text())
+    assert b["iterations"] <= 2 and b["cost_optimal"] <= a["cost_optimal"] * (1 + 1e-12)
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text("[horizon]\nT = 0.2\n")
+    assert main(["optimize", "--config", str(wrong), "--out", str(tmp_path / "w"),
+                 "--warm-start", str(first / "control.csv")]) == 2
+    assert "rows" in capsys.readouterr().err
 
 
 def test_ctrl_c_keeps_the_best_control(tmp_path):

@@ -22,8 +22,8 @@ COMMANDS = ("config", "simulate", "modal", "optimize", "reproduce", "compare", "
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ridecontrol",
-        description="Quarter-car ride control with a hysteretic suspension: simulation and "
-                    "iterative adjoint-based optimal control.")
+        description="Vehicle ride control with hysteretic (Bouc-Wen) suspensions: simulation, "
+                    "iterative adjoint-based optimal control, controller comparisons and scenario sweeps.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f".commands.{name}", __package__).register(sub)

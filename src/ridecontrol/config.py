@@ -23,7 +23,7 @@ from .params import Actuator, Analysis, ConfigError, Horizon, Weights, validated
 from .roads import ROADS
 from .robustness import RobustnessParams
 
-__all__ = ["Config", "load_config", "read_toml", "COMMON_SECTIONS"]
+__all__ = ["Config", "load_config", "read_toml", "resolve_paths", "COMMON_SECTIONS"]
 
 #: Sections every configuration has: name -> dataclass.
 COMMON_SECTIONS: dict[str, type] = {
@@ -60,6 +60,8 @@ class Config:
         object.__setattr__(self, "sections", common)
         if self.t_ss >= self.horizon.T:
             raise ConfigError("analysis.t_ss", f"must be < T = {self.horizon.T} s, got {self.t_ss}")
+        # weights are checked against the model's sizes here, at load time
+        self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))
 
     @property
     def horizon(self) -> Horizon:
@@ -101,11 +103,11 @@ class Config:
     # --- dictionaries and TOML -------------------------------------------------------
 
     @classmethod
-    def from_dict(cls, data: dict) -> "Config":
-        """Validate a parsed TOML document."""
+    def from_dict(cls, data: dict, folder: str | Path | None = None) -> "Config":
+        """Validate a parsed TOML document; relative file paths in it are relative to ``folder``."""
         if not isinstance(data, dict):
             raise ConfigError("", "a configuration must be a table of sections")
-        data = dict(data)
+        data = resolve_paths(data, folder) if folder is not None else dict(data)
         model = dict(_table(data.pop("model", {}), "model"))
         kind = _kind(model, "model", MODELS, "quarter_car")
         if model:
@@ -146,8 +148,8 @@ class Config:
                 doc = docs.get(section, {}).get(key)
                 if key in cls_fields:
                     doc = type(objects[section]).__pydantic_fields__[key].description
-                if value is None:
-                    lines.append(f"# {key} =  # {doc}" if doc else f"# {key} =")
+                if value is None:  # optional and unset: say so, in a line that is no assignment
+                    lines.append(f"# {key}: {doc}" if doc else f"# {key}: not set")
                     continue
                 lines.append(f"{key} = {_toml_value(value)}" + (f"  # {doc}" if doc else ""))
             lines.append("")
@@ -194,6 +196,16 @@ def _toml_value(value) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
+def resolve_paths(data: dict, folder: str | Path) -> dict:
+    """``data`` with a relative ``[road] file`` made relative to ``folder`` (the configuration's own)."""
+    data = dict(data)
+    road = data.get("road")
+    if isinstance(road, dict) and isinstance(road.get("file"), str) and road["file"] \
+            and not Path(road["file"]).is_absolute():
+        data["road"] = {**road, "file": str(Path(folder) / road["file"])}
+    return data
+
+
 def read_toml(path: str | Path, key: str = "--config") -> dict:
     """Parse a TOML file; an unreadable or invalid file is a :class:`ConfigError` under ``key``."""
     path = Path(path)
@@ -209,4 +221,4 @@ def read_toml(path: str | Path, key: str = "--config") -> dict:
 
 def load_config(path: str | Path | None = None) -> Config:
     """Read and validate a TOML configuration; ``None`` gives the paper's case."""
-    return Config() if path is None else Config.from_dict(read_toml(path))
+    return Config() if path is None else Config.from_dict(read_toml(path), Path(path).parent)

@@ -18,7 +18,7 @@ tracking   the optimum as feedforward plus LQR feedback on the deviation from th
 =========  ==========================================================================
 
 The LQR design model: the quarter-car linearised about equilibrium has an uncontrollable
-eigenvalue at zero (``s - a d`` is conserved; SPEC section 5), so no Riccati solution
+eigenvalue at zero (``s - a d`` is conserved; docs/method.md, section 5), so no Riccati solution
 exists for the 5-state model. The design uses the stabilisable 4-state realisation on
 ``(x1, x2, v1, v2)`` obtained by putting ``s = a d`` (the Bouc-Wen spring becomes a linear
 spring of stiffness ``k2 (alpha + (1 - alpha) a)``), and the gain on ``s`` is zero. Its

@@ -89,7 +89,7 @@ def validated(cls, prefix: str = "", /, **values):
 
 @dataclass(frozen=True, config=STRICT)
 class QuarterCarParams:
-    """Masses, tyre and suspension of the quarter-car (SPEC section 1)."""
+    """Masses, tyre and suspension of the quarter-car (docs/method.md, section 1)."""
 
     m1: Positive = 40.0
     """Unsprung mass (wheel, axle) [kg]."""

@@ -1,4 +1,4 @@
-"""The optimal control problem of SPEC sections 3-4, discretised on the RK4 grid."""
+"""The optimal control problem of docs/method.md, sections 3-4, discretised on the RK4 grid."""
 
 from __future__ import annotations
 

@@ -230,8 +230,8 @@ class MeasuredRoad(RoadProfile):
 
     Interpolated by a cubic spline (``hdot`` its exact derivative, continuous) or
     piecewise linearly (``hdot`` the slope of each segment). Evaluating outside the
-    measured range is an error, never a silent extrapolation. A relative ``file`` is
-    resolved against the working directory.
+    measured range is an error, never a silent extrapolation. A relative ``file`` in a
+    configuration file is relative to that file's folder (:func:`ridecontrol.config.load_config`).
     """
 
     kind: ClassVar[str] = "measured"
@@ -263,8 +263,11 @@ class MeasuredRoad(RoadProfile):
             raise ValueError("speed: not used for a profile given against time t; remove it")
         t = columns["t"] if "t" in names else columns["x"] / self.speed
         h = columns["h"]
-        if t.size < 4 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(h))):
-            raise ValueError(f"file: {path} needs at least 4 finite samples")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(h))):
+            row = int(np.flatnonzero(~(np.isfinite(t) & np.isfinite(h)))[0]) + 2  # +1 header, +1 from 1
+            raise ValueError(f"file: line {row} of {path} is not a pair of numbers")
+        if t.size < 4:
+            raise ValueError(f"file: {path} has {t.size} samples; at least 4 are needed")
         if np.any(np.diff(t) <= 0):
             raise ValueError(f"file: the {'t' if 't' in names else 'x'} column of {path} must increase strictly")
         object.__setattr__(self, "_samples", (t, h))

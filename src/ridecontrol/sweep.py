@@ -51,7 +51,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
-from .config import COMMON_SECTIONS, Config, read_toml
+from .config import COMMON_SECTIONS, Config, read_toml, resolve_paths
 from .params import STRICT, ConfigError, NonNegative, validated
 from .results import SimulationDiverged
 
@@ -335,7 +335,8 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
         if key not in _SWEEP_KEYS:
             raise ConfigError(key, f"unknown key; a sweep file has {list(_SWEEP_KEYS)}")
     base = _base(data.get("base"), Path(folder))
-    for section, table in _table(data.get("config", {}), "config").items():
+    inline = resolve_paths(_table(data.get("config", {}), "config"), folder)  # files relative to the sweep file
+    for section, table in inline.items():
         if not isinstance(table, dict):
             raise ConfigError(f"config.{section}", "must be a table of configuration keys")
         base[section] = {**_table(base.get(section, {}), section), **table}
@@ -379,7 +380,8 @@ def _base(path, folder: Path) -> dict:
         return {}
     if not isinstance(path, str):
         raise ConfigError("base", "must be the path of a configuration file (a string)")
-    return read_toml(folder / path, "base")
+    file = folder / path
+    return resolve_paths(read_toml(file, "base"), file.parent)  # its files relative to itself
 
 
 def _flatten(table: dict, prefix: str = "") -> dict:

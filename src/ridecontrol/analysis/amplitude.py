@@ -1,4 +1,4 @@
-"""Steady-state amplitudes and their reduction by control (SPEC section 5)."""
+"""Steady-state amplitudes and their reduction by control (docs/method.md, section 5)."""
 
 from __future__ import annotations
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from ..analysis import modes
 from ..config import load_config
@@ -44,6 +43,3 @@ def write_trajectory(path, trajectory) -> None:
     header, data = trajectory.table()
     write_csv(path, header, data)
 
-
-def dumps(data) -> str:
-    return json.dumps(data, indent=2)

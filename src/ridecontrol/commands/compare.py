@@ -6,6 +6,7 @@ import math
 
 from ..comparison import COLUMNS, compare
 from ..controllers import CONTROLLERS, build_controllers
+from ..params import ConfigError
 from ..io import save_figure, write_json, write_text
 from ..plotting import comparison_figure
 from .common import add_config, add_output, load, output_dir, write_trajectory
@@ -27,8 +28,10 @@ def add_controllers_option(parser) -> None:
 
 def chosen_controllers(args, config):
     names = None
-    if args.controllers:
+    if args.controllers is not None:
         names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+        if not names:
+            raise ConfigError("--controllers", f"names no controller; choose from {','.join(CONTROLLERS)}")
     return build_controllers(config.sections["controllers"], names)
 
 

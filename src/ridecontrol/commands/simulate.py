@@ -35,6 +35,7 @@ def run(args) -> int:
         "cost": problem.cost(trajectory.u),
         "ride": ride_metrics(trajectory, config.u_max),
         "road": config.road.describe(),
+        "config": config.to_dict(),
     }
     write_json(out / "summary.json", summary)
     save_figure(response_figure(trajectory, "Uncontrolled response (u = 0)"), out / "response.png")

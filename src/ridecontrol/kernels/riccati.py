@@ -1,6 +1,6 @@
 """Compiled Gauss-Newton pieces: RK4 step Jacobians and the backward Riccati sweep.
 
-For ``z_{k+1} = F(z_k, u_k)`` (one RK4 step, SPEC section 4) the step Jacobians
+For ``z_{k+1} = F(z_k, u_k)`` (one RK4 step, docs/method.md, section 4) the step Jacobians
 ``A_k = dF/dz`` and ``B_k = dF/du`` follow from the stage Jacobians by the chain rule
 through the four stages. The backward sweep then solves the linear-quadratic
 approximation of the problem around the current trajectory exactly (the Gauss-Newton

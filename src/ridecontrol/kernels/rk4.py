@@ -1,6 +1,6 @@
 """Compiled RK4 sweeps: the forward simulation and its exact discrete adjoint.
 
-The reference discretisation of SPEC section 4: grid ``t_k = k*dt``; control ``u_k`` held
+The reference discretisation of docs/method.md, section 4: grid ``t_k = k*dt``; control ``u_k`` held
 on ``[t_k, t_k+1)``; classical RK4 with the road inputs evaluated at the exact stage times.
 Road inputs come precomputed on the half-step grid: ``W[j]`` is ``w(j*dt/2)``, so step
 ``k`` reads ``W[2k]``, ``W[2k+1]`` and ``W[2k+2]``.

@@ -2,7 +2,7 @@
 
 The body is a rigid beam with heave ``zb`` at its centre of mass and pitch ``theta``; a
 front and a rear corner each carry an unsprung mass on a tyre, joined to the body by the
-suspension of SPEC section 1 (Bouc-Wen spring, linear damper, actuator in parallel). All
+suspension of docs/method.md, section 1 (Bouc-Wen spring, linear damper, actuator in parallel). All
 displacements are measured upward from static equilibrium, so gravity drops out.
 
 Sign convention (ISO 8855 vehicle axes: x forward, y left, z up; pitch is the rotation
@@ -160,7 +160,7 @@ def half_car_jac(z, u, w, p, dfdz, dfdu):
             dfdz[_OM, cols[j]] -= lever * dF[j] / iyy
         dfdz[iv, ix] -= p[q + _K1] / m1
         dfdz[iv, iv] -= p[q + _R1] / m1
-        # Hysteresis; the derivative of sign() is taken as zero (SPEC section 4).
+        # Hysteresis; the derivative of sign() is taken as zero (docs/method.md, section 4).
         coef = p[_BETA] * _sign(s * dd) + p[_GAMMA]
         abs_s = abs(s)
         dpsi_ddd = p[_A] - coef * abs_s ** ex

@@ -1,4 +1,4 @@
-"""Quarter-car with a Bouc-Wen hysteretic suspension and an active actuator (SPEC section 1).
+"""Quarter-car with a Bouc-Wen hysteretic suspension and an active actuator (docs/method.md, section 1).
 
 State ``z = (x1, x2, v1, v2, s)``: wheel and body displacements [m], their velocities
 [m/s], and the hysteretic displacement [m]. One input, the actuator force ``u`` [N]
@@ -96,7 +96,7 @@ def quarter_car_jac(z, u, w, p, dfdz, dfdu):
     dfdz[3, 2] = p[_J32]
     dfdz[3, 3] = p[_J33]
     dfdz[3, 4] = p[_J34]
-    # The derivative of sign() is taken as zero (SPEC section 4).
+    # The derivative of sign() is taken as zero (docs/method.md, section 4).
     c = p[_BETA] * _sign(s * dd) + p[_GAMMA]
     s_pow = _abs_pow(s, p[_P])
     dpsi_ddd = p[_A] - c * s_pow

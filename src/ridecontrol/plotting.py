@@ -118,10 +118,25 @@ def plot_runs(runs: dict, name: str, ax=None):
     return ax
 
 
+def merge_identical(runs: dict, names) -> dict:
+    """Runs whose signals ``names`` are all equal to an earlier run's become one legend entry."""
+    merged: dict = {}
+    for label, trajectory in runs.items():
+        twin = next((k for k, t in merged.items()
+                     if all(np.array_equal(t[n], trajectory[n]) for n in names)), None)
+        if twin is None:
+            merged[label] = trajectory
+        else:
+            merged[f"{twin} = {label}"] = merged.pop(twin)
+    return merged
+
+
 def comparison_figure(runs: dict, title: str = ""):
     """Body acceleration, suspension travel and actuator force of several controllers."""
+    names = ("body_acceleration", "deflection", "u")
+    runs = merge_identical(runs, names)  # a curve hidden under its twin would look missing
     fig, axes = new_axes(3, 1, size=(9.0, 2.6), sharex=True)
-    for ax, name in zip(axes, ("body_acceleration", "deflection", "u")):
+    for ax, name in zip(axes, names):
         plot_runs(runs, name, ax=ax)
         ax.set_xlabel("")
     axes[-1].set_xlabel("time $t$ [s]")

@@ -37,6 +37,11 @@ class RoadProfile:
         """The profile's defining data, JSON-serialisable (stored with results)."""
         return {"kind": self.kind, **{k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}}
 
+    @property
+    def title(self) -> str:
+        """A short name for figure titles."""
+        return f"{self.kind} road"
+
 
 @dataclass(frozen=True, config=STRICT)
 class FlatRoad(RoadProfile):
@@ -56,6 +61,10 @@ class HarmonicRoad(RoadProfile):
     """Sum of sines, ``h(t) = sum_i H_i sin(2 pi f_i t + phase_i)``: the paper's worst case."""
 
     kind: ClassVar[str] = "harmonic"
+
+    @property
+    def title(self):
+        return "harmonic road (" + ", ".join(f"{f:g}" for f in self.frequencies) + " Hz)"
 
     amplitudes: tuple[Real, ...] = (0.12, 0.03)
     """Amplitudes H_i [m]."""
@@ -117,6 +126,10 @@ class ISO8608Road(RoadProfile):
     """
 
     kind: ClassVar[str] = "iso8608"
+
+    @property
+    def title(self):
+        return f"ISO 8608 class {self.road_class} road at {self.speed:g} m/s"
 
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
     """ISO 8608 class, A (very good) to H (very poor)."""
@@ -197,6 +210,10 @@ class BumpRoad(RoadProfile):
 
     kind: ClassVar[str] = "bump"
 
+    @property
+    def title(self):
+        return f"{self.height:g} m x {self.length:g} m bump at {self.speed:g} m/s"
+
     height: Real = 0.05
     """Bump height [m]; negative for a pothole."""
     length: Positive = 2.0
@@ -235,6 +252,10 @@ class MeasuredRoad(RoadProfile):
     """
 
     kind: ClassVar[str] = "measured"
+
+    @property
+    def title(self):
+        return f"measured road {Path(self.file).name}" + (f" at {self.speed:g} m/s" if self.speed else "")
 
     file: str = ""
     """CSV file with columns t,h or x,h."""

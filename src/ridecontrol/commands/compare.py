@@ -92,7 +92,7 @@ def run(args) -> int:
     for e in evaluations:
         write_trajectory(out / f"trajectory_{e.name}.csv", e.trajectory)
     u_max = config.u_max
-    title = (f"{config.road.kind} road, " + (f"|u| <= {u_max:g} N" if u_max else "unbounded actuator"))
+    title = f"{config.road.title}, " + (f"|u| <= {u_max:g} N" if u_max else "unbounded actuator")
     save_figure(comparison_figure({e.label: e.trajectory for e in evaluations}, title), out / "comparison.png")
     summary = {
         "columns": {k: {"unit": u, "description": d} for k, (u, d) in COLUMNS.items()},

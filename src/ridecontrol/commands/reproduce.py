@@ -59,9 +59,12 @@ def figures(out, result, uncontrolled, controlled, t_ss) -> None:
     runs = {"uncontrolled (u = 0)": uncontrolled, "controlled (optimal u)": controlled}
     fig, axes = new_axes(2, 1, size=(8.0, 3.0), sharex=True)
     for ax, name, what in zip(axes, ("x1", "x2"), ("Wheel", "Body")):
+        ax.plot(uncontrolled.t, uncontrolled["h"], color="0.6", lw=0.8, label="road $h$")
         plot_comparison(runs, name, ax=ax, t_ss=t_ss)
-        ax.set_title(f"{what} displacement {name}")
+        ax.set_title(f"{what} displacement ${name[0]}_{name[1]}$")
+        ax.get_legend().remove()
     axes[0].set_xlabel("")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=4, fontsize="small")
     save_figure(fig, out / "displacements.png")
 
     fig, ax = new_axes(size=(6.0, 4.5))

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from ridecontrol.config import Config, load_config
-from ridecontrol.params import ConfigError, Horizon
+from ridecontrol.params import Analysis, ConfigError, Horizon
 from ridecontrol.results import SimulationDiverged
 
 
@@ -112,7 +112,7 @@ def test_loader_raises_only_config_errors(document):
     event("accepted")
     # An accepted configuration simulates to finite numbers or names the time it diverged.
     dt = config.horizon.dt
-    short = config.replace(horizon=Horizon(T=dt * min(config.horizon.n_steps, 50), dt=dt))
+    short = config.replace(horizon=Horizon(T=dt * min(config.horizon.n_steps, 50), dt=dt), analysis=Analysis())
     try:
         problem = short.problem()
         trajectory = problem.simulate()

@@ -67,6 +67,12 @@ def test_compare_subset_and_errors(tmp_path, capsys):
     assert "--force" in capsys.readouterr().err
     assert main(["compare", "--config", _config(tmp_path), "--controllers", "pid", "--out", str(tmp_path / "x")]) == 2
     assert "pid" in capsys.readouterr().err
+    assert main(["compare", "--config", _config(tmp_path), "--controllers", " , ", "--out", str(tmp_path / "x")]) == 2
+    assert "--controllers" in capsys.readouterr().err
+    # --force rewrites the set: the lqr trajectory of the first run does not linger
+    assert main(["compare", "--config", _config(tmp_path), "--controllers", "passive", "--out", str(out),
+                 "--force"]) == 0
+    assert sorted(p.name for p in out.glob("trajectory_*.csv")) == ["trajectory_passive.csv"]
 
 
 def test_robustness_writes_retained_benefits(tmp_path, capsys):

@@ -91,6 +91,8 @@ def run(args) -> int:
     write_text(out / "comparison.csv", table_csv("controller", rows))
     for e in evaluations:
         write_trajectory(out / f"trajectory_{e.name}.csv", e.trajectory)
+    for name in set(CONTROLLERS) - set(rows):  # with --force: no trajectory left from an earlier run
+        (out / f"trajectory_{name}.csv").unlink(missing_ok=True)
     u_max = config.u_max
     title = f"{config.road.title}, " + (f"|u| <= {u_max:g} N" if u_max else "unbounded actuator")
     save_figure(comparison_figure({e.label: e.trajectory for e in evaluations}, title), out / "comparison.png")

@@ -8,8 +8,8 @@ the open-loop control of :func:`ridecontrol.kernels.rk4.forward`):
 ``sat`` clips each input to ``[-u_max, u_max]``: the actuator's limit, applied here
 explicitly and reported by the caller, never hidden in the model. Passive (``u_ff = 0,
 K = 0``), skyhook, LQR, the open-loop optimum (``K = 0``) and tracking are all instances.
-The step arithmetic is that of ``rk4.forward``, so with ``K = 0`` and no bound the two
-sweeps agree bit for bit.
+It is :func:`ridecontrol.kernels.rk4.rk4_sweep`, the sweep of ``rk4.forward`` too, so with
+``K = 0`` and no bound the two agree bit for bit.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit, types
 
 from ..models.base import RHS_TYPE
+from .rk4 import rk4_sweep
 
 __all__ = ["closed_loop"]
 
@@ -53,40 +54,4 @@ def closed_loop(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U):
     int
         ``-1`` on success, else the first step ``k`` whose ``z_{k+1}`` is not finite.
     """
-    n, nu = Uff.shape
-    nz = z0.shape[0]
-    varying = K.shape[0] > 1
-    k1 = np.empty(nz)
-    k2 = np.empty(nz)
-    k3 = np.empty(nz)
-    k4 = np.empty(nz)
-    y = np.empty(nz)
-    Z[0, :] = z0
-    for k in range(n):
-        z = Z[k]
-        gain = K[k] if varying else K[0]
-        for j in range(nu):
-            acc = Uff[k, j]
-            for i in range(nz):
-                acc -= gain[j, i] * (z[i] - Zref[k, i])
-            U[k, j] = min(max(acc, -u_max[j]), u_max[j])
-        u = U[k]
-        rhs(z, u, W[2 * k], p, k1)
-        for i in range(nz):
-            y[i] = z[i] + 0.5 * dt * k1[i]
-        rhs(y, u, W[2 * k + 1], p, k2)
-        for i in range(nz):
-            y[i] = z[i] + 0.5 * dt * k2[i]
-        rhs(y, u, W[2 * k + 1], p, k3)
-        for i in range(nz):
-            y[i] = z[i] + dt * k3[i]
-        rhs(y, u, W[2 * k + 2], p, k4)
-        finite = True
-        for i in range(nz):
-            zi = z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            Z[k + 1, i] = zi
-            if not (abs(zi) < 1e300):  # also catches NaN
-                finite = False
-        if not finite:
-            return k
-    return -1
+    return rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, np.empty((0, 3, z0.shape[0])))

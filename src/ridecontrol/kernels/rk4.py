@@ -19,7 +19,7 @@ from numba import njit, types
 
 from ..models.base import JAC_TYPE, RHS_TYPE, VJP_TYPE
 
-__all__ = ["forward", "adjoint", "adjoint_vjp", "quadratic_cost"]
+__all__ = ["rk4_sweep", "forward", "adjoint", "adjoint_vjp", "quadratic_cost"]
 
 _f8 = types.float64
 _vec = types.float64[::1]
@@ -28,21 +28,28 @@ _cube = types.float64[:, :, ::1]
 
 
 @njit(
-    types.int64(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _mat, _cube),
+    types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _vec, _mat, _vec, _f8, _mat, _mat, _cube),
     cache=True, nogil=True, error_model="numpy",
 )
-def forward(rhs, z0, U, W, p, dt, Z, Y):
-    """RK4 forward sweep.
+def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
+    """The RK4 sweep under the control ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))`` held on each step.
+
+    The one definition of the step: :func:`forward` (open loop) and
+    :func:`ridecontrol.kernels.closed_loop` (feedback) are this sweep, so they agree bit for bit.
 
     Parameters
     ----------
     rhs : compiled model right-hand side
     z0 : shape (nz,)
-    U : shape (N, nu), control held on each step
+    Uff : shape (N, nu), feedforward
+    K : shape (N, nu, nz), (1, nu, nz) for one gain, or (0, nu, nz) for open loop
+    Zref : shape (N, nz), reference states (any shape (0, nz) when ``K`` is empty)
+    u_max : shape (nu,), force limits (``inf``: unbounded); ``sat`` clips to ``[-u_max, u_max]``
     W : shape (2N+1, nw), road inputs on the half-step grid
     p : model parameters
     dt : step [s]
     Z : shape (N+1, nz), output: states on the grid
+    U : shape (N, nu), output: the applied control (may be ``Uff`` itself in open loop)
     Y : shape (N, 3, nz) or (0, 3, nz), output: the stage states ``z_k + c_i dt k_i``
         of stages 2-4, stored for the adjoint when ``Y`` is not empty
 
@@ -52,9 +59,11 @@ def forward(rhs, z0, U, W, p, dt, Z, Y):
         ``-1`` on success, else the first step ``k`` whose result ``z_{k+1}`` is not finite
         (``Z`` is filled up to row ``k+1``).
     """
-    n, nz = U.shape[0], z0.shape[0]
-    nu, nw = U.shape[1], W.shape[1]
+    n, nu = Uff.shape
+    nz, nw = z0.shape[0], W.shape[1]
     store = Y.shape[0] > 0
+    feedback = K.shape[0] > 0
+    varying = K.shape[0] > 1
     # The model is called through contiguous scratch buffers rather than row views of
     # Z, U and W: a view costs a reference-count increment and decrement per call,
     # which on this small system is most of the cost of a step.
@@ -76,8 +85,14 @@ def forward(rhs, z0, U, W, p, dt, Z, Y):
     half = 0.5 * dt
     sixth = dt / 6.0
     for k in range(n):
+        g = k if varying else 0
         for j in range(nu):
-            u[j] = U[k, j]
+            acc = Uff[k, j]
+            if feedback:
+                for i in range(nz):
+                    acc -= K[g, j, i] * (z[i] - Zref[k, i])
+            u[j] = min(max(acc, -u_max[j]), u_max[j])
+            U[k, j] = u[j]
         for j in range(nw):
             w0[j] = w2[j]
             w1[j] = W[2 * k + 1, j]
@@ -111,6 +126,20 @@ def forward(rhs, z0, U, W, p, dt, Z, Y):
         if not finite:
             return k
     return -1
+
+
+@njit(
+    types.int64(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _mat, _cube),
+    cache=True, nogil=True, error_model="numpy",
+)
+def forward(rhs, z0, U, W, p, dt, Z, Y):
+    """RK4 forward sweep under the open-loop control ``U`` (N, nu), held on each step.
+
+    :func:`rk4_sweep` without feedback or bound; the arguments and the return value are its.
+    """
+    nu, nz = U.shape[1], z0.shape[0]
+    return rk4_sweep(rhs, z0, U, np.empty((0, nu, nz)), np.empty((0, nz)), np.full(nu, np.inf),
+                     W, p, dt, Z, U, Y)
 
 
 @njit(cache=True, nogil=True)

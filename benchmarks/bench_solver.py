@@ -10,8 +10,8 @@ on each step, the road at the exact stage times t_k, t_k + dt/2, t_k + dt (the s
 half-step samples ``problem.W`` feed both), and
 ``J = 1/2 z_N' QT z_N + dt sum_k 1/2 (z_k' Qz z_k + Qu u_k^2)``, ``sign(0) = 0``.
 CasADi + IPOPT solves it by direct multiple shooting with the exact Hessian (MUMPS);
-ridecontrol by its default method (``Config().problem().solve()``, L-BFGS on the adjoint
-gradient). Both start from the zero control (IPOPT's states from its simulation).
+ridecontrol by its default method (``Config().problem().solve()``, Gauss-Newton, every
+iterate checked with the adjoint gradient). Both start from the zero control (IPOPT's states from its simulation).
 
 Sections printed: the optimum and timings of both; one forward sweep against one
 gradient; the gradient over 10x and 100x longer horizons and the peak memory of the

@@ -48,7 +48,7 @@ def figures(out, result, uncontrolled, controlled, t_ss) -> None:
     excess = result.cost_history[:-1] - result.cost
     plot_cost_history(excess[excess > 0], ax=gap)
     gap.set_ylabel("$J - J_{final}$ [-]")
-    gap.set_title("Distance to the final cost")
+    gap.set_title(f"Distance to the final cost $J_{{final}}$ = {result.cost:.10g}")
     save_figure(fig, out / "cost_history.png")
 
     fig, ax = new_axes()

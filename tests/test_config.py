@@ -44,6 +44,9 @@ BAD = [
     ("[initial_state]\nx3 = 0.0", "initial_state.x3", "unknown key"),
     ("[model]\nkind = \"bicycle\"", "model.kind", "must be one of"),
     ("[analysis]\nt_ss = 9.0", "analysis.t_ss", "must be < T"),
+    ("[bouc_wen]\np = 0.5", "bouc_wen.p", "greater than or equal to 1"),
+    ("[weights]\nQz = -1.0", "weights.Qz", "positive semi-definite"),
+    ("[controllers]\nmethod = \"gn\"\n[actuator]\nu_max = 3000.0", "controllers.method", "force limit"),
 ]
 
 

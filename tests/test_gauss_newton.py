@@ -60,3 +60,10 @@ def test_default_method_switches_to_lbfgs_under_a_force_limit():
     assert result.method == "lbfgs" and np.abs(result.u).max() <= 500.0 * (1 + 1e-12)
     with pytest.raises(ValueError, match="u_max"):
         problem.solve("gn")
+
+
+def test_a_callback_that_runs_the_problem_does_not_disturb_it():
+    problem = config_with(horizon=Horizon(T=0.5)).problem()
+    plain = problem.solve("gn")
+    busy = problem.solve("gn", callback=lambda info: problem.cost(None) and False)
+    assert busy.success and busy.iterations == plain.iterations and busy.cost == plain.cost

@@ -27,7 +27,7 @@ def test_cg_and_lbfgs_agree(optima):
 
 def test_steepest_descent_reaches_the_optimum(optima):
     best = min(optima["lbfgs"].cost, optima["cg"].cost)
-    assert optima["steepest"].iterations <= 3000
+    assert optima["steepest"].success  # converged inside its 3000-iteration limit
     assert abs(optima["steepest"].cost - best) / best <= 1e-4
 
 
@@ -49,7 +49,8 @@ def test_result_is_complete(problem, optima):
     assert r.u.shape == problem.control_shape
     assert r.cost == pytest.approx(problem.cost(r.u), rel=1e-14)
     np.testing.assert_allclose(r.trajectory.z, problem.simulate(r.u).z)
-    assert r.n_forward >= r.n_adjoint >= n and r.n_linesearch_trials >= 0
+    assert r.n_forward >= r.n_adjoint >= n
+    assert r.n_linesearch_trials == r.n_forward - n  # every evaluation not kept as an iterate was a trial
     assert r.solve_time_s > 0 and "converged" in r.message
 
 
@@ -79,3 +80,12 @@ def test_bounds_are_respected(problem, optima):
 def test_unknown_method_is_refused(problem):
     with pytest.raises(ValueError, match="method must be one of"):
         problem.solve("newton")
+
+
+@pytest.mark.parametrize("method", ["gn", "lbfgs", "cg", "steepest"])
+def test_a_diverging_initial_control_names_the_time(method):
+    from ridecontrol.results import SimulationDiverged
+
+    problem = config_with(horizon=Horizon(T=0.2)).problem()
+    with pytest.raises(SimulationDiverged, match="diverged at t ="):
+        problem.solve(method, u0=np.full(problem.control_shape, 1e200))

@@ -60,6 +60,10 @@ class Config:
         object.__setattr__(self, "sections", common)
         if self.t_ss >= self.horizon.T:
             raise ConfigError("analysis.t_ss", f"must be < T = {self.horizon.T} s, got {self.t_ss}")
+        controllers = self.sections.get("controllers")
+        if controllers is not None and controllers.method == "gn" and self.u_max is not None:
+            raise ConfigError("controllers.method", "gn does not handle the force limit [actuator] u_max; "
+                                                    "use lbfgs (the default then), cg or steepest")
         # weights are checked against the model's sizes here, at load time
         self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))
 

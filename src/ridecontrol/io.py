@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -67,8 +68,20 @@ def write_bytes(path, data: bytes) -> Path:
     return _atomic(path, lambda f: f.write(data), "wb")
 
 
+def json_safe(value):
+    """``value`` with every non-finite float replaced by None (JSON has no NaN or infinity)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
 def write_json(path, data) -> Path:
-    return write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+    """Write ``data`` as JSON; non-finite numbers (a metric that does not apply) become null."""
+    return write_text(path, json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
 
 
 def write_csv(path, header, columns) -> Path:

@@ -117,8 +117,8 @@ class BoucWenParams:
     """Bouc-Wen parameter beta [1/m**p]."""
     gamma: Real = 100.0
     """Bouc-Wen parameter gamma [1/m**p]."""
-    p: Annotated[Real, Field(gt=0)] = 2.5
-    """Bouc-Wen exponent [-]."""
+    p: Annotated[Real, Field(ge=1)] = 2.5
+    """Bouc-Wen exponent [-], >= 1 (below 1 the hysteresis law is not Lipschitz at s = 0)."""
 
 
 @dataclass(frozen=True, config=STRICT)

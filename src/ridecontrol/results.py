@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -90,7 +90,7 @@ class OptimizationResult:
         The stopping test was met.
     status : int
         0 converged, 1 iteration limit, 2 line search failed, 3 interrupted
-        (Ctrl-C or callback), 4 diverged.
+        (Ctrl-C or callback). A diverging initial control raises :class:`SimulationDiverged`.
     message : str
         What happened, and what to try next if it did not converge.
     method : str
@@ -117,7 +117,6 @@ class OptimizationResult:
     n_adjoint: int = 0
     n_linesearch_trials: int = 0
     solve_time_s: float = 0.0
-    extra: dict = field(default_factory=dict)
 
     @property
     def iterations(self) -> int:

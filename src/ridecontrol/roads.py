@@ -303,9 +303,13 @@ class MeasuredRoad(RoadProfile):
     def _check(self, t):
         t = np.asarray(t, dtype=float)
         lo, hi = self.t_range
-        if t.size and (t.min() < lo - 1e-12 or t.max() > hi + 1e-12):
-            raise ConfigError("road.file", f"{self.file} covers t in [{lo:g}, {hi:g}] s but "
-                                           f"[{t.min():g}, {t.max():g}] s is needed; shorten the horizon")
+        if t.size and t.max() > hi + 1e-12:
+            raise ConfigError("road.file", f"{self.file} covers t in [{lo:g}, {hi:g}] s but t = {t.max():g} s "
+                                           "is needed; shorten the horizon or give a longer profile")
+        if t.size and t.min() < lo - 1e-12:
+            raise ConfigError("road.file", f"{self.file} starts at t = {lo:g} s but t = {t.min():g} s is needed "
+                                           "(a delayed copy of the road, such as a rear wheel's or a late road, "
+                                           "reads before the start); give a profile that starts earlier")
         return t
 
     @cached_property

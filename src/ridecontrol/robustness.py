@@ -82,7 +82,7 @@ def perturbed_plants(config, params: RobustnessParams | None = None) -> list[Pla
     if getattr(road, "seed", None) == params.roughness_seed:
         raise ConfigError("robustness.roughness_seed", f"must differ from road.seed = {road.seed}: the same "
                                                        "phases would only scale the road, not roughen it")
-    rough = ISO8608Road(road_class=params.roughness_class, speed=getattr(road, "speed", params.roughness_speed),
+    rough = ISO8608Road(road_class=params.roughness_class, speed=getattr(road, "speed", None) or params.roughness_speed,
                         seed=params.roughness_seed)
     plants.append(Plant(f"roughness_{params.roughness_class}", f"road + ISO class {params.roughness_class} roughness",
                         config.problem(road=SumRoad(road, rough))))

@@ -344,12 +344,16 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
         config = Config.from_dict(base)
     except ConfigError as error:
         raise ConfigError(error.key, f"{error.rule} (in the base configuration of the sweep)") from None
+    if config.model_kind != "quarter_car":  # the work types measure x1, x2 and use its controllers
+        raise ConfigError("config.model.kind", f"sweeps are for the quarter_car, got {config.model_kind!r}")
     work_table = dict(_table(data.get("work", {}), "work"))
     kind = work_table.pop("kind", "simulate")
     if kind not in WORKS:
         raise ConfigError("work.kind", f"must be one of {sorted(WORKS)}, got {kind!r}")
     work = WORKS[kind]
     options = validated(work.options, "work", **work_table)
+    if getattr(options, "method", None) == "gn" and config.u_max is not None:
+        raise ConfigError("work.method", "gn does not handle the force limit [actuator] u_max; use lbfgs, cg or steepest")
     combine = data.get("combine", "grid")
     if combine not in ("grid", "zip"):
         raise ConfigError("combine", f'must be "grid" or "zip", got {combine!r}')

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .iso2631 import wk_filter
+from .iso2631 import WK, wk_filter
 
 __all__ = ["ride_metrics", "METRICS", "at_bound_fraction"]
 
@@ -16,7 +16,8 @@ __all__ = ["ride_metrics", "METRICS", "at_bound_fraction"]
 METRICS: dict[str, tuple[str, str]] = {
     "rms_body_acceleration": ("m/s^2", "RMS body acceleration"),
     "peak_body_acceleration": ("m/s^2", "peak |body acceleration|"),
-    "wk_rms_body_acceleration": ("m/s^2", "ISO 2631-1 Wk-weighted RMS body acceleration a_w"),
+    "wk_rms_body_acceleration": ("m/s^2", "ISO 2631-1 Wk-weighted RMS body acceleration a_w "
+                                          "(NaN when dt > 5 ms: the filter needs 200 samples per second)"),
     "rms_suspension_travel": ("m", "RMS suspension deflection x2 - x1"),
     "max_suspension_travel": ("m", "max |x2 - x1|"),
     "rms_tyre_load_ratio": ("-", "RMS dynamic tyre load / static load (m1 + m2) g"),
@@ -75,7 +76,7 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
     return {
         "rms_body_acceleration": _rms(acc[keep]),
         "peak_body_acceleration": float(np.max(np.abs(acc[keep]))),
-        "wk_rms_body_acceleration": _rms(wk_filter(acc, dt)[keep]),
+        "wk_rms_body_acceleration": _rms(wk_filter(acc, dt)[keep]) if 1.0 / dt >= 2 * WK["f2"] else float("nan"),
         "rms_suspension_travel": max(_rms(d) for d in travel),
         "max_suspension_travel": max(float(np.max(np.abs(d))) for d in travel),
         "rms_tyre_load_ratio": max(_rms(f) / f0 for f, f0 in zip(tyre, static)),

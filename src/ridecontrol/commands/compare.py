@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 from ..comparison import COLUMNS, compare
 from ..controllers import CONTROLLERS, build_controllers
 from ..params import ConfigError
@@ -70,18 +68,8 @@ def table_csv(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _json_safe(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
-
-
 def run(args) -> int:
-    config = load(args)
+    config = load(args, quarter_car_only=True)
     controllers = chosen_controllers(args, config)
     problem = config.problem()
     out = output_dir(args)
@@ -102,7 +90,7 @@ def run(args) -> int:
         "road": config.road.describe(),
         "config": config.to_dict(),
     }
-    write_json(out / "summary.json", _json_safe(summary))
+    write_json(out / "summary.json", summary)
     print()
     print(table)
     print(f"\nwrote {out}/comparison.csv, comparison.png, summary.json, trajectory_<controller>.csv")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from ..analysis import amplitude_reduction
 from ..io import save_figure, write_json
-from ..params import ConfigError
 from ..plotting import new_axes, plot_comparison, plot_cost_history, plot_hysteresis, plot_signals
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
 from .optimize import add_solver_options, check_solver_args, exit_status, result_summary, run_solver, write_result
@@ -74,10 +73,7 @@ def figures(out, result, uncontrolled, controlled, t_ss) -> None:
 
 
 def run(args) -> int:
-    config = load(args)
-    if config.model_kind != "quarter_car":  # the paper's figures and amplitudes are of x1, x2
-        raise ConfigError("model.kind", f"reproduce is the paper's quarter-car case, got {config.model_kind!r}; "
-                                        "use `ridecontrol simulate` and `ridecontrol optimize` for other models")
+    config = load(args, quarter_car_only=True)  # the paper's figures and amplitudes are of x1, x2
     problem = config.problem()
     model = problem.model
     check_solver_args(args, problem)

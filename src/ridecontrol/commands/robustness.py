@@ -8,7 +8,7 @@ from ..io import save_figure, write_json, write_text
 from ..plotting import retained_figure
 from ..robustness import retained_matrix, robustness_study
 from .common import add_config, add_output, load, output_dir
-from .compare import _json_safe, add_controllers_option, chosen_controllers
+from .compare import add_controllers_option, chosen_controllers
 
 
 def register(sub) -> None:
@@ -34,7 +34,7 @@ def _matrix_table(title: str, plants, names, values) -> str:
 
 
 def run(args) -> int:
-    config = load(args)
+    config = load(args, quarter_car_only=True)
     controllers = [c for c in chosen_controllers(args, config) if c.name != "passive"]
     out = output_dir(args)
     rows, plants = robustness_study(config, controllers, config.sections["robustness"],
@@ -52,10 +52,10 @@ def run(args) -> int:
     fig = retained_figure([labels[p] for p in plant_names], names, panels,
                           "Controllers designed on the nominal model, run on perturbed plants")
     save_figure(fig, out / "robustness.png")
-    write_json(out / "summary.json", _json_safe({
+    write_json(out / "summary.json", {
         "plants": [{"name": p.name, "label": p.label, "road": p.problem.road.describe()} for p in plants],
         "rows": [r.as_dict() for r in rows],
         "config": config.to_dict(),
-    }))
+    })
     print(f"\nwrote {out}/robustness.csv, robustness.png, summary.json")
     return 0

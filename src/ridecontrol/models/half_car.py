@@ -128,7 +128,7 @@ def half_car_rhs(z, u, w, p, out):
         moment += lever * on_body
         out[c] = v1
         out[_V1 + c] = (tyre + f_susp - u[c]) / p[q + _M1]
-        out[_S + c] = (p[_A] - (p[_BETA] * _sign(s * dd) + p[_GAMMA]) * abs(s) ** p[_P]) * dd
+        out[_S + c] = (p[_A] - (p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]) * abs(s) ** p[_P]) * dd
     out[_ZB] = vb
     out[_TH] = om
     out[_VB] = force / p[_M2]
@@ -161,7 +161,7 @@ def half_car_jac(z, u, w, p, dfdz, dfdu):
         dfdz[iv, ix] -= p[q + _K1] / m1
         dfdz[iv, iv] -= p[q + _R1] / m1
         # Hysteresis; the derivative of sign() is taken as zero (docs/method.md, section 4).
-        coef = p[_BETA] * _sign(s * dd) + p[_GAMMA]
+        coef = p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]
         abs_s = abs(s)
         dpsi_ddd = p[_A] - coef * abs_s ** ex
         dfdz[i_s, iv] = -dpsi_ddd

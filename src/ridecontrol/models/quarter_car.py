@@ -76,7 +76,7 @@ def quarter_car_rhs(z, u, w, p, out):
     out[1] = v2
     out[2] = (q1 - u[0]) * p[_INV_M1]
     out[3] = (q2 + u[0]) * p[_INV_M2]
-    out[4] = (p[_A] - (p[_BETA] * _sign(s * dd) + p[_GAMMA]) * _abs_pow(s, p[_P])) * dd
+    out[4] = (p[_A] - (p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]) * _abs_pow(s, p[_P])) * dd
 
 
 @njit(JAC_SIGNATURE, cache=True, error_model="numpy")
@@ -97,7 +97,7 @@ def quarter_car_jac(z, u, w, p, dfdz, dfdu):
     dfdz[3, 3] = p[_J33]
     dfdz[3, 4] = p[_J34]
     # The derivative of sign() is taken as zero (docs/method.md, section 4).
-    c = p[_BETA] * _sign(s * dd) + p[_GAMMA]
+    c = p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]
     s_pow = _abs_pow(s, p[_P])
     dpsi_ddd = p[_A] - c * s_pow
     dfdz[4, 2] = -dpsi_ddd
@@ -114,7 +114,7 @@ def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
     """``zbar = (df/dz)' lam``, ``ubar = (df/du)' lam``: :func:`quarter_car_jac` transposed, sparsity used."""
     s = z[4]
     dd = z[3] - z[2]
-    c = p[_BETA] * _sign(s * dd) + p[_GAMMA]
+    c = p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]
     s_pow = _abs_pow(s, p[_P])
     dpsi_ddd = p[_A] - c * s_pow
     dpsi_ds = -c * p[_P] * (s_pow / s) * dd if s != 0.0 else 0.0

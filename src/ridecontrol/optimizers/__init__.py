@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from .descent import conjugate_gradient, steepest_descent
 from .gauss_newton import gauss_newton
 from .lbfgs import lbfgs
@@ -54,6 +56,11 @@ def solve(problem, method: str | None = None, u0=None, *, max_iter: int = DEFAUL
     -------
     OptimizationResult
         Interrupting (Ctrl-C) returns the best control found so far with ``status = 3``.
+
+    Raises
+    ------
+    SimulationDiverged
+        If the simulation under the initial control is not finite.
     """
     if method is None:
         method = DEFAULT_METHOD if problem.u_max is None else DEFAULT_BOUNDED_METHOD
@@ -74,6 +81,6 @@ def solve(problem, method: str | None = None, u0=None, *, max_iter: int = DEFAUL
             why = "interrupted" if isinstance(stop, KeyboardInterrupt) else str(stop)
             status, message = 3, (f"{why} after {len(obj.costs) - 1} iterations: not converged; "
                                   "warm-start from this control to go on")
-    if obj.best_x is None:  # diverged at the initial control
-        obj.best_x, obj.best_cost = x0, float("inf")
+    if obj.best_x is None or not np.isfinite(obj.best_cost):
+        problem.simulate(obj.to_u(x0))  # the initial control diverges: raises SimulationDiverged, naming the time
     return obj.result(method, status, message)

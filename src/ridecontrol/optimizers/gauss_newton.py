@@ -29,9 +29,11 @@ def gauss_newton(obj: Objective, x0, max_iter, tol, gtol):
     if p.u_max is not None:
         raise ConfigError("method", "gn does not handle the force limit u_max; use lbfgs, cg or steepest")
     model, n, nz, nu = p.model, p.n_steps, p.model.n_states, p.model.n_inputs
-    f, g = obj(x0)  # also leaves the trajectory and its stage states in the problem's buffers
+    f, g = obj(x0)
     if not np.isfinite(f):
         return 4, "the initial control makes the simulation diverge; start from another control"
+    # the trajectory and stage states of the iterate, copied before a callback can run the problem
+    Z, Y = p._Z.copy(), p._Y.copy()
     gnorm0 = obj.projected_gradient_norm(x0, g)
     obj.record(x0, f, gnorm0, 0.0)
     U = obj.to_u(x0).copy()
@@ -47,8 +49,7 @@ def gauss_newton(obj: Objective, x0, max_iter, tol, gtol):
     mu = 0.0
     x = x0
     for _ in range(max_iter):
-        Z = p._Z.copy()
-        step_jacobians(model.jac, Z, p._Y, U, p.W, model.p, p.dt, A, B)
+        step_jacobians(model.jac, Z, Y, U, p.W, model.p, p.dt, A, B)
         while True:  # a new step for the same linearisation, more regularised each time
             while not riccati_sweep(A, B, Z, U, p.dt, p.QT, p.Qz, p.Qu, mu, kff, K, expected):
                 mu = max(10.0 * mu, MU_START * mu_scale)
@@ -63,6 +64,7 @@ def gauss_newton(obj: Objective, x0, max_iter, tol, gtol):
         U = U_new.copy()
         x_new = obj.to_x(U)
         f_new, g = obj(x_new)
+        Z[:], Y[:] = p._Z, p._Y
         gnorm = obj.projected_gradient_norm(x_new, g)
         obj.record(x_new, f_new, gnorm, float(np.linalg.norm(x_new - x)))
         decrease = (f - f_new) / max(abs(f), abs(f_new), 1.0)

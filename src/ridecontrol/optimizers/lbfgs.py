@@ -41,5 +41,5 @@ def lbfgs(obj: Objective, x0, max_iter, tol, gtol, memory: int = 20):
     if out.status == 0:
         return 0, f"converged: {message}"
     if out.status == 1:
-        return 1, f"iteration limit {max_iter} reached ({message}); raise max_iter or warm-start"
+        return 1, f"stopped at a limit ({message}); raise max_iter or warm-start from this control"
     return 2, f"L-BFGS-B stopped: {message}. The result is the best control found"

@@ -9,8 +9,8 @@ from numba.core.registry import CPUDispatcher
 
 from ridecontrol import kernels
 from ridecontrol.config import Config
-from ridecontrol.kernels import rk4
-from ridecontrol.models import MODELS, quarter_car
+from ridecontrol.kernels import riccati, rk4
+from ridecontrol.models import MODELS, bouc_wen
 from ridecontrol.params import BoucWenParams, Horizon
 
 
@@ -18,7 +18,8 @@ def _dispatchers(module):
     return {name: obj for name, obj in vars(module).items() if isinstance(obj, CPUDispatcher)}
 
 
-_MODULES = [rk4, *dict.fromkeys(sys.modules[cls.__module__] for cls in MODELS.values())]
+_MODULES = [rk4, sys.modules["ridecontrol.kernels.closed_loop"], riccati, bouc_wen,
+            *dict.fromkeys(sys.modules[cls.__module__] for cls in MODELS.values())]
 
 
 @pytest.mark.parametrize("module", _MODULES, ids=lambda m: m.__name__)
@@ -33,7 +34,7 @@ def test_every_compiled_function_is_cached_on_disk(module):
 @pytest.mark.parametrize("e", [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 0.3, 2.3, 4.5, 7.0])
 def test_abs_pow_matches_pow(e):
     x = np.array([-1.7, -0.3, -1e-3, 0.0, 2e-6, 0.01, 0.5, 3.0])
-    got = np.array([quarter_car._abs_pow(v, e) for v in x])
+    got = np.array([bouc_wen.abs_pow(v, e) for v in x])
     np.testing.assert_allclose(got, np.abs(x) ** e, rtol=4e-16 * 8, atol=0.0)
 
 

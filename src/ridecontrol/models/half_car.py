@@ -41,7 +41,8 @@ from pydantic.dataclasses import dataclass
 
 from ..params import STRICT, BoucWenParams, NonNegative, Positive
 from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model
-from .quarter_car import STANDARD_GRAVITY, _sign
+from .bouc_wen import hysteresis_partials, hysteresis_rate
+from .quarter_car import STANDARD_GRAVITY
 
 __all__ = ["HalfCar", "HalfCarParams", "STATE_NAMES"]
 
@@ -128,7 +129,7 @@ def half_car_rhs(z, u, w, p, out):
         moment += lever * on_body
         out[c] = v1
         out[_V1 + c] = (tyre + f_susp - u[c]) / p[q + _M1]
-        out[_S + c] = (p[_A] - (p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]) * abs(s) ** p[_P]) * dd
+        out[_S + c] = hysteresis_rate(s, dd, p[_A], p[_BETA], p[_GAMMA], p[_P])
     out[_ZB] = vb
     out[_TH] = om
     out[_VB] = force / p[_M2]
@@ -137,7 +138,7 @@ def half_car_rhs(z, u, w, p, out):
 
 @njit(JAC_SIGNATURE, cache=True)
 def half_car_jac(z, u, w, p, dfdz, dfdu):
-    alpha, ex = p[_ALPHA], p[_P]
+    alpha = p[_ALPHA]
     m2, iyy = p[_M2], p[_IYY]
     dfdz[:, :] = 0.0
     dfdu[:, :] = 0.0
@@ -160,14 +161,11 @@ def half_car_jac(z, u, w, p, dfdz, dfdu):
             dfdz[_OM, cols[j]] -= lever * dF[j] / iyy
         dfdz[iv, ix] -= p[q + _K1] / m1
         dfdz[iv, iv] -= p[q + _R1] / m1
-        # Hysteresis; the derivative of sign() is taken as zero (docs/method.md, section 4).
-        coef = p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]
-        abs_s = abs(s)
-        dpsi_ddd = p[_A] - coef * abs_s ** ex
+        dpsi_ddd, dpsi_ds = hysteresis_partials(s, dd, p[_A], p[_BETA], p[_GAMMA], p[_P])
         dfdz[i_s, iv] = -dpsi_ddd
         dfdz[i_s, _VB] = dpsi_ddd
         dfdz[i_s, _OM] = lever * dpsi_ddd
-        dfdz[i_s, i_s] = -coef * ex * abs_s ** (ex - 1.0) * _sign(s) * dd if abs_s > 0.0 else 0.0
+        dfdz[i_s, i_s] = dpsi_ds
         dfdu[iv, c] = -1.0 / m1
         dfdu[_VB, c] = 1.0 / m2
         dfdu[_OM, c] = lever / iyy

@@ -12,6 +12,7 @@ from numba import njit
 
 from ..params import BoucWenParams, QuarterCarParams
 from .base import JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Model
+from .bouc_wen import hysteresis_partials, hysteresis_rate
 
 __all__ = ["QuarterCar", "STATE_NAMES"]
 
@@ -40,29 +41,6 @@ def _pack(v: QuarterCarParams, b: BoucWenParams) -> np.ndarray:
     ])
 
 
-@njit(cache=True)
-def _sign(x):
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
-@njit(cache=True)
-def _abs_pow(x, e):
-    """``|x|**e``: products and at most one ``sqrt`` when ``2e`` is an integer up to 8.
-
-    ``pow`` costs about as much as the rest of the right-hand side together; Bouc-Wen
-    exponents are almost always such half-integers (the paper's is 2.5).
-    """
-    a = abs(x)
-    twice = 2.0 * e
-    n = int(twice)
-    if n != twice or n < 1 or n > 8:
-        return a ** e
-    r = np.sqrt(a) if n % 2 == 1 else 1.0
-    for _ in range(n // 2):
-        r *= a
-    return r
-
-
 @njit(RHS_SIGNATURE, cache=True, error_model="numpy")
 def quarter_car_rhs(z, u, w, p, out):
     x1, x2, v1, v2, s = z[0], z[1], z[2], z[3], z[4]
@@ -76,7 +54,7 @@ def quarter_car_rhs(z, u, w, p, out):
     out[1] = v2
     out[2] = (q1 - u[0]) * p[_INV_M1]
     out[3] = (q2 + u[0]) * p[_INV_M2]
-    out[4] = (p[_A] - (p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]) * _abs_pow(s, p[_P])) * dd
+    out[4] = hysteresis_rate(s, dd, p[_A], p[_BETA], p[_GAMMA], p[_P])
 
 
 @njit(JAC_SIGNATURE, cache=True, error_model="numpy")
@@ -96,14 +74,10 @@ def quarter_car_jac(z, u, w, p, dfdz, dfdu):
     dfdz[3, 2] = p[_J32]
     dfdz[3, 3] = p[_J33]
     dfdz[3, 4] = p[_J34]
-    # The derivative of sign() is taken as zero (docs/method.md, section 4).
-    c = p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]
-    s_pow = _abs_pow(s, p[_P])
-    dpsi_ddd = p[_A] - c * s_pow
+    dpsi_ddd, dpsi_ds = hysteresis_partials(s, dd, p[_A], p[_BETA], p[_GAMMA], p[_P])
     dfdz[4, 2] = -dpsi_ddd
     dfdz[4, 3] = dpsi_ddd
-    # d|s|**p/ds = p |s|**(p-1) sign(s) = p |s|**p / s: no second pow.
-    dfdz[4, 4] = -c * p[_P] * (s_pow / s) * dd if s != 0.0 else 0.0
+    dfdz[4, 4] = dpsi_ds
     dfdu[:, 0] = 0.0
     dfdu[2, 0] = -p[_INV_M1]
     dfdu[3, 0] = p[_INV_M2]
@@ -114,10 +88,7 @@ def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
     """``zbar = (df/dz)' lam``, ``ubar = (df/du)' lam``: :func:`quarter_car_jac` transposed, sparsity used."""
     s = z[4]
     dd = z[3] - z[2]
-    c = p[_BETA] * _sign(s) * _sign(dd) + p[_GAMMA]
-    s_pow = _abs_pow(s, p[_P])
-    dpsi_ddd = p[_A] - c * s_pow
-    dpsi_ds = -c * p[_P] * (s_pow / s) * dd if s != 0.0 else 0.0
+    dpsi_ddd, dpsi_ds = hysteresis_partials(s, dd, p[_A], p[_BETA], p[_GAMMA], p[_P])
     l2, l3, l4 = lam[2], lam[3], lam[4]
     zbar[0] = p[_J20] * l2 + p[_J30] * l3
     zbar[1] = p[_J21] * l2 + p[_J31] * l3

@@ -59,7 +59,7 @@ class ControllerParams:
     lqr_Q: NonNegative | tuple[NonNegative, ...] | None = None
     """LQR state weight on (x1, x2, v1, v2): a scalar or the diagonal; when omitted, the cost's Qz seen on s = a d."""
     lqr_R: Positive | None = None
-    """LQR input weight [1/N**2]; the cost's Qu when omitted."""
+    """LQR input weight [1/(N**2 s)], like Qu; the cost's Qu when omitted."""
     method: Literal["gn", "lbfgs", "cg", "steepest"] | None = None
     """Optimiser of the open-loop optimum (optimal, tracking); when omitted, the default (gn, or lbfgs with u_max)."""
     max_iter: Annotated[int, Strict(), Field(ge=1)] = 1000

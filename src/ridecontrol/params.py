@@ -151,21 +151,14 @@ class Horizon:
 
 
 def _as_weight(value, n: int, name: str) -> np.ndarray:
-    """A weight given as a scalar (times identity), a diagonal, or a full matrix."""
-    w = np.asarray(value, dtype=float)
-    if w.ndim == 0:
-        w = float(w) * np.eye(n)
-    elif w.ndim == 1:
-        w = np.diag(w)
-    if w.shape != (n, n):
-        raise ConfigError(f"weights.{name}", f"must be a scalar, {n} diagonal entries or a {n}x{n} matrix")
-    if not np.all(np.isfinite(w)):
-        raise ConfigError(f"weights.{name}", "must be finite")
-    if not np.allclose(w, w.T):
-        raise ConfigError(f"weights.{name}", "must be symmetric")
-    if np.linalg.eigvalsh(w).min() < -1e-12 * max(1.0, np.abs(w).max()):
-        raise ConfigError(f"weights.{name}", "must be positive semi-definite")
-    return w
+    """A weight given as a scalar (times the identity) or its diagonal, as an (n, n) matrix."""
+    diagonal = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 \
+        else np.asarray(value, dtype=float)
+    if diagonal.shape != (n,):
+        raise ConfigError(f"weights.{name}", f"must be a scalar or {n} diagonal entries, got {diagonal.size}")
+    if np.any(diagonal < 0):
+        raise ConfigError(f"weights.{name}", "must be positive semi-definite (no negative entry)")
+    return np.diag(diagonal)
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -188,8 +181,8 @@ class Weights:
         QT = _as_weight(self.QT, n_states, "QT")
         Qz = _as_weight(self.Qz, n_states, "Qz")
         Qu = _as_weight(self.Qu, n_inputs, "Qu")
-        if np.linalg.eigvalsh(Qu).min() <= 0:
-            raise ConfigError("weights.Qu", "must be positive definite")
+        if np.any(np.diag(Qu) <= 0):
+            raise ConfigError("weights.Qu", "must be positive definite (every entry > 0)")
         return QT, Qz, Qu
 
 

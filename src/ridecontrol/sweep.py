@@ -51,7 +51,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
-from .config import COMMON_SECTIONS, Config, read_toml, resolve_paths
+from .config import COMMON_SECTIONS, Config, _table, read_toml, resolve_paths
 from .params import STRICT, ConfigError, NonNegative, validated
 from .results import SimulationDiverged
 
@@ -371,12 +371,6 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
         raise ConfigError("plot.metric", f"must be a metric of {kind!r}: {list(work.metrics)}, got {metric!r}")
     return Sweep(base=base, config=config, work=work, options=options, axes=axes, combine=combine,
                  plot_metric=metric)
-
-
-def _table(value, name) -> dict:
-    if not isinstance(value, dict):
-        raise ConfigError(name, "must be a table")
-    return value
 
 
 def _base(path, folder: Path) -> dict:

@@ -18,9 +18,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "peak_body_acceleration": ("m/s^2", "peak |body acceleration|"),
     "wk_rms_body_acceleration": ("m/s^2", "ISO 2631-1 Wk-weighted RMS body acceleration a_w "
                                           "(NaN when dt > 5 ms: the filter needs 200 samples per second)"),
-    "rms_suspension_travel": ("m", "RMS suspension deflection x2 - x1"),
-    "max_suspension_travel": ("m", "max |x2 - x1|"),
-    "rms_tyre_load_ratio": ("-", "RMS dynamic tyre load / static load (m1 + m2) g"),
+    "rms_suspension_travel": ("m", "RMS suspension deflection (x2 - x1 for the quarter-car; worst corner)"),
+    "max_suspension_travel": ("m", "max |suspension deflection| (worst corner)"),
+    "rms_tyre_load_ratio": ("-", "RMS dynamic tyre load / static tyre load ((m1 + m2) g for the quarter-car)"),
     "contact_loss_fraction": ("-", "fraction of time with total tyre load <= 0"),
     "rms_force": ("N", "RMS actuator force"),
     "peak_force": ("N", "peak |actuator force|"),

@@ -12,6 +12,7 @@ import argparse
 import importlib
 import sys
 
+from . import __version__
 from .params import ConfigError
 from .results import SimulationDiverged
 
@@ -24,6 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="ridecontrol",
         description="Vehicle ride control with hysteretic (Bouc-Wen) suspensions: simulation, "
                     "iterative adjoint-based optimal control, controller comparisons and scenario sweeps.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f".commands.{name}", __package__).register(sub)

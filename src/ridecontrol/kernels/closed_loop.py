@@ -33,25 +33,9 @@ _cube = types.float64[:, :, ::1]
     cache=True, nogil=True, error_model="numpy",
 )
 def closed_loop(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U):
-    """RK4 sweep under ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``.
+    """RK4 sweep under ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``, stage states not stored.
 
-    Parameters
-    ----------
-    rhs : compiled model right-hand side
-    z0 : shape (nz,)
-    Uff : shape (N, nu), feedforward
-    K : shape (N, nu, nz) or (1, nu, nz), feedback gain (time-varying, or one gain)
-    Zref : shape (N, nz), reference states (any values where ``K`` is zero)
-    u_max : shape (nu,), force limits (``inf``: unbounded)
-    W : shape (2N+1, nw), road inputs on the half-step grid
-    p : model parameters
-    dt : step [s]
-    Z : shape (N+1, nz), output: states on the grid
-    U : shape (N, nu), output: the applied (saturated) control
-
-    Returns
-    -------
-    int
-        ``-1`` on success, else the first step ``k`` whose ``z_{k+1}`` is not finite.
+    The arguments and the return value are those of :func:`ridecontrol.kernels.rk4.rk4_sweep`
+    (``K`` of shape (N, nu, nz) or (1, nu, nz); ``U`` receives the applied, saturated control).
     """
     return rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, np.empty((0, 3, z0.shape[0])))

@@ -78,5 +78,5 @@ def test_initial_state_shape_is_checked():
     from ridecontrol.problem import OptimalControlProblem
     from ridecontrol.roads import HarmonicRoad
 
-    with pytest.raises(ConfigError, match="initial_state"):
+    with pytest.raises(ConfigError, match="z0"):
         OptimalControlProblem(QuarterCar(), HarmonicRoad(), [0.0, 0.0])

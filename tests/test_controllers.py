@@ -7,8 +7,8 @@ import scipy.linalg
 from ridecontrol.analysis import ride_metrics
 from ridecontrol.comparison import compare, evaluate
 from ridecontrol.config import Config
-from ridecontrol.controllers import (LQR, ControllerParams, OpenLoopOptimal, Policy, Tracking, build_controllers,
-                                     mechanical_realisation, sampled_closed_loop)
+from ridecontrol.controllers import (LQR, AffinePolicy as Policy, ControllerParams, OpenLoopOptimal, Tracking,
+                                     build_controllers, sampled_closed_loop)
 from ridecontrol.params import Actuator, ConfigError, Horizon
 from ridecontrol.robustness import robustness_study
 from ridecontrol.roads import DelayedRoad
@@ -69,9 +69,9 @@ def test_bounded_optimum_costs_at_least_the_unbounded_one():
     assert ride_metrics(bounded.trajectory, 800.0)["at_bound_fraction"] > 0
 
 
-def test_mechanical_realisation_is_the_linear_quarter_car():
+def test_reduced_linearisation_is_the_linear_quarter_car():
     model = Config().model()
-    A, B, T = mechanical_realisation(model)
+    A, B, T = model.reduced_linearisation()
     v = model.vehicle
     kl = model.linear_suspension_stiffness
     M = np.diag([v.m1, v.m2])
@@ -91,7 +91,7 @@ def test_lqr_closed_loop_of_the_linearised_model_is_stable():
     assert K[0, 4] == 0.0  # no gain on the hysteretic state
     A5, B5 = problem.model.linearise()
     eig5 = np.linalg.eigvals(A5 - B5 @ K)
-    A, B, T = mechanical_realisation(problem.model)
+    A, B, T = problem.model.reduced_linearisation()
     eig4 = np.linalg.eigvals(A - B @ (K @ T))
     assert eig4.real.max() < 0
     # the 5-state loop: the same four poles plus the uncontrollable conserved mode at zero

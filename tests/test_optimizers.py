@@ -78,7 +78,7 @@ def test_bounds_are_respected(problem, optima):
 
 
 def test_unknown_method_is_refused(problem):
-    with pytest.raises(ValueError, match="method must be one of"):
+    with pytest.raises(ValueError, match="method: must be one of"):
         problem.solve("newton")
 
 

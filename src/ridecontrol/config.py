@@ -19,6 +19,7 @@ import numpy as np
 
 from .controllers import ControllerParams
 from .models import MODELS
+from .optimizers.base import resolve_method
 from .params import Actuator, Analysis, ConfigError, Horizon, Weights, validated
 from .roads import ROADS
 from .robustness import RobustnessParams
@@ -60,10 +61,7 @@ class Config:
         object.__setattr__(self, "sections", common)
         if self.t_ss >= self.horizon.T:
             raise ConfigError("analysis.t_ss", f"must be < T = {self.horizon.T} s, got {self.t_ss}")
-        controllers = self.sections.get("controllers")
-        if controllers is not None and controllers.method == "gn" and self.u_max is not None:
-            raise ConfigError("controllers.method", "gn does not handle the force limit [actuator] u_max; "
-                                                    "use lbfgs (the default then), cg or steepest")
+        resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method")
         # weights are checked against the model's sizes here, at load time
         self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))
 
@@ -102,6 +100,16 @@ class Config:
         data = self.to_dict()
         for name, value in sections.items():
             data[name] = _section_dict(value)
+        return Config.from_dict(data)
+
+    def with_values(self, values: dict) -> "Config":
+        """A copy with single keys set by dotted name, e.g. ``{"vehicle.m2": 360.0}`` (validated)."""
+        data = self.to_dict()
+        for key, value in values.items():
+            section, name = key.split(".")
+            if section not in data or name not in data[section]:
+                raise ConfigError(key, "unknown key")
+            data[section] = {**data[section], name: value}
         return Config.from_dict(data)
 
     # --- dictionaries and TOML -------------------------------------------------------

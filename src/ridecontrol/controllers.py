@@ -1,51 +1,69 @@
-"""Controllers to compare with the paper's open-loop optimum, all run by one kernel.
+"""Controllers to compare with the paper's open-loop optimum.
 
-Every controller designs a :class:`Policy`, the affine saturated state feedback
+A :class:`Controller` designs a :class:`Policy` on a problem (the nominal model and road);
+a policy runs a plant (``policy.run(plant) -> Trajectory``), possibly another problem on the
+same grid (a perturbed plant). Two kinds of policy:
 
-    u_k = sat_{u_max}( u_ff_k - K_k (z_k - z_ref_k) )
+* :class:`AffinePolicy`, the affine saturated state feedback
 
-held over each step, and :meth:`OptimalControlProblem.simulate_policy` runs it through
-:func:`ridecontrol.kernels.closed_loop`. A policy designed on one problem (the nominal
-model) can be run on another (a perturbed plant) with the same grid.
+      u_k = sat_{u_max}( u_ff_k - K_k (z_k - z_ref_k) )
+
+  held over each step and run by one compiled kernel (:func:`ridecontrol.kernels.closed_loop`);
+* :class:`SampledPolicy`, any policy that computes as it goes: every ``sample_steps`` steps
+  it reads the plant's state and returns the force held until the next sample.
 
 =========  ==========================================================================
 passive    ``u = 0``
-skyhook    ``u = -c_sky v2``: a damper to the inertial sky on the body
-lqr        full-state feedback, infinite-horizon LQR of the linearised model
+skyhook    ``u_c = -c_sky v_body,c``: a damper to the inertial sky above each corner
+lqr        full-state feedback, infinite-horizon LQR of the model's linearisation
 optimal    the paper: the adjoint-optimised open-loop force, ``K = 0``
 tracking   the optimum as feedforward plus LQR feedback on the deviation from the
            optimal trajectory
 =========  ==========================================================================
 
-The LQR design model: the quarter-car linearised about equilibrium has an uncontrollable
-eigenvalue at zero (``s - a d`` is conserved; docs/method.md, section 5), so no Riccati solution
-exists for the 5-state model. The design uses the stabilisable 4-state realisation on
-``(x1, x2, v1, v2)`` obtained by putting ``s = a d`` (the Bouc-Wen spring becomes a linear
-spring of stiffness ``k2 (alpha + (1 - alpha) a)``), and the gain on ``s`` is zero. Its
-default weights are the paper's: ``R = Qu`` and ``Q = T' Qz T``, the state weight ``Qz``
-seen on that subspace (see :func:`mechanical_realisation`). The gain solves the
-continuous-time Riccati equation; the design checks that the loop with the force held
-over each step ``dt`` is stable.
+The LQR design model: linearised about equilibrium, each hysteresis state has an
+uncontrollable eigenvalue at zero (``s - a d`` is conserved; docs/method.md, section 5), so no
+Riccati solution exists for the full model. The design uses the stabilisable realisation of
+:meth:`ridecontrol.models.Model.reduced_linearisation` (for the quarter-car the 4-state model on
+``(x1, x2, v1, v2)`` with ``s = a d``: the Bouc-Wen spring becomes a linear spring of
+stiffness ``k2 (alpha + (1 - alpha) a)``), and the gain on the hysteresis states is zero.
+Its default weights are the cost's: ``R = Qu`` and ``Q = T' Qz T``, the state weight ``Qz``
+seen on that subspace. The gain solves the continuous-time Riccati equation; the design
+checks that the loop with the force held over each step ``dt`` is stable.
+
+Register a new controller with :func:`register_controller`; it declares the model
+capabilities it needs in ``requires`` (see :meth:`Controller.supports`).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass as plain_dataclass, field
-from typing import Annotated, ClassVar, Literal
+from typing import ClassVar
 
 import numpy as np
 import scipy.linalg
-from pydantic import Field, Strict, field_validator
+from pydantic import field_validator
 from pydantic.dataclasses import dataclass
 
+from .optimizers.base import DEFAULT_MAX_ITER, MaxIter, Method, SolverOptions, Tol, known_method
 from .params import STRICT, ConfigError, NonNegative, Positive
+from .results import Trajectory
 
-__all__ = ["Policy", "Controller", "ControllerParams", "CONTROLLERS", "build_controllers", "design_all",
-           "mechanical_realisation", "lqr_gain", "Passive", "Skyhook", "LQR", "OpenLoopOptimal", "Tracking"]
+__all__ = ["Policy", "AffinePolicy", "SampledPolicy", "Controller", "ControllerParams", "CONTROLLERS",
+           "register_controller", "build_controllers", "design_all", "lqr_gain", "Passive", "Skyhook", "LQR",
+           "OpenLoopOptimal", "Tracking", "UnsupportedModel"]
 
 #: The controllers ``ridecontrol compare`` runs unless told otherwise.
 DEFAULT_NAMES = ("passive", "skyhook", "lqr", "optimal", "tracking")
+
+
+class UnsupportedModel(ConfigError):
+    """A controller or study needs a capability that the model does not declare."""
+
+    def __init__(self, what: str, model, missing):
+        super().__init__("model.kind", f"{what} needs a model that declares {', '.join(missing)}; "
+                                       f"{model.name!r} does not")
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -60,12 +78,22 @@ class ControllerParams:
     """LQR state weight on (x1, x2, v1, v2): a scalar or the diagonal; when omitted, the cost's Qz seen on s = a d."""
     lqr_R: Positive | None = None
     """LQR input weight [1/(N**2 s)], like Qu; the cost's Qu when omitted."""
-    method: Literal["gn", "lbfgs", "cg", "steepest"] | None = None
+    method: Method = None
     """Optimiser of the open-loop optimum (optimal, tracking); when omitted, the default (gn, or lbfgs with u_max)."""
-    max_iter: Annotated[int, Strict(), Field(ge=1)] = 1000
+    max_iter: MaxIter = DEFAULT_MAX_ITER
     """Iteration limit of that optimiser."""
-    tol: NonNegative = 1e-12
+    tol: Tol = 1e-12
     """Relative-decrease stopping tolerance of that optimiser."""
+
+    @property
+    def solver(self) -> SolverOptions:
+        """The optimiser settings as :class:`SolverOptions`."""
+        return SolverOptions(method=self.method, max_iter=self.max_iter, tol=self.tol)
+
+    @field_validator("method")
+    @classmethod
+    def _known_method(cls, method):
+        return known_method(method)
 
     @field_validator("names")
     @classmethod
@@ -78,17 +106,33 @@ class ControllerParams:
         return names
 
 
-@plain_dataclass(eq=False)
-class Policy:
-    """``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``.
+class Policy(ABC):
+    """What a controller designs: it runs a plant.
 
     Attributes
     ----------
     name : str, the controller that designed it
+    info : dict, design details (e.g. the optimiser's iterations), JSON-serialisable
+    """
+
+    name: str
+    info: dict
+
+    @abstractmethod
+    def run(self, plant) -> Trajectory:
+        """The trajectory of ``plant`` (an :class:`OptimalControlProblem`) under this policy,
+        with the force actually applied (saturated at the plant's ``u_max``)."""
+
+
+@plain_dataclass(eq=False)
+class AffinePolicy(Policy):
+    """``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``, run by the compiled closed-loop kernel.
+
+    Attributes
+    ----------
     u_ff : shape (N, nu), feedforward [N]
     K : shape (1, nu, nz) or (N, nu, nz), feedback gain [N per state unit]
     z_ref : shape (N, nz), reference state
-    info : dict, design details (e.g. the optimiser's iterations), JSON-serialisable
     """
 
     name: str
@@ -97,10 +141,51 @@ class Policy:
     z_ref: np.ndarray
     info: dict = field(default_factory=dict)
 
+    def run(self, plant) -> Trajectory:
+        return plant.run_affine(self.u_ff, self.K, self.z_ref)
 
-def _policy(problem, name, u_ff=None, K=None, z_ref=None, **info) -> Policy:
+
+class SampledPolicy(Policy):
+    """A policy that computes as it goes: every ``sample_steps`` steps it reads the state.
+
+    Subclasses implement :meth:`act`; :meth:`run` integrates the plant sample by sample on
+    its own grid (the same RK4 step as every other policy) with the force held in between.
+    """
+
+    sample_steps: int = 1
+
+    def __init__(self, name: str, sample_steps: int = 1, info: dict | None = None):
+        if isinstance(sample_steps, bool) or not isinstance(sample_steps, (int, np.integer)) or sample_steps < 1:
+            raise ConfigError("sample_steps", f"must be an integer >= 1, got {sample_steps!r}")
+        self.name, self.sample_steps, self.info = name, int(sample_steps), dict(info or {})
+
+    def reset(self, plant) -> None:
+        """Called once before a run (clear the state of an earlier run)."""
+
+    @abstractmethod
+    def act(self, k: int, t: float, z: np.ndarray) -> np.ndarray:
+        """The force (nu,) to hold from step ``k`` (time ``t``, state ``z``) to the next sample."""
+
+    def run(self, plant) -> Trajectory:
+        n, nu, nz = plant.n_steps, plant.model.n_inputs, plant.model.n_states
+        u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
+        Z = np.empty((n + 1, nz))
+        U = np.empty((n, nu))
+        Z[0] = plant.z0
+        self.reset(plant)
+        for k in range(0, n, self.sample_steps):
+            m = min(self.sample_steps, n - k)
+            u = np.clip(np.broadcast_to(np.asarray(self.act(k, float(plant.t[k]), Z[k].copy()), dtype=float),
+                                        (nu,)), -u_max, u_max)
+            piece = plant.window(plant.t[k], m, Z[k])
+            U[k:k + m] = u
+            Z[k + 1:k + m + 1] = piece.simulate(U[k:k + m]).z[1:]
+        return Trajectory(plant.model, plant.t, Z, U, plant.W[::2])
+
+
+def _policy(problem, name, u_ff=None, K=None, z_ref=None, **info) -> AffinePolicy:
     n, nu, nz = problem.n_steps, problem.model.n_inputs, problem.model.n_states
-    return Policy(
+    return AffinePolicy(
         name=name,
         u_ff=np.zeros((n, nu)) if u_ff is None else np.ascontiguousarray(u_ff, dtype=float),
         K=np.zeros((1, nu, nz)) if K is None else np.ascontiguousarray(K, dtype=float).reshape(-1, nu, nz),
@@ -112,15 +197,29 @@ def _policy(problem, name, u_ff=None, K=None, z_ref=None, **info) -> Policy:
 class Controller(ABC):
     """A controller design: ``design(problem) -> Policy``.
 
-    ``cache`` (a dict shared by the controllers of one comparison) lets a design reuse
-    another's work, e.g. tracking the optimum computed once.
+    ``requires`` lists the model capabilities the design needs (see
+    :meth:`ridecontrol.models.Model.offers`). ``cache`` (a dict shared by the controllers of
+    one comparison) lets a design reuse another's work, e.g. tracking the optimum computed once.
     """
 
     name: ClassVar[str]
     label: ClassVar[str]
+    requires: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, params: ControllerParams | None = None):
         self.params = params or ControllerParams()
+
+    @classmethod
+    def supports(cls, model) -> bool:
+        """Whether the model declares what this controller needs."""
+        return not model.missing(cls.requires)
+
+    @classmethod
+    def check_supported(cls, model) -> None:
+        """Raise :class:`UnsupportedModel` unless :meth:`supports`."""
+        missing = model.missing(cls.requires)
+        if missing:
+            raise UnsupportedModel(f"controller {cls.name!r}", model, missing)
 
     @abstractmethod
     def design(self, problem, cache: dict | None = None) -> Policy:
@@ -136,35 +235,12 @@ class Passive(Controller):
 
 class Skyhook(Controller):
     name, label = "skyhook", "skyhook"
+    requires = ("corners",)
 
     def design(self, problem, cache=None):
-        model = problem.model
-        K = np.zeros((model.n_inputs, model.n_states))
-        K[0, model.state_index("v2")] = self.params.skyhook_gain
+        self.check_supported(problem.model)
+        K = self.params.skyhook_gain * problem.model.body_velocity_matrix()
         return _policy(problem, self.name, K=K, skyhook_gain=self.params.skyhook_gain)
-
-
-def mechanical_realisation(model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The stabilisable 4-state linear model of the quarter-car, ``s = a (x2 - x1)``.
-
-    Returns
-    -------
-    A : shape (4, 4), B : shape (4, 1)
-        ``d/dt (x1, x2, v1, v2) = A (x1, x2, v1, v2) + B u``
-    T : shape (5, 4)
-        Embedding of the mechanical state ``q`` in the full state, ``z = T q`` (so ``A = (A5 T)[:4]``
-        for the Jacobian ``A5`` at equilibrium, and ``T' Qz T`` is the cost's state weight seen
-        on that subspace).
-    """
-    names = ("x1", "x2", "v1", "v2")
-    idx = [model.state_index(n) for n in names]
-    a = model.bouc_wen.a
-    A5, B5 = model.linearise()
-    T = np.zeros((model.n_states, 4))
-    T[idx, range(4)] = 1.0
-    s = model.state_index("s")
-    T[s, 0], T[s, 1] = -a, a
-    return (A5 @ T)[idx], B5[idx], T
 
 
 def lqr_gain(A, B, Q, R) -> np.ndarray:
@@ -182,25 +258,28 @@ def sampled_closed_loop(A, B, K, dt) -> np.ndarray:
 
 class LQR(Controller):
     name, label = "lqr", "LQR"
+    requires = ("linearisation",)
 
     def gain(self, problem) -> np.ndarray:
-        """The full-state gain, shape (nu, nz), zero on ``s``."""
-        A, B, T = mechanical_realisation(problem.model)
+        """The full-state gain, shape (nu, nz), zero on the hysteresis states."""
+        self.check_supported(problem.model)
+        model = problem.model
+        A, B, T = model.reduced_linearisation()
         p = self.params
-        Q = T.T @ problem.Qz @ T if p.lqr_Q is None else _diag(p.lqr_Q, 4, "controllers.lqr_Q")
-        R = problem.Qu if p.lqr_R is None else np.array([[p.lqr_R]])
+        Q = T.T @ problem.Qz @ T if p.lqr_Q is None else _diag(p.lqr_Q, A.shape[0], "controllers.lqr_Q")
+        R = problem.Qu if p.lqr_R is None else p.lqr_R * np.eye(model.n_inputs)
         try:
-            K4 = lqr_gain(A, B, Q, R)
+            Kq = lqr_gain(A, B, Q, R)
         except (np.linalg.LinAlgError, ValueError) as error:
             raise ConfigError("controllers.lqr_Q", f"the LQR Riccati equation has no stabilising solution "
                                                    f"({error}); make lqr_Q positive on the velocities") from None
-        rho = np.abs(np.linalg.eigvals(sampled_closed_loop(A, B, K4, problem.dt))).max()
+        rho = np.abs(np.linalg.eigvals(sampled_closed_loop(A, B, Kq, problem.dt))).max()
         if rho >= 1.0:
             raise ConfigError("horizon.dt", f"the LQR loop held over dt = {problem.dt:g} s is unstable "
                                             f"(spectral radius {rho:.4f}); reduce dt or raise lqr_R")
-        # the mechanical states are components of z: K5 = [K4 on x1, x2, v1, v2; 0 on s]
-        K = np.zeros((problem.model.n_inputs, problem.model.n_states))
-        K[:, [problem.model.state_index(n) for n in ("x1", "x2", "v1", "v2")]] = K4
+        # the mechanical states are components of z: K = [Kq on them; 0 on the hysteresis states]
+        K = np.zeros((model.n_inputs, model.n_states))
+        K[:, [model.state_index(n) for n in model.mechanical_states]] = Kq
         return K
 
     def design(self, problem, cache=None):
@@ -226,7 +305,7 @@ class OpenLoopOptimal(Controller):
         key = ("optimum", id(problem))
         if key not in cache:
             p = self.params
-            cache[key] = problem.solve(p.method, max_iter=p.max_iter, tol=p.tol)
+            cache[key] = problem.solve(options=p.solver)
         return cache[key]
 
     def design(self, problem, cache=None):
@@ -241,6 +320,7 @@ def _solver_info(result) -> dict:
 
 class Tracking(Controller):
     name, label = "tracking", "optimal + LQR tracking"
+    requires = LQR.requires
 
     def design(self, problem, cache=None):
         result = OpenLoopOptimal(self.params).optimum(problem, cache)
@@ -250,19 +330,37 @@ class Tracking(Controller):
 
 
 #: name -> controller class.
-CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (Passive, Skyhook, LQR, OpenLoopOptimal, Tracking)
-}
+CONTROLLERS: dict[str, type[Controller]] = {}
 
 
-def build_controllers(params: ControllerParams | None = None, names=None) -> list[Controller]:
-    """The controllers named (default: ``params.names``), in that order."""
+def register_controller(cls: type[Controller]) -> type[Controller]:
+    """Make ``cls`` available by its ``name`` in ``[controllers] names`` and ``--controllers``."""
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise TypeError(f"a controller must be a subclass of ridecontrol.controllers.Controller, got {cls!r}")
+    CONTROLLERS[cls.name] = cls
+    return cls
+
+
+for _cls in (Passive, Skyhook, LQR, OpenLoopOptimal, Tracking):
+    register_controller(_cls)
+
+
+def build_controllers(params: ControllerParams | None = None, names=None, model=None) -> list[Controller]:
+    """The controllers named (default: ``params.names``), in that order.
+
+    With ``model``, each is checked to support it (:class:`UnsupportedModel` otherwise), so
+    that a study fails before it computes anything.
+    """
     params = params or ControllerParams()
     names = params.names if names is None else tuple(names)
     unknown = [n for n in names if n not in CONTROLLERS]
     if unknown:
-        raise ConfigError("--controllers", f"unknown controller {unknown[0]!r}; choose from {list(CONTROLLERS)}")
-    return [CONTROLLERS[n](params) for n in names]
+        raise ConfigError("controllers.names", f"unknown controller {unknown[0]!r}; choose from {list(CONTROLLERS)}")
+    controllers = [CONTROLLERS[n](params) for n in names]
+    if model is not None:
+        for controller in controllers:
+            controller.check_supported(model)
+    return controllers
 
 
 def design_all(controllers, problem, progress=None) -> list[Policy]:

@@ -18,7 +18,7 @@ from pydantic import Field, Strict
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 from .comparison import evaluate
-from .controllers import Passive, design_all
+from .controllers import Passive, UnsupportedModel, design_all
 from .params import STRICT, ConfigError, NonNegative, Positive
 from .roads import DelayedRoad, ISO8608Road, SumRoad
 
@@ -32,9 +32,9 @@ class RobustnessParams:
     """Plant perturbations of ``ridecontrol robustness`` (configuration section ``[robustness]``)."""
 
     mass_change: Fraction = 0.2
-    """Relative change of the sprung mass m2, applied up and down [-]."""
+    """Relative change of the sprung mass (m2; with Iyy for the half-car), applied up and down [-]."""
     tyre_change: Fraction = 0.2
-    """Relative change of the tyre stiffness k1, applied up and down [-]."""
+    """Relative change of the tyre stiffness (k1; k1f and k1r for the half-car), applied up and down [-]."""
     hysteresis_change: Fraction = 0.5
     """Relative change of the Bouc-Wen beta and gamma together, up and down [-]."""
     road_delay: NonNegative = 0.02
@@ -57,25 +57,28 @@ class Plant:
 
 
 def perturbed_plants(config, params: RobustnessParams | None = None) -> list[Plant]:
-    """The nominal plant, then each perturbation of it (same grid, weights and actuator)."""
+    """The nominal plant, then each perturbation of it (same grid, weights and actuator).
+
+    The parameter perturbations are those the model declares
+    (:attr:`ridecontrol.models.Model.perturbations`), each scaled by ``1 +- change`` with the
+    change its ``setting`` of ``params``; then the late and the roughened road.
+    """
     params = params or RobustnessParams()
-    vehicle, bouc_wen = config.model_params["vehicle"], config.model_params["bouc_wen"]
+    model = config.model()
+    if model.missing(("perturbations",)):
+        raise UnsupportedModel("a robustness study", model, ["perturbations"])
     plants = [Plant("nominal", "nominal", config.problem())]
-
-    def scaled(name, label, section, obj, **factors):
-        changed = dataclasses.replace(obj, **{k: getattr(obj, k) * f for k, f in factors.items()})
-        plants.append(Plant(name, label, config.replace(**{section: changed}).problem()))
-
-    for sign in (+1, -1):
-        c = 1 + sign * params.mass_change
-        scaled(f"m2{sign * params.mass_change:+.0%}", f"sprung mass m2 x {c:g}", "vehicle", vehicle, m2=c)
-    for sign in (+1, -1):
-        c = 1 + sign * params.tyre_change
-        scaled(f"k1{sign * params.tyre_change:+.0%}", f"tyre stiffness k1 x {c:g}", "vehicle", vehicle, k1=c)
-    for sign in (+1, -1):
-        c = 1 + sign * params.hysteresis_change
-        scaled(f"hysteresis{sign * params.hysteresis_change:+.0%}", f"Bouc-Wen beta, gamma x {c:g}",
-               "bouc_wen", bouc_wen, beta=c, gamma=c)
+    values = config.to_dict()
+    for perturbation in model.perturbations:
+        change = getattr(params, perturbation.setting)
+        for sign in (+1, -1):
+            c = 1 + sign * change
+            scaled = {}
+            for key in perturbation.keys:
+                section, name = key.split(".")
+                scaled[key] = values[section][name] * c
+            plants.append(Plant(f"{perturbation.name}{sign * change:+.0%}", f"{perturbation.label} x {c:g}",
+                                config.with_values(scaled).problem()))
     road = config.road
     plants.append(Plant(f"road_delay_{params.road_delay:g}s", f"road {params.road_delay * 1e3:g} ms late",
                         config.problem(road=DelayedRoad(road, params.road_delay))))

@@ -1,8 +1,9 @@
-"""The interface every dynamical model offers to the kernels and the analysis.
+"""The interface every dynamical model offers to the kernels, the controllers and the studies.
 
-A model is a Python object holding its parameters, plus two compiled functions that the
-numba kernels call through first-class function pointers (so one compiled sweep serves
-every model, and numba's on-disk cache keeps it between processes):
+The kernel contract is small. A model holds its parameters, packed into a float array
+``p``, and three compiled functions that the numba kernels call through first-class
+function pointers (so one compiled sweep serves every model, and numba's on-disk cache
+keeps it between processes):
 
 ``rhs(z, u, w, p, out)``
     writes ``dz/dt`` into ``out``.
@@ -14,7 +15,22 @@ every model, and numba's on-disk cache keeps it between processes):
     sweep :func:`ridecontrol.kernels.adjoint_vjp`; it must agree with ``jac``.
 
 ``z`` is the state, ``u`` the control, ``w`` the road inputs at that instant (for the
-quarter-car ``(h, hdot)``), ``p`` the model's parameters packed into a float array.
+quarter-car ``(h, hdot)``).
+
+Everything else a study needs, the model declares, and a study asks (:meth:`Model.offers`)
+instead of reading a particular car's state names:
+
+``corners``
+    one corner per actuator: the suspension deflection and the body's vertical velocity
+    above it as rows of ``z`` (:meth:`Model.deflection_matrix`,
+    :meth:`Model.body_velocity_matrix`), and the outputs ``deflection<c>``,
+    ``deflection_rate<c>``, ``tyre_load<c>``, ``restoring_force<c>`` per corner suffix ``c``;
+``linearisation``
+    the stabilisable linear model for LQR (:meth:`Model.reduced_linearisation`);
+``perturbations``
+    the parameters a robustness study may change (:attr:`Model.perturbations`);
+``tyres``
+    static tyre loads, for the road-holding metrics.
 """
 
 from __future__ import annotations
@@ -25,8 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import types
 
-__all__ = ["Model", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE", "RHS_TYPE", "JAC_TYPE", "VJP_TYPE",
-           "Mode"]
+__all__ = ["Model", "Mode", "Perturbation", "Capability", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE",
+           "RHS_TYPE", "JAC_TYPE", "VJP_TYPE"]
 
 _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
@@ -37,6 +53,15 @@ VJP_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _vec, _vec, _vec)
 RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 JAC_TYPE = types.FunctionType(JAC_SIGNATURE)
 VJP_TYPE = types.FunctionType(VJP_SIGNATURE)
+
+#: What a model may offer beyond the kernel contract (see the module docstring).
+Capability = str
+CAPABILITIES: tuple[Capability, ...] = ("corners", "linearisation", "perturbations", "tyres")
+
+#: Units of the derived outputs, by name without the corner suffix.
+OUTPUT_UNITS = {"deflection": "m", "deflection_rate": "m/s", "restoring_force": "N", "suspension_force": "N",
+                "tyre_load": "N", "body_acceleration": "m/s^2", "wheel_acceleration": "m/s^2",
+                "pitch_acceleration": "rad/s^2"}
 
 
 @dataclass(frozen=True)
@@ -49,6 +74,28 @@ class Mode:
     """Damping ratio [-]."""
 
 
+@dataclass(frozen=True)
+class Perturbation:
+    """Parameters a robustness study scales together, up and down.
+
+    Attributes
+    ----------
+    setting : str
+        Field of :class:`ridecontrol.robustness.RobustnessParams` holding the relative change.
+    name : str
+        Short plant name, e.g. ``"m2"`` (the plant is called ``m2+20%``).
+    label : str
+        In words, e.g. ``"sprung mass m2"``.
+    keys : tuple of str
+        Dotted configuration keys scaled by the same factor, e.g. ``("vehicle.m2",)``.
+    """
+
+    setting: str
+    name: str
+    label: str
+    keys: tuple[str, ...]
+
+
 class Model(ABC):
     """Base class of the dynamical models.
 
@@ -56,7 +103,8 @@ class Model(ABC):
     (decorated with ``numba.njit(RHS_SIGNATURE)`` / ``numba.njit(JAC_SIGNATURE)`` and
     stored with ``staticmethod`` so that ``self.rhs`` is the compiled function itself).
     ``vjp`` (``numba.njit(VJP_SIGNATURE)``) is optional: ``None`` makes the adjoint
-    sweep form the dense Jacobians with ``jac``.
+    sweep form the dense Jacobians with ``jac``. Register the class with
+    :func:`ridecontrol.register_model` to make it a configuration ``[model] kind``.
     """
 
     name: str
@@ -66,14 +114,24 @@ class Model(ABC):
     road_input_names: tuple[str, ...]
     #: configuration section name -> parameter class; ``__init__`` takes them by name
     sections: dict[str, type] = {}
-    #: suffixes of the per-corner outputs ``deflection``, ``deflection_rate`` and ``tyre_load``,
-    #: one corner per input (the actuator acting across that corner's suspension)
+    #: suffixes of the per-corner outputs, one corner per input (the actuator acting across that
+    #: corner's suspension); ``()`` for a model without corners
     corners: tuple[str, ...] = ("",)
     default_initial_state: tuple[float, ...]
     #: signals ``response_figure`` draws, one panel each; a tuple of names shares a panel
-    plot_signals: tuple = ("h", "x1", "x2")
-    #: units of the signals that are not states (inputs, road inputs, outputs), for labels
+    plot_signals: tuple = ()
+    #: ``(signal, road signal or None)`` per panel of the controlled-versus-uncontrolled figure;
+    #: the signals are also those whose steady-state amplitudes ``reproduce`` reports
+    response_panels: tuple = ()
+    #: units of the signals that are not states or standard outputs (inputs, road inputs), for labels
     signal_units: dict[str, str] = {}
+    #: words for figure labels and legends, by signal name
+    signal_labels: dict[str, str] = {}
+    #: indices of the hysteresis states in ``z`` (one per corner); with ``hysteresis`` (the law,
+    #: whose ``linear_gain`` gives ``s = gain * d`` near equilibrium) they make the reduced linearisation
+    hysteresis_states: tuple[int, ...] = ()
+    #: parameters a robustness study may change
+    perturbations: tuple[Perturbation, ...] = ()
     rhs = None
     jac = None
     vjp = None
@@ -95,14 +153,44 @@ class Model(ABC):
     def road_inputs(self, road, t: np.ndarray) -> np.ndarray:
         """Road inputs ``w`` at times ``t``, shape (len(t), len(road_input_names))."""
 
-    @abstractmethod
     def outputs(self, z: np.ndarray, u: np.ndarray, w: np.ndarray) -> dict[str, np.ndarray]:
-        """Derived signals (forces, deflections, accelerations) along a trajectory."""
+        """Derived signals (forces, deflections, accelerations) along a trajectory; none by default."""
+        return {}
+
+    # --- declared capabilities -----------------------------------------------------------
+
+    def deflection_matrix(self) -> np.ndarray | None:
+        """Rows ``C`` (n_corners, nz) with the suspension deflection of corner ``c`` equal to ``C[c] @ z``."""
+        return None
+
+    def body_velocity_matrix(self) -> np.ndarray | None:
+        """Rows (n_corners, nz): the body's vertical velocity above each corner, ``V[c] @ z`` [m/s]."""
+        return None
 
     @property
-    def static_tyre_loads(self) -> tuple[float, ...]:
-        """Tyre load of each corner at rest [N] (for ride metrics); models that have tyres say."""
-        raise NotImplementedError(f"{self.name} does not define static tyre loads")
+    def static_tyre_loads(self) -> tuple[float, ...] | None:
+        """Tyre load of each corner at rest [N] (for ride metrics); ``None`` for a model without tyres."""
+        return None
+
+    def offers(self, capability: Capability) -> bool:
+        """Whether the model declares ``capability`` (one of :data:`CAPABILITIES`)."""
+        if capability == "corners":
+            return (len(self.corners) == self.n_inputs and self.deflection_matrix() is not None
+                    and self.body_velocity_matrix() is not None)
+        if capability == "linearisation":
+            return self.offers("corners") and len(self.hysteresis_states) in (0, len(self.corners)) \
+                and (not self.hysteresis_states or hasattr(self, "hysteresis"))
+        if capability == "perturbations":
+            return bool(self.perturbations)
+        if capability == "tyres":
+            return self.static_tyre_loads is not None
+        raise ValueError(f"unknown capability {capability!r}; capabilities are {CAPABILITIES}")
+
+    def missing(self, capabilities) -> list[Capability]:
+        """The capabilities of ``capabilities`` that the model does not offer."""
+        return [c for c in capabilities if not self.offers(c)]
+
+    # --- names and units -----------------------------------------------------------------
 
     def state_index(self, name: str) -> int:
         try:
@@ -111,25 +199,85 @@ class Model(ABC):
             raise KeyError(f"{self.name} has no state {name!r}; states are {self.state_names}") from None
 
     def unit(self, name: str) -> str:
-        """Unit of a state or of a signal listed in ``signal_units``; ``"-"`` if unknown."""
+        """Unit of a state, input, road input or output; ``"-"`` if unknown."""
         if name in self.state_names:
             return self.state_units[self.state_names.index(name)]
-        return self.signal_units.get(name, "-")
+        if name in self.signal_units:
+            return self.signal_units[name]
+        for suffix in self.corners:
+            if suffix and name.endswith(suffix):
+                name = name[: -len(suffix)]
+                break
+        return OUTPUT_UNITS.get(name, "-")
+
+    def label(self, name: str) -> str:
+        """Words for ``name`` in figures (the name itself unless the model says more)."""
+        return self.signal_labels.get(name, name.replace("_", " "))
+
+    # --- evaluation at one point ---------------------------------------------------------
 
     def f(self, z, u, w) -> np.ndarray:
         """``dz/dt`` at one point (Python convenience around the compiled ``rhs``)."""
         out = np.empty(self.n_states)
-        self.rhs(*(np.ascontiguousarray(x, dtype=float) for x in (z, u, w)), self.p, out)
+        self.rhs(*(np.array(x, dtype=float) for x in (z, u, w)), self.p, out)
         return out
 
     def jacobians(self, z, u, w) -> tuple[np.ndarray, np.ndarray]:
         """``(df/dz, df/du)`` at one point."""
         A = np.empty((self.n_states, self.n_states))
         B = np.empty((self.n_states, self.n_inputs))
-        self.jac(*(np.ascontiguousarray(x, dtype=float) for x in (z, u, w)), self.p, A, B)
+        self.jac(*(np.array(x, dtype=float) for x in (z, u, w)), self.p, A, B)
         return A, B
 
     def linearise(self) -> tuple[np.ndarray, np.ndarray]:
         """``(A, B)`` of the model linearised about the equilibrium ``z = 0, u = 0, w = 0``."""
         return self.jacobians(np.zeros(self.n_states), np.zeros(self.n_inputs),
                               np.zeros(len(self.road_input_names)))
+
+    def reduced_linearisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The stabilisable linear model on the mechanical states (docs/method.md, section 5).
+
+        Linearised about equilibrium, a hysteresis state ``s_c`` has an uncontrollable
+        eigenvalue at zero (``s_c - gain d_c`` is conserved), so no Riccati solution exists
+        for the full model. Putting ``s_c = gain * d_c`` (the law's linear equivalent) on the
+        other states ``q`` gives a stabilisable model.
+
+        Returns
+        -------
+        A : shape (nq, nq), B : shape (nq, nu)
+            ``dq/dt = A q + B u``
+        T : shape (nz, nq)
+            The embedding ``z = T q``; ``T' Qz T`` is a state weight ``Qz`` seen on ``q``.
+        """
+        if not self.offers("linearisation"):
+            raise NotImplementedError(f"{self.name} declares no linearisation for LQR")
+        hyst = list(self.hysteresis_states)
+        mech = [i for i in range(self.n_states) if i not in hyst]
+        T = np.zeros((self.n_states, len(mech)))
+        T[mech, range(len(mech))] = 1.0
+        if hyst:
+            C = self.deflection_matrix()[:, mech]
+            T[hyst] = self.hysteresis.linear_gain * C
+        A, B = self.linearise()
+        return (A @ T)[mech], B[mech], T
+
+    @property
+    def mechanical_states(self) -> tuple[str, ...]:
+        """Names of the states ``q`` of :meth:`reduced_linearisation`."""
+        return tuple(n for i, n in enumerate(self.state_names) if i not in self.hysteresis_states)
+
+    def state_space(self, reduced: bool = False):
+        """The linearised model as a python-control ``StateSpace`` (outputs: the states).
+
+        Needs python-control (``pip install 'ridecontrol[control]'``). ``reduced=True`` gives
+        the stabilisable model of :meth:`reduced_linearisation`.
+        """
+        import control
+
+        if reduced:
+            A, B, _ = self.reduced_linearisation()
+            names = self.mechanical_states
+        else:
+            (A, B), names = self.linearise(), self.state_names
+        return control.ss(A, B, np.eye(len(names)), np.zeros((len(names), self.n_inputs)),
+                          states=list(names), inputs=list(self.input_names), outputs=list(names))

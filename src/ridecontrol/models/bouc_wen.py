@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["sign", "abs_pow", "hysteresis_rate", "hysteresis_partials"]
+__all__ = ["sign", "abs_pow", "hysteresis_rate", "hysteresis_partials", "BoucWen"]
 
 
 @njit(cache=True)
@@ -53,3 +53,48 @@ def hysteresis_partials(s, dd, a, beta, gamma, p):
     c = beta * sign(s) * sign(dd) + gamma
     s_pow = abs_pow(s, p)
     return a - c * s_pow, (-c * p * (s_pow / s) * dd if s != 0.0 else 0.0)
+
+
+class BoucWen:
+    """The Bouc-Wen law as one piece that a model takes (its parameters, rate and linear equivalent).
+
+    A model with Bouc-Wen springs holds one of these as ``hysteresis``; its compiled right-hand
+    side and Jacobian call :attr:`rate` and :attr:`partials` (numba inlines them), and the
+    reduced linearisation for LQR uses :attr:`linear_gain`. Another hysteresis law offers the
+    same attributes.
+
+    Parameters
+    ----------
+    params : BoucWenParams
+        Defaults to the paper's Table 1.
+    """
+
+    name = "bouc_wen"
+    #: internal states per spring
+    n_states = 1
+    rate = staticmethod(hysteresis_rate)
+    partials = staticmethod(hysteresis_partials)
+
+    def __init__(self, params=None):
+        from ..params import BoucWenParams
+
+        self.params = params or BoucWenParams()
+
+    def __repr__(self):
+        return f"BoucWen({self.params!r})"
+
+    @property
+    def linear_gain(self) -> float:
+        """``ds/dd`` at equilibrium: near ``s = 0`` the law is ``s = a d``."""
+        return self.params.a
+
+    def packed(self) -> tuple[float, float, float, float]:
+        """``(a, beta, gamma, p)``, the arguments of :attr:`rate` and :attr:`partials` after ``(s, dd)``."""
+        b = self.params
+        return (b.a, b.beta, b.gamma, b.p)
+
+    def linear_stiffness(self, k: float) -> float:
+        """Stiffness of a Bouc-Wen spring of stiffness ``k`` linearised about equilibrium,
+        ``k (alpha + (1 - alpha) a)`` [N/m]."""
+        b = self.params
+        return k * (b.alpha + (1.0 - b.alpha) * b.a)

@@ -40,8 +40,8 @@ from numba import njit
 from pydantic.dataclasses import dataclass
 
 from ..params import STRICT, BoucWenParams, NonNegative, Positive
-from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model
-from .bouc_wen import hysteresis_partials, hysteresis_rate
+from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model, Perturbation
+from .bouc_wen import BoucWen, hysteresis_partials, hysteresis_rate
 from .quarter_car import STANDARD_GRAVITY
 
 __all__ = ["HalfCar", "HalfCarParams", "STATE_NAMES"]
@@ -196,6 +196,20 @@ class HalfCar(Model):
     road_input_names = ("hf", "hfdot", "hr", "hrdot")
     signal_units = {"u_front": "N", "u_rear": "N", "hf": "m", "hr": "m", "hfdot": "m/s", "hrdot": "m/s"}
     plot_signals = (("hf", "hr"), ("x1f", "x1r"), "zb", "theta")
+    response_panels = (("x1f", "hf"), ("x1r", "hr"), ("zb", None), ("theta", None))
+    signal_labels = {"x1f": "front wheel $x_{1f}$", "x1r": "rear wheel $x_{1r}$", "zb": "body heave $z_b$",
+                     "theta": r"body pitch $\theta$ (nose down)", "hf": "front road $h_f$", "hr": "rear road $h_r$",
+                     "u_front": "front actuator force $u_f$", "u_rear": "rear actuator force $u_r$",
+                     "deflection_front": "front suspension deflection", "deflection_rear": "rear suspension deflection",
+                     "restoring_force_front": r"front restoring force $\Phi_f$",
+                     "restoring_force_rear": r"rear restoring force $\Phi_r$",
+                     "body_acceleration": "body heave acceleration"}
+    hysteresis_states = (_S, _S + 1)
+    perturbations = (
+        Perturbation("mass_change", "m2", "sprung mass m2 and Iyy", ("vehicle.m2", "vehicle.Iyy")),
+        Perturbation("tyre_change", "k1", "tyre stiffnesses k1f, k1r", ("vehicle.k1f", "vehicle.k1r")),
+        Perturbation("hysteresis_change", "hysteresis", "Bouc-Wen beta, gamma", ("bouc_wen.beta", "bouc_wen.gamma")),
+    )
     sections = {"vehicle": HalfCarParams, "bouc_wen": BoucWenParams}
     #: each corner starts like the paper's quarter-car: wheels 1 mm and 0.03 m/s, body 2 mm and 0.04 m/s
     default_initial_state = (0.001, 0.001, 0.002, 0.0, 0.03, 0.03, 0.04, 0.0, 0.001, 0.001)
@@ -205,6 +219,7 @@ class HalfCar(Model):
     def __init__(self, vehicle: HalfCarParams | None = None, bouc_wen: BoucWenParams | None = None):
         self.vehicle = vehicle or HalfCarParams()
         self.bouc_wen = bouc_wen or BoucWenParams()
+        self.hysteresis = BoucWen(self.bouc_wen)
         v, bw = self.vehicle, self.bouc_wen
         self._p = np.array([v.m2, v.Iyy, bw.alpha, bw.a, bw.beta, bw.gamma, bw.p,
                             -v.a, v.m1f, v.k1f, v.r1f, v.k2f, v.r2f,
@@ -216,6 +231,23 @@ class HalfCar(Model):
     @property
     def p(self) -> np.ndarray:
         return self._p
+
+    def _corner_rows(self, body: tuple[int, int], wheel: int | None) -> np.ndarray:
+        """Per corner, the row ``body[0] + lever * body[1] (- wheel state)``."""
+        rows = np.zeros((2, self.n_states))
+        for c, lever in enumerate((-self.vehicle.a, self.vehicle.b)):
+            rows[c, body[0]], rows[c, body[1]] = 1.0, lever
+            if wheel is not None:
+                rows[c, wheel + c] = -1.0
+        return rows
+
+    def deflection_matrix(self):
+        """``d_c = zb + l_c theta - x1c``."""
+        return self._corner_rows((_ZB, _TH), 0)
+
+    def body_velocity_matrix(self):
+        """``vb + l_c omega``: the body's vertical velocity above each axle."""
+        return self._corner_rows((_VB, _OM), None)
 
     def road_inputs(self, road, t):
         """``(hf, hfdot, hr, hrdot)`` at ``t``: the rear sees the front road ``(a + b)/V`` later."""

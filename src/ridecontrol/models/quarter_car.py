@@ -11,8 +11,8 @@ import numpy as np
 from numba import njit
 
 from ..params import BoucWenParams, QuarterCarParams
-from .base import JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Model
-from .bouc_wen import hysteresis_partials, hysteresis_rate
+from .base import JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Model, Perturbation
+from .bouc_wen import BoucWen, hysteresis_partials, hysteresis_rate
 
 __all__ = ["QuarterCar", "STATE_NAMES"]
 
@@ -118,6 +118,20 @@ class QuarterCar(Model):
     sections = {"vehicle": QuarterCarParams, "bouc_wen": BoucWenParams}
     #: the paper's initial state
     default_initial_state = (0.001, 0.002, 0.03, 0.04, 0.001)
+    corners = ("",)
+    hysteresis_states = (4,)
+    plot_signals = ("h", "x1", "x2")
+    response_panels = (("x1", "h"), ("x2", "h"))
+    signal_units = {"u": "N", "h": "m", "hdot": "m/s"}
+    signal_labels = {"x1": "wheel displacement $x_1$", "x2": "body displacement $x_2$", "h": "road $h$",
+                     "u": "actuator force $u$", "s": "hysteretic $s$",
+                     "deflection": "suspension deflection $x_2 - x_1$", "restoring_force": r"restoring force $\Phi$",
+                     "body_acceleration": "body acceleration"}
+    perturbations = (
+        Perturbation("mass_change", "m2", "sprung mass m2", ("vehicle.m2",)),
+        Perturbation("tyre_change", "k1", "tyre stiffness k1", ("vehicle.k1",)),
+        Perturbation("hysteresis_change", "hysteresis", "Bouc-Wen beta, gamma", ("bouc_wen.beta", "bouc_wen.gamma")),
+    )
     rhs = staticmethod(quarter_car_rhs)
     jac = staticmethod(quarter_car_jac)
     vjp = staticmethod(quarter_car_vjp)
@@ -125,6 +139,7 @@ class QuarterCar(Model):
     def __init__(self, vehicle: QuarterCarParams | None = None, bouc_wen: BoucWenParams | None = None):
         self.vehicle = vehicle or QuarterCarParams()
         self.bouc_wen = bouc_wen or BoucWenParams()
+        self.hysteresis = BoucWen(self.bouc_wen)
         self._p = _pack(self.vehicle, self.bouc_wen)
 
     def __repr__(self):
@@ -137,13 +152,20 @@ class QuarterCar(Model):
     @property
     def linear_suspension_stiffness(self) -> float:
         """Stiffness of the Bouc-Wen spring linearised about equilibrium, ``k2*(alpha + (1-alpha)*a)`` [N/m]."""
-        b = self.bouc_wen
-        return self.vehicle.k2 * (b.alpha + (1.0 - b.alpha) * b.a)
+        return self.hysteresis.linear_stiffness(self.vehicle.k2)
 
     @property
     def static_tyre_loads(self) -> tuple[float]:
         """Tyre load at rest, ``(m1 + m2) g`` [N]; the ``tyre_load`` output is the change from it."""
         return ((self.vehicle.m1 + self.vehicle.m2) * STANDARD_GRAVITY,)
+
+    def deflection_matrix(self):
+        """``d = x2 - x1``."""
+        return np.array([[-1.0, 1.0, 0.0, 0.0, 0.0]])
+
+    def body_velocity_matrix(self):
+        """``v2``."""
+        return np.array([[0.0, 0.0, 0.0, 1.0, 0.0]])
 
     def road_inputs(self, road, t):
         t = np.asarray(t, dtype=float)

@@ -1,86 +1,81 @@
-"""Optimisers of the open-loop control, chosen by name (as ``scipy.integrate.solve_ivp``)."""
+"""Optimisers of the open-loop control, chosen by name or class (as ``scipy.integrate.solve_ivp``).
+
+:data:`METHODS` is the registry; :func:`register_method` adds an :class:`Optimizer` subclass.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .descent import conjugate_gradient, steepest_descent
-from .gauss_newton import gauss_newton
-from .lbfgs import lbfgs
+from ..params import ConfigError, validated
+from .base import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS, Optimizer, SolverOptions,
+                   Status, register_method, resolve_method)
+from .descent import ConjugateGradient, SteepestDescent
+from .gauss_newton import GaussNewton
+from .lbfgs import LBFGS
 from .objective import IterationInfo, Objective, Stop, deferred_interrupt
 
-__all__ = ["METHODS", "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "DEFAULT_MAX_ITER", "solve", "IterationInfo"]
-
-#: name -> optimiser(objective, x0, max_iter, tol, gtol) -> (status, message)
-METHODS = {
-    "steepest": steepest_descent,
-    "cg": conjugate_gradient,
-    "lbfgs": lbfgs,
-    "gn": gauss_newton,
-}
-
-#: Iteration limit unless one is given (the paper's steepest descent needs ~640 on its case).
-DEFAULT_MAX_ITER = 1000
-
-#: The fastest method that reaches the optimum on the paper's problem ...
-DEFAULT_METHOD = "gn"
-#: ... and the fastest one that handles the force limit u_max.
-DEFAULT_BOUNDED_METHOD = "lbfgs"
+__all__ = ["METHODS", "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "DEFAULT_MAX_ITER", "solve", "IterationInfo",
+           "Optimizer", "SolverOptions", "Status", "register_method", "resolve_method",
+           "GaussNewton", "LBFGS", "ConjugateGradient", "SteepestDescent"]
 
 
-def solve(problem, method: str | None = None, u0=None, *, max_iter: int = DEFAULT_MAX_ITER, tol: float = 1e-12,
-          gtol: float = 1e-9, callback=None):
+def solve(problem, method=None, u0=None, *, options: SolverOptions | None = None, callback=None, **settings):
     """Minimise the cost of ``problem`` over the open-loop control.
 
     Parameters
     ----------
     problem : OptimalControlProblem
-    method : {"gn", "lbfgs", "cg", "steepest"}, optional
-        ``steepest`` is the paper's iterative method; ``cg`` nonlinear conjugate gradient
-        (Polak-Ribiere+); ``lbfgs`` scipy's L-BFGS-B, all on the adjoint gradient;
-        ``gn`` Gauss-Newton (iterative LQR) with Riccati sweeps, unbounded problems only.
+    method : str or Optimizer subclass, optional
+        ``"steepest"`` is the paper's iterative method; ``"cg"`` nonlinear conjugate gradient
+        (Polak-Ribiere+); ``"lbfgs"`` scipy's L-BFGS-B, all on the adjoint gradient;
+        ``"gn"`` Gauss-Newton (iterative LQR) with Riccati sweeps, unbounded problems only.
         Default: ``gn``, or ``lbfgs`` when the problem has a force limit.
     u0 : array_like, shape (N, nu), optional
         Warm start; zero control by default.
+    options : SolverOptions, optional
+        ``max_iter`` (alias ``maxiter``), ``tol`` and ``gtol``; or give them as keywords:
     max_iter : int
-        Iteration limit.
+        Iteration limit (default 1000).
     tol : float
         Stop when the relative decrease ``(J_prev - J) / max(|J_prev|, |J|, 1)`` of one
-        iteration falls to ``tol``.
+        iteration falls to ``tol`` (default 1e-12).
     gtol : float
-        Stop when the (projected) gradient norm falls to ``gtol`` times its initial value.
+        Stop when the (projected) gradient norm falls to ``gtol`` times its initial value
+        (default 1e-9).
     callback : callable, optional
         ``callback(info: IterationInfo)`` after every iteration; return True to stop.
 
     Returns
     -------
     OptimizationResult
-        Interrupting (Ctrl-C) returns the best control found so far with ``status = 3``.
+        Interrupting (Ctrl-C) returns the best control found so far with
+        ``status = Status.INTERRUPTED``.
 
     Raises
     ------
+    ConfigError
+        For an unknown method or option, or a method that cannot take the problem's force limit.
     SimulationDiverged
         If the simulation under the initial control is not finite.
     """
-    if method is None:
-        method = DEFAULT_METHOD if problem.u_max is None else DEFAULT_BOUNDED_METHOD
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
-    if not (isinstance(max_iter, int) and max_iter >= 1):
-        raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
-    if not tol >= 0 or not gtol >= 0:
-        raise ValueError(f"tol and gtol must be >= 0, got tol={tol!r}, gtol={gtol!r}")
+    if options is None:
+        options = validated(SolverOptions, "", **settings)
+    elif settings:
+        raise ConfigError(next(iter(settings)), "give the solver settings either in options or as keywords")
+    method = options.method if method is None else method
+    cls = resolve_method(method, problem.u_max is not None)
     with deferred_interrupt() as interrupted:
         obj = Objective(problem, callback, interrupted)
         x0 = obj.to_x(u0)
         try:
-            status, message = METHODS[method](obj, x0, max_iter, tol, gtol)
+            outcome = cls(obj, options).run(x0)
         except (KeyboardInterrupt, Stop) as stop:
             if obj.best_x is None:
                 raise
             why = "interrupted" if isinstance(stop, KeyboardInterrupt) else str(stop)
-            status, message = 3, (f"{why} after {len(obj.costs) - 1} iterations: not converged; "
-                                  "warm-start from this control to go on")
-    if obj.best_x is None or not np.isfinite(obj.best_cost):
+            outcome = Status.INTERRUPTED, (f"{why} after {len(obj.costs) - 1} iterations: not converged; "
+                                           "warm-start from this control to go on")
+    if outcome is None or obj.best_x is None or not np.isfinite(obj.best_cost):
         problem.simulate(obj.to_u(x0))  # the initial control diverges: raises SimulationDiverged, naming the time
-    return obj.result(method, status, message)
+    return obj.result(cls.name, *outcome)

@@ -7,11 +7,14 @@ quadratic cost. Bounds ``|u| <= u_max`` are kept by projecting each trial point.
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
+from .base import Optimizer, register_method
 from .objective import Objective
 
-__all__ = ["steepest_descent", "conjugate_gradient", "line_search"]
+__all__ = ["SteepestDescent", "ConjugateGradient", "line_search"]
 
 ARMIJO_C1 = 1e-4
 MAX_TRIALS = 30
@@ -51,47 +54,46 @@ def line_search(obj: Objective, x, f, g, d, alpha):
     return best
 
 
-def _descend(obj: Objective, x, max_iter, tol, gtol, conjugate: bool):
-    """Shared loop; ``conjugate`` selects Polak-Ribiere+ directions over steepest descent."""
-    f, g = obj(x)
-    if not np.isfinite(f):
-        return 4, "the initial control makes the simulation diverge; start from another control"
-    gnorm0 = obj.projected_gradient_norm(x, g)
-    obj.record(x, f, gnorm0, 0.0)
-    d = -g
-    alpha = 1.0 / max(np.linalg.norm(g), 1e-300)
-    for it in range(1, max_iter + 1):
-        found = line_search(obj, x, f, g, d, alpha)
+class _Descent(Optimizer):
+    """Shared loop of the gradient methods; ``conjugate`` selects Polak-Ribiere+ directions."""
+
+    conjugate: ClassVar[bool] = False
+
+    def start(self, x0, f0, g0):
+        self.d = -g0
+        self.alpha = 1.0 / max(np.linalg.norm(g0), 1e-300)
+        self.n_iter = 0
+
+    def iterate(self, x, f, g):
+        obj = self.obj
+        found = line_search(obj, x, f, g, self.d, self.alpha)
         if found is None:
-            return 2, ("the line search found no decrease; the gradient may be inaccurate at this "
-                       "precision. The result is the best control found")
+            return None
         x_new, f_new, g_new, step = found
-        gnorm = obj.projected_gradient_norm(x_new, g_new)
-        obj.record(x_new, f_new, gnorm, float(np.linalg.norm(x_new - x)))
-        decrease = (f - f_new) / max(abs(f), abs(f_new), 1.0)
+        self.n_iter += 1
         d_new = -g_new
-        if conjugate and it % x.size != 0:
-            d_new = d_new + max(0.0, float(g_new @ (g_new - g)) / float(g @ g)) * d
+        if self.conjugate and self.n_iter % x.size != 0:
+            d_new = d_new + max(0.0, float(g_new @ (g_new - g)) / float(g @ g)) * self.d
         if obj.lower is not None:  # no motion into an active bound
             d_new[((x_new <= obj.lower) & (d_new < 0)) | ((x_new >= obj.upper) & (d_new > 0))] = 0.0
         if g_new @ d_new >= 0:  # not a descent direction: restart
             d_new = -g_new
         # Next first trial: the step that keeps the first-order decrease (Nocedal and Wright 3.60).
-        alpha = step * float(g @ d) / float(g_new @ d_new) if g_new @ d_new < 0 else step
-        d = d_new
-        x, f, g = x_new, f_new, g_new
-        if decrease <= tol:
-            return 0, f"converged: relative decrease of J {decrease:.2e} <= tol {tol:.1e}"
-        if gnorm <= gtol * gnorm0:
-            return 0, f"converged: gradient norm reduced by {gnorm / gnorm0:.2e} <= gtol {gtol:.1e}"
-    return 1, f"iteration limit {max_iter} reached; raise max_iter or warm-start from this result"
+        self.alpha = step * float(g @ self.d) / float(g_new @ d_new) if g_new @ d_new < 0 else step
+        self.d = d_new
+        return x_new, f_new, g_new
 
 
-def steepest_descent(obj, x0, max_iter, tol, gtol):
+@register_method
+class SteepestDescent(_Descent):
     """The paper's iterative method: ``u <- u - a grad J`` with a sufficient-decrease line search."""
-    return _descend(obj, x0, max_iter, tol, gtol, conjugate=False)
+
+    name = "steepest"
 
 
-def conjugate_gradient(obj, x0, max_iter, tol, gtol):
+@register_method
+class ConjugateGradient(_Descent):
     """Nonlinear conjugate gradient, Polak-Ribiere+ with restarts."""
-    return _descend(obj, x0, max_iter, tol, gtol, conjugate=True)
+
+    name = "cg"
+    conjugate = True

@@ -3,43 +3,70 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 
-from .objective import Objective
+from .base import Optimizer, Status, register_method
 
-__all__ = ["lbfgs"]
+__all__ = ["LBFGS"]
 
 
-def lbfgs(obj: Objective, x0, max_iter, tol, gtol, memory: int = 20):
-    f0, g0 = obj(x0)
-    if not np.isfinite(f0):
-        return 4, "the initial control makes the simulation diverge; start from another control"
-    gnorm0 = obj.projected_gradient_norm(x0, g0)
-    obj.record(x0, f0, gnorm0, 0.0)
-    last = {"x": x0}
+class _Converged(StopIteration):
+    """The gradient test met inside scipy's callback."""
 
-    def callback(intermediate_result):  # scipy passes an OptimizeResult to this parameter name
-        x = intermediate_result.x
-        step = float(np.linalg.norm(x - last["x"]))
-        last["x"] = x.copy()
-        x_last, f, g = obj.last  # L-BFGS-B reports an iterate right after evaluating it
-        if not np.array_equal(x_last, x):
-            f, g = obj(x)
-        gnorm = obj.projected_gradient_norm(x, g)
-        obj.record(x, f, gnorm, step)
-        if gnorm <= gtol * gnorm0:  # the same gradient test as the other methods
-            last["gnorm"] = gnorm
-            raise StopIteration
 
-    bounds = None if obj.lower is None else list(zip(obj.lower, obj.upper))
-    out = minimize(obj, x0, jac=True, method="L-BFGS-B", bounds=bounds, callback=callback,
-                   options={"maxiter": max_iter, "maxfun": 20 * max_iter + 20, "ftol": tol,
-                            "gtol": 0.0, "maxcor": memory})
-    message = str(out.message)
-    if "gnorm" in last:
-        return 0, f"converged: gradient norm reduced by {last['gnorm'] / gnorm0:.2e} <= gtol {gtol:.1e}"
-    if out.status == 0:
-        return 0, f"converged: {message}"
-    if out.status == 1:
-        return 1, f"stopped at a limit ({message}); raise max_iter or warm-start from this control"
-    return 2, f"L-BFGS-B stopped: {message}. The result is the best control found"
+@register_method
+class LBFGS(Optimizer):
+    """scipy's L-BFGS-B, which drives its own loop: this class records its iterates and adds
+    the gradient test that the other methods use."""
+
+    name = "lbfgs"
+    memory = 20
+
+    def iterate(self, x, f, g):  # pragma: no cover - scipy iterates, see run()
+        raise NotImplementedError
+
+    def run(self, x0):
+        from scipy.optimize import minimize
+
+        obj = self.obj
+        if self.begin(x0) is None:
+            return None
+        last = {"x": x0}
+        outcome = {}
+
+        def callback(intermediate_result):  # scipy passes an OptimizeResult to this parameter name
+            x = intermediate_result.x
+            step = float(np.linalg.norm(x - last["x"]))
+            last["x"] = x.copy()
+            x_last, f, g = obj.last  # L-BFGS-B reports an iterate right after evaluating it
+            if not np.array_equal(x_last, x):
+                f, g = obj(x)
+            gnorm = obj.projected_gradient_norm(x, g)
+            obj.record(x, f, gnorm, step)
+            done = self.gradient_test(gnorm)
+            if done is not None:
+                outcome["done"] = done
+                raise StopIteration
+
+        bounds = None if obj.lower is None else list(zip(obj.lower, obj.upper))
+        o = self.options
+        out = minimize(obj, x0, jac=True, method="L-BFGS-B", bounds=bounds, callback=callback,
+                       options={"maxiter": o.max_iter, "maxfun": 20 * o.max_iter + 20, "ftol": o.tol,
+                                "gtol": 0.0, "maxcor": self.memory})
+        if "done" in outcome:
+            return outcome["done"]
+        message = str(out.message)
+        if out.status == 0:
+            return Status.CONVERGED, f"converged: {_in_words(message)}"
+        if out.status == 1:
+            return Status.MAX_ITER, (f"stopped at a limit ({_in_words(message)}); raise max_iter or warm-start "
+                                     "from this control")
+        return Status.NO_DECREASE, f"L-BFGS-B stopped: {_in_words(message)}. The result is the best control found"
+
+
+def _in_words(message: str) -> str:
+    """scipy's L-BFGS-B messages in words ("CONVERGENCE: REL_REDUCTION_OF_F_<=_FACTR*EPSMCH")."""
+    words = {"REL_REDUCTION_OF_F_<=_FACTR*EPSMCH": "the relative decrease of J fell below tol",
+             "NORM_OF_PROJECTED_GRADIENT_<=_PGTOL": "the projected gradient vanished"}
+    for code, text in words.items():
+        message = message.replace(code, text)
+    return message.replace("CONVERGENCE: ", "").replace("_", " ").lower() if message.isupper() else message

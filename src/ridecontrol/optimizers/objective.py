@@ -127,15 +127,17 @@ class Objective:
         if self.interrupted.is_set():
             raise Stop("interrupted")
 
-    def result(self, method, status, message) -> OptimizationResult:
+    def result(self, method: str, status, message: str) -> OptimizationResult:
         p = self.problem
         u = self.to_u(self.best_x)
         elapsed = time.perf_counter() - self._t0
         counts = (p.n_forward - self._start[0], p.n_adjoint - self._start[1])
-        trajectory = p.simulate(u)  # after the counts: bookkeeping, not optimiser work
+        # after the counts: bookkeeping, not optimiser work
+        gradient = p.gradient(u)
+        trajectory = p.simulate(u)
         return OptimizationResult(
             success=status == 0, status=status, message=message, method=method, u=u,
-            trajectory=trajectory, cost=self.best_cost,
+            trajectory=trajectory, cost=self.best_cost, gradient=gradient,
             cost_history=np.array(self.costs), grad_norm_history=np.array(self.grad_norms),
             step_history=np.array(self.steps), n_forward=counts[0], n_adjoint=counts[1],
             n_linesearch_trials=max(self.n_evaluations - len(self.costs), 0) + self.extra_trials,

@@ -99,16 +99,6 @@ def test_roughness_must_not_reuse_the_road_seed(tmp_path, capsys):
     assert "robustness.roughness_seed" in capsys.readouterr().err
 
 
-def test_commands_for_the_quarter_car_refuse_other_models_up_front(tmp_path, capsys):
-    from pathlib import Path
-
-    halfcar = Path(__file__).parents[1] / "examples" / "halfcar.toml"
-    for command in ("compare", "robustness", "reproduce"):
-        assert main([command, "--config", str(halfcar), "--out", str(tmp_path / command)]) == 2
-        assert "model.kind" in capsys.readouterr().err
-        assert not (tmp_path / command).exists()
-
-
 def test_coarse_steps_leave_the_wk_metric_undefined_not_crashing(tmp_path):
     path = tmp_path / "coarse.toml"
     path.write_text("[horizon]\nT = 0.5\ndt = 0.01\n")

@@ -223,7 +223,7 @@ def test_response_figure_draws_the_models_signals():
     fig = response_figure(traj)
     axes = fig.axes
     assert len(axes) == len(HalfCar.plot_signals) == 4
-    assert [line.get_label() for line in axes[0].get_lines()] == ["hf", "hr"]
+    assert [line.get_label() for line in axes[0].get_lines()] == [HalfCar.signal_labels[n] for n in ("hf", "hr")]
     assert axes[3].get_ylabel() == "theta [rad]"
 
 
@@ -241,7 +241,9 @@ def test_cli_modal_simulate_optimize(tmp_path, capsys):
     assert header == "t,u_front,u_rear"
     summary = json.loads((tmp_path / "opt" / "summary.json").read_text())
     assert summary["converged"] and summary["cost_optimal"] < summary["cost_uncontrolled"]
-    # reproduce is the paper's quarter-car case: refused up front, nothing written
-    assert main(["reproduce", "--config", str(config), "--out", str(tmp_path / "rep")]) == 2
-    assert "model.kind" in capsys.readouterr().err
-    assert not (tmp_path / "rep").exists()
+    for figure in ("cost_history", "control", "displacements", "hysteresis"):
+        assert (tmp_path / "opt" / f"{figure}.png").stat().st_size > 0
+    # reproduce reports the amplitudes of the model's response signals
+    assert main(["reproduce", "--config", str(config), "--out", str(tmp_path / "rep"), "--quiet"]) == 0
+    summary = json.loads((tmp_path / "rep" / "summary.json").read_text())
+    assert {"ZB_uncontrolled", "ZB_controlled", "reduction_theta_percent", "reduction_x1r_percent"} <= set(summary)

@@ -6,8 +6,12 @@ from dataclasses import dataclass
 
 from .analysis.ride import METRICS, ride_metrics
 from .controllers import Controller, Policy, design_all
+from .models.base import require
 
 __all__ = ["Evaluation", "evaluate", "compare", "COLUMNS"]
+
+#: Model capabilities a comparison needs (the ride metrics are per corner).
+REQUIRES = ("corners",)
 
 #: Table columns: the cost, then the ride metrics.
 COLUMNS: dict[str, tuple[str, str]] = {"J": ("-", "cost J of the paper (weights of [weights])"), **METRICS}
@@ -40,12 +44,13 @@ class Evaluation:
 
 def evaluate(problem, policy: Policy, label: str | None = None) -> Evaluation:
     """Run ``policy`` on ``problem`` (the plant) and measure it."""
-    trajectory = problem.simulate_policy(policy)
+    trajectory = policy.run(problem)
     return Evaluation(policy.name, label or policy.name, policy, trajectory, problem.trajectory_cost(trajectory),
                       ride_metrics(trajectory, problem.u_max))
 
 
 def compare(problem, controllers: list[Controller], progress=None) -> list[Evaluation]:
     """Design each controller on ``problem`` and run it there; ``progress(controller)`` before each design."""
+    require(problem.model, REQUIRES, "a comparison")
     policies = design_all(controllers, problem, progress)
     return [evaluate(problem, policy, c.label) for c, policy in zip(controllers, policies)]

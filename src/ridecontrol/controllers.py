@@ -46,6 +46,7 @@ import scipy.linalg
 from pydantic import field_validator
 from pydantic.dataclasses import dataclass
 
+from .models.base import UnsupportedModel, require
 from .optimizers.base import DEFAULT_MAX_ITER, MaxIter, Method, SolverOptions, Tol, known_method
 from .params import STRICT, ConfigError, NonNegative, Positive
 from .results import Trajectory
@@ -56,14 +57,6 @@ __all__ = ["Policy", "AffinePolicy", "SampledPolicy", "Controller", "ControllerP
 
 #: The controllers ``ridecontrol compare`` runs unless told otherwise.
 DEFAULT_NAMES = ("passive", "skyhook", "lqr", "optimal", "tracking")
-
-
-class UnsupportedModel(ConfigError):
-    """A controller or study needs a capability that the model does not declare."""
-
-    def __init__(self, what: str, model, missing):
-        super().__init__("model.kind", f"{what} needs a model that declares {', '.join(missing)}; "
-                                       f"{model.name!r} does not")
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -217,9 +210,7 @@ class Controller(ABC):
     @classmethod
     def check_supported(cls, model) -> None:
         """Raise :class:`UnsupportedModel` unless :meth:`supports`."""
-        missing = model.missing(cls.requires)
-        if missing:
-            raise UnsupportedModel(f"controller {cls.name!r}", model, missing)
+        require(model, cls.requires, f"controller {cls.name!r}")
 
     @abstractmethod
     def design(self, problem, cache: dict | None = None) -> Policy:

@@ -8,14 +8,9 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["new_axes", "plot_signals", "plot_comparison", "plot_cost_history", "plot_hysteresis",
+__all__ = ["new_axes", "plot_signals", "plot_comparison", "plot_cost_history", "plot_hysteresis", "optimum_figures",
            "response_figure", "plot_runs", "comparison_figure", "retained_figure", "plot_sweep"]
 
-UNITS = {"x1": "m", "x2": "m", "v1": "m/s", "v2": "m/s", "s": "m", "u": "N", "h": "m",
-         "deflection": "m", "restoring_force": "N", "body_acceleration": "m/s$^2$"}
-LABELS = {"x1": "wheel $x_1$", "x2": "body $x_2$", "h": "road $h$", "u": "actuator force $u$",
-          "s": "hysteretic $s$", "deflection": "suspension deflection $x_2 - x_1$",
-          "restoring_force": r"restoring force $\Phi$", "body_acceleration": "body acceleration"}
 
 
 def new_axes(nrows: int = 1, ncols: int = 1, size=(7.0, 3.0), **kwargs):
@@ -24,14 +19,17 @@ def new_axes(nrows: int = 1, ncols: int = 1, size=(7.0, 3.0), **kwargs):
     return fig, axes.ravel() if axes.size > 1 else axes[0, 0]
 
 
-def _unit(name, trajectory=None):
-    """A signal's unit: what the trajectory's model declares, else the quarter-car names above."""
-    unit = "-" if trajectory is None else trajectory.model.unit(name)
-    return UNITS.get(name, "-") if unit == "-" else unit
+def _unit(name, trajectory) -> str:
+    """A signal's unit as the trajectory's model declares it, in mathtext."""
+    return trajectory.model.unit(name).replace("^2", "$^2$")
 
 
-def _label(name, trajectory=None):
-    return f"{LABELS.get(name, name)} [{_unit(name, trajectory)}]"
+def _words(name, trajectory) -> str:
+    return trajectory.model.label(name)
+
+
+def _label(name, trajectory):
+    return f"{_words(name, trajectory)} [{_unit(name, trajectory)}]"
 
 
 def plot_signals(trajectory, names, ax=None, **style):
@@ -39,7 +37,7 @@ def plot_signals(trajectory, names, ax=None, **style):
     if ax is None:
         _, ax = new_axes()
     for name in names:
-        ax.plot(trajectory.t, trajectory[name], label=LABELS.get(name, name), **style)
+        ax.plot(trajectory.t, trajectory[name], label=_words(name, trajectory), **style)
     ax.set_xlabel("time $t$ [s]")
     unit = {_unit(n, trajectory) for n in names}
     ax.set_ylabel(_label(names[0], trajectory) if len(names) == 1 else f"[{unit.pop()}]" if len(unit) == 1 else "")
@@ -75,15 +73,17 @@ def plot_cost_history(costs, ax=None, label=None):
     return ax
 
 
-def plot_hysteresis(runs: dict, ax=None, t_from: float = 0.0):
-    """Restoring force against suspension deflection: the hysteresis loop."""
+def plot_hysteresis(runs: dict, ax=None, t_from: float = 0.0, corner: str = ""):
+    """Restoring force against suspension deflection of one corner (suffix): the hysteresis loop."""
     if ax is None:
         _, ax = new_axes(size=(5.0, 4.0))
+    x, y = f"deflection{corner}", f"restoring_force{corner}"
     for label, trajectory in runs.items():
         keep = trajectory.t >= t_from
-        ax.plot(trajectory["deflection"][keep], trajectory["restoring_force"][keep], label=label, lw=1)
-    ax.set_xlabel(_label("deflection"))
-    ax.set_ylabel(_label("restoring_force"))
+        ax.plot(trajectory[x][keep], trajectory[y][keep], label=label, lw=1)
+    first = next(iter(runs.values()))
+    ax.set_xlabel(_label(x, first))
+    ax.set_ylabel(_label(y, first))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left")
     return ax
@@ -113,7 +113,7 @@ def plot_runs(runs: dict, name: str, ax=None):
         ax.plot(trajectory.t, trajectory[name], label=label, lw=max(2.2 - 0.4 * i, 0.8),
                 ls="-" if i < 4 else (0, (4, 2)))
     ax.set_xlabel("time $t$ [s]")
-    ax.set_ylabel(_label(name))
+    ax.set_ylabel(_label(name, next(iter(runs.values()))))
     ax.grid(True, alpha=0.3)
     return ax
 
@@ -132,10 +132,11 @@ def merge_identical(runs: dict, names) -> dict:
 
 
 def comparison_figure(runs: dict, title: str = ""):
-    """Body acceleration, suspension travel and actuator force of several controllers."""
-    names = ("body_acceleration", "deflection", "u")
+    """Body acceleration, suspension travel per corner and force per actuator of several controllers."""
+    model = next(iter(runs.values())).model
+    names = ("body_acceleration", *(f"deflection{c}" for c in model.corners), *model.input_names)
     runs = merge_identical(runs, names)  # a curve hidden under its twin would look missing
-    fig, axes = new_axes(3, 1, size=(9.0, 2.6), sharex=True)
+    fig, axes = new_axes(len(names), 1, size=(9.0, 2.6 if len(names) <= 3 else 2.0), sharex=True)
     for ax, name in zip(axes, names):
         plot_runs(runs, name, ax=ax)
         ax.set_xlabel("")
@@ -220,3 +221,62 @@ def plot_sweep(x, y, groups=None, x_label="", y_label="", group_label=None, ax=N
     ax.set_ylabel(y_label)
     ax.grid(True, alpha=0.3)
     return ax
+
+
+def _capitalised(text: str) -> str:
+    return text[:1].upper() + text[1:]
+
+
+def optimum_figures(result, uncontrolled, t_ss: float | None = None) -> dict:
+    """The figures of an optimisation, by file name, for any model.
+
+    ``cost_history.png`` (cost and distance to the final cost against iteration),
+    ``control.png`` (force per actuator), ``displacements.png`` (the model's
+    ``response_panels``, uncontrolled against controlled, with the road beneath),
+    ``hysteresis.png`` (the loop of each corner's spring, if the model has corners).
+    """
+    controlled = result.trajectory
+    model = controlled.model
+    figures = {}
+    fig, (ax, gap) = new_axes(1, 2, size=(5.0, 3.2))
+    plot_cost_history(result.cost_history, ax=ax)
+    ax.set_title(f"Cost against iteration ({result.method})")
+    excess = result.cost_history[:-1] - result.cost
+    plot_cost_history(excess[excess > 0], ax=gap)
+    gap.set_ylabel("$J - J_{final}$ [-]")
+    gap.set_title(f"Distance to the final cost $J_{{final}}$ = {result.cost:.10g}")
+    figures["cost_history.png"] = fig
+
+    fig, ax = new_axes()
+    plot_signals(controlled, list(model.input_names), ax=ax)
+    ax.set_title("Optimal actuator force" + ("s" if model.n_inputs > 1 else ""))
+    figures["control.png"] = fig
+
+    runs = {"uncontrolled (u = 0)": uncontrolled, "controlled (optimal u)": controlled}
+    panels = model.response_panels
+    if panels:
+        fig, axes = new_axes(len(panels), 1, size=(8.0, 3.0 if len(panels) <= 2 else 2.2), sharex=True)
+        axes = np.atleast_1d(axes)
+        for ax, (name, road) in zip(axes, panels):
+            if road is not None:
+                ax.plot(uncontrolled.t, uncontrolled[road], color="0.6", lw=0.8, label=model.label(road))
+            plot_comparison(runs, name, ax=ax, t_ss=t_ss)
+            ax.set_title(_capitalised(model.label(name)))
+            ax.get_legend().remove()
+            ax.set_xlabel("")
+        axes[-1].set_xlabel("time $t$ [s]")
+        handles = dict(zip(*reversed(axes[0].get_legend_handles_labels())))
+        for ax in axes[1:]:  # a road drawn only in a later panel still gets its entry
+            handles |= {k: v for k, v in zip(*reversed(ax.get_legend_handles_labels())) if k not in handles}
+        fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=4, fontsize="small")
+        figures["displacements.png"] = fig
+
+    if model.offers("corners"):
+        corners = model.corners
+        fig, axes = new_axes(1, len(corners), size=(6.0, 4.5))
+        for ax, corner in zip(np.atleast_1d(axes), corners):
+            plot_hysteresis(runs, ax=ax, corner=corner)
+            where = f" ({corner.strip('_')})" if corner else ""
+            ax.set_title(f"Hysteresis loop of the suspension spring{where}")
+        figures["hysteresis.png"] = fig
+    return figures

@@ -18,7 +18,9 @@ from pydantic import Field, Strict
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 from .comparison import evaluate
-from .controllers import Passive, UnsupportedModel, design_all
+from .comparison import REQUIRES as COMPARISON_REQUIRES
+from .controllers import Passive, design_all
+from .models.base import require
 from .params import STRICT, ConfigError, NonNegative, Positive
 from .roads import DelayedRoad, ISO8608Road, SumRoad
 
@@ -56,6 +58,15 @@ class Plant:
     problem: object
 
 
+#: Model capabilities a robustness study needs.
+REQUIRES = (*COMPARISON_REQUIRES, "perturbations")
+
+
+def check_supported(model) -> None:
+    """Raise :class:`ridecontrol.models.UnsupportedModel` unless the model offers :data:`REQUIRES`."""
+    require(model, REQUIRES, "a robustness study")
+
+
 def perturbed_plants(config, params: RobustnessParams | None = None) -> list[Plant]:
     """The nominal plant, then each perturbation of it (same grid, weights and actuator).
 
@@ -65,8 +76,7 @@ def perturbed_plants(config, params: RobustnessParams | None = None) -> list[Pla
     """
     params = params or RobustnessParams()
     model = config.model()
-    if model.missing(("perturbations",)):
-        raise UnsupportedModel("a robustness study", model, ["perturbations"])
+    check_supported(model)
     plants = [Plant("nominal", "nominal", config.problem())]
     values = config.to_dict()
     for perturbation in model.perturbations:

@@ -7,7 +7,6 @@ import argparse
 from ..analysis import modes
 from ..config import load_config
 from ..io import prepare_output_dir, write_csv
-from ..params import ConfigError
 
 __all__ = ["add_config", "add_output", "load", "output_dir", "modes_table", "modes_json", "write_trajectory"]
 
@@ -22,14 +21,9 @@ def add_output(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument("--force", action="store_true", help="write into a non-empty output folder")
 
 
-def load(args, quarter_car_only: bool = False):
-    """The configuration of ``--config``; ``quarter_car_only`` refuses other models up front."""
-    config = load_config(args.config)
-    if quarter_car_only and config.model_kind != "quarter_car":
-        # these commands use the quarter-car's states and controllers (x1, x2, v2, ...)
-        raise ConfigError("model.kind", f"`ridecontrol {args.command}` is for the quarter_car, got "
-                                        f"{config.model_kind!r}; `simulate`, `modal` and `optimize` take every model")
-    return config
+def load(args):
+    """The configuration of ``--config``."""
+    return load_config(args.config)
 
 
 def output_dir(args):

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from ..comparison import COLUMNS, compare
+from ..comparison import COLUMNS, REQUIRES, compare
+from ..models.base import require
 from ..controllers import CONTROLLERS, build_controllers
 from ..params import ConfigError
 from ..io import save_figure, write_json, write_text
@@ -24,13 +25,22 @@ def add_controllers_option(parser) -> None:
                              f"available: {','.join(CONTROLLERS)}")
 
 
-def chosen_controllers(args, config):
+def chosen_controllers(args, config, model):
+    """The controllers of ``--controllers`` (or ``[controllers] names``), each checked to support ``model``."""
     names = None
     if args.controllers is not None:
         names = [n.strip() for n in args.controllers.split(",") if n.strip()]
         if not names:
             raise ConfigError("--controllers", f"names no controller; choose from {','.join(CONTROLLERS)}")
-    return build_controllers(config.sections["controllers"], names)
+        if len(set(names)) != len(names):
+            twice = next(n for n in names if names.count(n) > 1)
+            raise ConfigError("--controllers", f"names {twice!r} twice; list each controller once")
+    try:
+        return build_controllers(config.sections["controllers"], names, model=model)
+    except ConfigError as error:
+        if names is None or error.key != "controllers.names":
+            raise
+        raise ConfigError("--controllers", error.rule) from None
 
 
 def register(sub) -> None:
@@ -69,9 +79,10 @@ def table_csv(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
 
 
 def run(args) -> int:
-    config = load(args, quarter_car_only=True)
-    controllers = chosen_controllers(args, config)
+    config = load(args)
     problem = config.problem()
+    require(problem.model, REQUIRES, "`ridecontrol compare`")
+    controllers = chosen_controllers(args, config, problem.model)
     out = output_dir(args)
     evaluations = compare(problem, controllers, progress=lambda c: print(f"designing {c.label} ...", flush=True))
     rows = {e.name: e.row() for e in evaluations}

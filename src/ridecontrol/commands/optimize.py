@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import sys
 
-from ..analysis import ride_metrics
 import numpy as np
 
-from ..io import read_csv, write_csv, write_json
-from ..params import ConfigError
-from ..optimizers import DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS
+from ..analysis import ride_metrics
+from ..io import read_csv, save_figure, write_csv, write_json
+from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS, SolverOptions,
+                          resolve_method)
+from ..params import ConfigError, validated
+from ..optimizers import Status
+from ..plotting import optimum_figures
 from .common import add_config, add_output, load, output_dir, write_trajectory
 
 
@@ -49,16 +52,22 @@ def progress_printer(stream=None):
     return show
 
 
-def check_solver_args(args, problem) -> None:
-    """Refuse bad solver arguments before anything runs or is written."""
-    if args.max_iter < 1:
-        raise ConfigError("--max-iter", f"must be >= 1, got {args.max_iter}")
-    if not args.tol >= 0:
-        raise ConfigError("--tol", f"must be >= 0, got {args.tol}")
-    if args.method == "gn" and problem.u_max is not None:
-        raise ConfigError("--method", "gn does not handle the force limit [actuator] u_max; "
-                                      "use lbfgs (the default then), cg or steepest")
+#: Library option -> the command-line flag that sets it, for error messages.
+FLAGS = {"method": "--method", "max_iter": "--max-iter", "tol": "--tol", "gtol": "--gtol"}
+
+
+def solver_options(args, problem) -> SolverOptions:
+    """The validated solver options of the command line, refused before anything runs or is written.
+
+    Also reads ``--warm-start`` into ``args.u0``.
+    """
+    try:
+        options = validated(SolverOptions, "", method=args.method, max_iter=args.max_iter, tol=args.tol)
+        resolve_method(options.method, problem.u_max is not None)
+    except ConfigError as error:
+        raise ConfigError(FLAGS.get(error.key, error.key), error.rule) from None
     args.u0 = None if args.warm_start is None else read_control(args.warm_start, problem)
+    return options
 
 
 def read_control(path, problem):
@@ -80,17 +89,18 @@ def read_control(path, problem):
     return u
 
 
-def run_solver(args, problem):
-    """Solve with progress unless ``--quiet`` (after :func:`check_solver_args`)."""
+def run_solver(args, problem, options: SolverOptions):
+    """Solve with progress unless ``--quiet`` (after :func:`solver_options`)."""
     callback = None if args.quiet else progress_printer()
-    return problem.solve(args.method, u0=args.u0, max_iter=args.max_iter, tol=args.tol, callback=callback)
+    return problem.solve(u0=args.u0, options=options, callback=callback)
 
 
 def result_summary(result) -> dict:
     return {
         "method": result.method,
         "converged": bool(result.success),
-        "status": result.status,
+        "status": int(result.status),
+        "status_name": result.status.name,
         "message": result.message,
         "iterations": result.iterations,
         "cost_optimal": result.cost,
@@ -113,17 +123,24 @@ def write_result(out, result) -> None:
               [range(n), result.cost_history, result.grad_norm_history])
 
 
+def write_figures(out, result, uncontrolled, t_ss=None) -> None:
+    for name, figure in optimum_figures(result, uncontrolled, t_ss).items():
+        save_figure(figure, out / name)
+
+
 def run(args) -> int:
     config = load(args)
     problem = config.problem()
-    check_solver_args(args, problem)
+    options = solver_options(args, problem)
     out = output_dir(args)
-    result = run_solver(args, problem)
+    result = run_solver(args, problem, options)
     write_result(out, result)
+    uncontrolled = problem.simulate()
+    write_figures(out, result, uncontrolled, config.t_ss)
     summary = result_summary(result) | {
         "cost_uncontrolled": problem.cost(None),
         "ride": ride_metrics(result.trajectory, config.u_max),
-        "ride_uncontrolled": ride_metrics(problem.simulate(), config.u_max),
+        "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max),
         "config": config.to_dict(),
     }
     write_json(out / "summary.json", summary)
@@ -134,4 +151,4 @@ def run(args) -> int:
 
 def exit_status(result) -> int:
     """0 converged, 130 interrupted (the best control is written), 1 otherwise."""
-    return 0 if result.success else 130 if result.status == 3 else 1
+    return 0 if result.success else 130 if result.status == Status.INTERRUPTED else 1

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..io import save_figure, write_json, write_text
 from ..plotting import retained_figure
-from ..robustness import retained_matrix, robustness_study
+from ..robustness import check_supported, retained_matrix, robustness_study
 from .common import add_config, add_output, load, output_dir
 from .compare import add_controllers_option, chosen_controllers
 
@@ -34,8 +34,10 @@ def _matrix_table(title: str, plants, names, values) -> str:
 
 
 def run(args) -> int:
-    config = load(args, quarter_car_only=True)
-    controllers = [c for c in chosen_controllers(args, config) if c.name != "passive"]
+    config = load(args)
+    model = config.model()
+    check_supported(model)
+    controllers = [c for c in chosen_controllers(args, config, model) if c.name != "passive"]
     out = output_dir(args)
     rows, plants = robustness_study(config, controllers, config.sections["robustness"],
                                     progress=lambda c: print(f"designing {c.label} ...", flush=True))

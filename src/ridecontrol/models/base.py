@@ -41,7 +41,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import types
 
-__all__ = ["Model", "Mode", "Perturbation", "Capability", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE",
+from ..params import ConfigError
+
+__all__ = ["Model", "Mode", "Perturbation", "Capability", "UnsupportedModel", "require", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE",
            "RHS_TYPE", "JAC_TYPE", "VJP_TYPE"]
 
 _vec = types.float64[::1]
@@ -62,6 +64,22 @@ CAPABILITIES: tuple[Capability, ...] = ("corners", "linearisation", "perturbatio
 OUTPUT_UNITS = {"deflection": "m", "deflection_rate": "m/s", "restoring_force": "N", "suspension_force": "N",
                 "tyre_load": "N", "body_acceleration": "m/s^2", "wheel_acceleration": "m/s^2",
                 "pitch_acceleration": "rad/s^2"}
+
+
+class UnsupportedModel(ConfigError):
+    """A controller or study needs a capability that the model does not declare."""
+
+    def __init__(self, what: str, model, missing):
+        self.missing = tuple(missing)
+        super().__init__("model.kind", f"{what} needs a model that declares {', '.join(missing)}; "
+                                       f"{model.name!r} does not")
+
+
+def require(model, capabilities, what: str) -> None:
+    """Raise :class:`UnsupportedModel` naming ``what`` unless ``model`` offers every capability."""
+    missing = model.missing(capabilities)
+    if missing:
+        raise UnsupportedModel(what, model, missing)
 
 
 @dataclass(frozen=True)

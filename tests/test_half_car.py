@@ -224,7 +224,7 @@ def test_response_figure_draws_the_models_signals():
     axes = fig.axes
     assert len(axes) == len(HalfCar.plot_signals) == 4
     assert [line.get_label() for line in axes[0].get_lines()] == [HalfCar.signal_labels[n] for n in ("hf", "hr")]
-    assert axes[3].get_ylabel() == "theta [rad]"
+    assert axes[3].get_ylabel() == f"{HalfCar.signal_labels['theta']} [rad]"
 
 
 def test_cli_modal_simulate_optimize(tmp_path, capsys):

@@ -84,7 +84,7 @@ def timing_columns(sweep: Sweep) -> tuple[str, ...]:
 
 
 def table_columns(sweep: Sweep) -> list[str]:
-    return ["index", "case_id", *sweep.axes, "status", "error", *sweep.work.metrics, "wall_time_s"]
+    return ["index", "case_id", *sweep.axes, "status", "error", *sweep.metrics, "wall_time_s"]
 
 
 @dataclass
@@ -286,7 +286,7 @@ def table_rows(run: SweepRun) -> list[dict]:
     for r in run.records:
         row = {"index": r["index"], "case_id": r["id"], **{k: r["overrides"].get(k) for k in sweep.axes},
                "status": r["status"], "error": r["error"]}
-        row |= {m: r["metrics"].get(m) for m in sweep.work.metrics}
+        row |= {m: r["metrics"].get(m) for m in sweep.metrics}
         row["wall_time_s"] = r.get("wall_time_s")
         rows.append(row)
     return rows
@@ -371,7 +371,7 @@ def summary_figure(run: SweepRun):
 
 
 def _metric_label(sweep: Sweep, metric: str) -> str:
-    return f"{metric} [{sweep.work.units.get(metric, '-')}]"
+    return f"{metric} [{sweep.units.get(metric, '-')}]"
 
 
 def _axis_label(sweep: Sweep, key: str) -> str:

@@ -52,6 +52,8 @@ from pydantic import Field, model_validator
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 from .config import COMMON_SECTIONS, Config, _table, read_toml, resolve_paths
+from .models import MODELS
+from .optimizers.base import SolverOptions, resolve_method
 from .params import STRICT, ConfigError, NonNegative, validated
 from .results import SimulationDiverged
 
@@ -84,10 +86,12 @@ class Work:
         ``run(config: Config, options) -> dict`` of metrics (numbers or bools); raises
         :class:`CaseFailed`, :class:`ConfigError` or :class:`SimulationDiverged` for a failed
         case. Must be a module-level function so that Dask workers can import it.
-    metrics : tuple of str
-        Table columns, in order.
-    main_metric : str
-        Plotted in the summary figure unless ``[plot] metric`` says otherwise.
+    metrics : tuple of str, or callable
+        Table columns, in order; or ``metrics(model_cls) -> tuple`` where they depend on the
+        model (e.g. one amplitude per response signal).
+    main_metric : str, or callable
+        Plotted in the summary figure unless ``[plot] metric`` says otherwise (or
+        ``main_metric(model_cls)``).
     timing : tuple of str
         Metrics that measure time: they vary between runs, so determinism checks skip them.
     units : dict
@@ -97,10 +101,20 @@ class Work:
     name: str
     options: type
     run: Callable[[Config, Any], dict]
-    metrics: tuple[str, ...]
-    main_metric: str
+    metrics: tuple[str, ...] | Callable[[type], tuple[str, ...]]
+    main_metric: str | Callable[[type], str]
     timing: tuple[str, ...] = ()
-    units: dict = field(default_factory=dict)
+    units: dict | Callable[[type], dict] = field(default_factory=dict)
+
+    def columns(self, model_cls) -> tuple[str, ...]:
+        """The table columns for cases of ``model_cls``."""
+        return self.metrics(model_cls) if callable(self.metrics) else self.metrics
+
+    def main_for(self, model_cls) -> str:
+        return self.main_metric(model_cls) if callable(self.main_metric) else self.main_metric
+
+    def units_for(self, model_cls) -> dict:
+        return self.units(model_cls) if callable(self.units) else self.units
 
 
 #: ``[work] kind`` -> :class:`Work`.
@@ -109,7 +123,8 @@ WORKS: dict[str, Work] = {}
 
 def register_work(work: Work) -> Work:
     """Add a work type to :data:`WORKS` (replacing one of the same name)."""
-    if work.main_metric not in work.metrics or not set(work.timing) <= set(work.metrics):
+    if not callable(work.metrics) and (callable(work.main_metric) or work.main_metric not in work.metrics
+                                       or not set(work.timing) <= set(work.metrics)):
         raise ValueError(f"work {work.name!r}: main_metric and timing must be among its metrics")
     WORKS[work.name] = work
     return work
@@ -120,59 +135,36 @@ class SimulateOptions:
     """``[work] kind = "simulate"``: the uncontrolled response; no options."""
 
 
+def _amplitude_names(model_cls) -> tuple[str, ...]:
+    """The signals whose steady-state amplitudes a case reports: the model's response signals."""
+    return tuple(name for name, _ in model_cls.response_panels)
+
+
 def simulate_case(config: Config, options: SimulateOptions) -> dict:
-    """Steady-state amplitudes ``X1``, ``X2`` (``t >= t_ss``) [m] and the cost ``J(0)``."""
+    """Steady-state amplitude (``t >= t_ss``) of each response signal (``X1``, ``X2`` for the
+    quarter-car) and the cost ``J(0)``."""
     problem = config.problem()
     trajectory = problem.simulate()
-    return {
-        "X1": trajectory.peak("x1", config.t_ss),
-        "X2": trajectory.peak("x2", config.t_ss),
-        "cost": problem.cost(trajectory.u),
-    }
+    amplitudes = {name.upper(): trajectory.peak(name, config.t_ss) for name in _amplitude_names(type(problem.model))}
+    return {**amplitudes, "cost": problem.cost(trajectory.u)}
 
 
-def _methods():
-    from .optimizers import METHODS
-
-    return tuple(sorted(METHODS))
-
-
-@pydantic_dataclass(frozen=True, config=STRICT)
-class OptimizeOptions:
-    """``[work] kind = "optimize"``: the optimal open-loop control of each case."""
-
-    method: str | None = None
-    """Optimiser: "gn", "lbfgs", "cg" or "steepest" (the paper's); the default (gn, or lbfgs with u_max) when omitted."""
-    max_iter: int = Field(default=1000, ge=1)
-    """Iteration limit [-]."""
-    tol: NonNegative = 1e-12
-    """Stop when one iteration lowers J by less than this fraction [-]."""
-    gtol: NonNegative = 1e-9
-    """Stop when the gradient norm falls to this fraction of its initial value [-]."""
-
-    @model_validator(mode="after")
-    def _known_method(self):
-        if self.method is not None and self.method not in _methods():
-            raise ValueError(f"method: must be one of {list(_methods())}, got {self.method!r}")
-        return self
+OptimizeOptions = SolverOptions
+"""``[work] kind = "optimize"``: the optimal open-loop control of each case, with :class:`SolverOptions`."""
 
 
 def optimize_case(config: Config, options: OptimizeOptions) -> dict:
     """Costs, steady-state amplitudes and their reductions, work counters of the optimum."""
-    from .analysis import amplitude_reduction
+    from .analysis import amplitudes
 
     problem = config.problem()
     uncontrolled = problem.simulate()
     cost_uncontrolled = problem.cost(uncontrolled.u)
-    result = problem.solve(options.method, max_iter=options.max_iter, tol=options.tol, gtol=options.gtol)
+    result = problem.solve(options=options)
     metrics = {"cost_uncontrolled": cost_uncontrolled, "cost_optimal": result.cost}
     if math.isfinite(result.cost):
-        t_ss = config.t_ss
-        x1_u, x1_c, red1 = amplitude_reduction(uncontrolled, result.trajectory, "x1", t_ss)
-        x2_u, x2_c, red2 = amplitude_reduction(uncontrolled, result.trajectory, "x2", t_ss)
-        metrics |= {"X1_uncontrolled": x1_u, "X1_controlled": x1_c, "X2_uncontrolled": x2_u,
-                    "X2_controlled": x2_c, "reduction_x1_percent": red1, "reduction_x2_percent": red2,
-                    "u_max_abs": float(np.abs(result.u).max())}
+        metrics |= amplitudes(problem.model, uncontrolled, result.trajectory, config.t_ss)
+        metrics |= {"u_max_abs": float(np.abs(result.u).max())}
     metrics |= {"iterations": result.iterations, "converged": bool(result.success),
                 "solve_time_s": result.solve_time_s}
     if not result.success:
@@ -180,20 +172,36 @@ def optimize_case(config: Config, options: OptimizeOptions) -> dict:
     return metrics
 
 
+def _amplitude_columns(model_cls) -> dict:
+    """Per response signal: its uncontrolled and controlled amplitude and the reduction, with units."""
+    from .analysis import amplitude_keys
+
+    units = dict(zip(model_cls.state_names, model_cls.state_units))
+    columns = {}
+    for name in _amplitude_names(model_cls):
+        before, after, reduction = amplitude_keys(name)
+        columns |= {before: units.get(name, "-"), after: units.get(name, "-"), reduction: "%"}
+    return columns
+
+
+def _main_amplitude(model_cls) -> str:
+    """The plotted metric by default: the last response signal (the quarter-car's body)."""
+    return _amplitude_names(model_cls)[-1]
+
+
 register_work(Work(
     name="simulate", options=SimulateOptions, run=simulate_case,
-    metrics=("X1", "X2", "cost"), main_metric="X2",
-    units={"X1": "m", "X2": "m", "cost": "-"},
+    metrics=lambda m: (*(n.upper() for n in _amplitude_names(m)), "cost"), main_metric=lambda m: _main_amplitude(m).upper(),
+    units=lambda m: {n.upper(): u for n, u in _amplitude_columns(m).items() if n.endswith("_uncontrolled")}
+    | {"cost": "-"},
 ))
 register_work(Work(
     name="optimize", options=OptimizeOptions, run=optimize_case,
-    metrics=("cost_uncontrolled", "cost_optimal", "X1_uncontrolled", "X1_controlled", "X2_uncontrolled",
-             "X2_controlled", "reduction_x1_percent", "reduction_x2_percent", "u_max_abs", "iterations",
-             "converged", "solve_time_s"),
-    main_metric="reduction_x2_percent", timing=("solve_time_s",),
-    units={"cost_uncontrolled": "-", "cost_optimal": "-", "X1_uncontrolled": "m", "X1_controlled": "m",
-           "X2_uncontrolled": "m", "X2_controlled": "m", "reduction_x1_percent": "%",
-           "reduction_x2_percent": "%", "u_max_abs": "N", "iterations": "-", "solve_time_s": "s"},
+    metrics=lambda m: ("cost_uncontrolled", "cost_optimal", *_amplitude_columns(m), "u_max_abs", "iterations",
+                       "converged", "solve_time_s"),
+    main_metric=lambda m: _amplitude_columns(m).popitem()[0], timing=("solve_time_s",),
+    units=lambda m: {"cost_uncontrolled": "-", "cost_optimal": "-", **_amplitude_columns(m), "u_max_abs": "N",
+                     "iterations": "-", "solve_time_s": "s"},
 ))
 
 #: Per controller, the columns of a ``compare`` case (see :data:`ridecontrol.comparison.COLUMNS`).
@@ -276,6 +284,15 @@ class Sweep:
     plot_metric: str = ""
 
     @cached_property
+    def metrics(self) -> tuple[str, ...]:
+        """Table columns of the work for this sweep's model."""
+        return self.work.columns(MODELS[self.config.model_kind])
+
+    @cached_property
+    def units(self) -> dict:
+        return self.work.units_for(MODELS[self.config.model_kind])
+
+    @cached_property
     def cases(self) -> list[Case]:
         keys = list(self.axes)
         rows = (itertools.product(*self.axes.values()) if self.combine == "grid"
@@ -344,16 +361,14 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
         config = Config.from_dict(base)
     except ConfigError as error:
         raise ConfigError(error.key, f"{error.rule} (in the base configuration of the sweep)") from None
-    if config.model_kind != "quarter_car":  # the work types measure x1, x2 and use its controllers
-        raise ConfigError("config.model.kind", f"sweeps are for the quarter_car, got {config.model_kind!r}")
     work_table = dict(_table(data.get("work", {}), "work"))
     kind = work_table.pop("kind", "simulate")
     if kind not in WORKS:
         raise ConfigError("work.kind", f"must be one of {sorted(WORKS)}, got {kind!r}")
     work = WORKS[kind]
     options = validated(work.options, "work", **work_table)
-    if getattr(options, "method", None) == "gn" and config.u_max is not None:
-        raise ConfigError("work.method", "gn does not handle the force limit [actuator] u_max; use lbfgs, cg or steepest")
+    if isinstance(options, SolverOptions):
+        resolve_method(options.method, config.u_max is not None, key="work.method")
     combine = data.get("combine", "grid")
     if combine not in ("grid", "zip"):
         raise ConfigError("combine", f'must be "grid" or "zip", got {combine!r}')
@@ -364,11 +379,13 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
         lengths = {k: len(v) for k, v in axes.items()}
         raise ConfigError("combine", f'"zip" needs axes of equal length, got {lengths}')
     plot = dict(_table(data.get("plot", {}), "plot"))
-    metric = plot.pop("metric", work.main_metric)
+    model_cls = MODELS[config.model_kind]
+    metric = plot.pop("metric", work.main_for(model_cls))
     if plot:
         raise ConfigError(f"plot.{next(iter(plot))}", 'unknown key; [plot] has "metric"')
-    if metric not in work.metrics:
-        raise ConfigError("plot.metric", f"must be a metric of {kind!r}: {list(work.metrics)}, got {metric!r}")
+    metrics = work.columns(model_cls)
+    if metric not in metrics:
+        raise ConfigError("plot.metric", f"must be a metric of {kind!r}: {list(metrics)}, got {metric!r}")
     return Sweep(base=base, config=config, work=work, options=options, axes=axes, combine=combine,
                  plot_metric=metric)
 

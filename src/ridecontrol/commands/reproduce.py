@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..analysis import amplitude_reduction
+from ..analysis import amplitude_keys, amplitudes
 from ..io import write_json
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
 from .optimize import (add_solver_options, exit_status, result_summary, run_solver, solver_options, write_figures,
@@ -18,19 +18,6 @@ def register(sub) -> None:
     add_output(parser, "out/reproduce")
     add_solver_options(parser)
     parser.set_defaults(run=run)
-
-
-def amplitude_keys(name: str) -> tuple[str, str, str]:
-    """Summary keys of a signal's steady-state amplitudes and reduction: ``X1_uncontrolled`` ... for ``x1``."""
-    return f"{name.upper()}_uncontrolled", f"{name.upper()}_controlled", f"reduction_{name}_percent"
-
-
-def amplitudes(model, uncontrolled, controlled, t_ss) -> dict:
-    """Steady-state amplitudes (``t >= t_ss``) of the model's response signals, and their reductions."""
-    out = {}
-    for name, _ in model.response_panels:
-        out |= dict(zip(amplitude_keys(name), amplitude_reduction(uncontrolled, controlled, name, t_ss)))
-    return out
 
 
 def summary_table(s: dict, model) -> str:

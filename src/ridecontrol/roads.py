@@ -19,7 +19,7 @@ from pydantic.dataclasses import dataclass
 from .params import STRICT, ConfigError, NonNegative, Positive, Real
 
 __all__ = ["RoadProfile", "HarmonicRoad", "FlatRoad", "ISO8608Road", "BumpRoad", "MeasuredRoad",
-           "DelayedRoad", "SumRoad", "ROADS", "ISO8608_GD_N0", "ISO8608_N0", "ISO8608_BAND"]
+           "DelayedRoad", "SumRoad", "ROADS", "register_road", "ISO8608_GD_N0", "ISO8608_N0", "ISO8608_BAND"]
 
 
 class RoadProfile:
@@ -374,6 +374,19 @@ class SumRoad(RoadProfile):
 
 
 #: Configuration ``[road] kind`` -> profile class.
-ROADS: dict[str, type[RoadProfile]] = {
-    cls.kind: cls for cls in (HarmonicRoad, FlatRoad, ISO8608Road, BumpRoad, MeasuredRoad)
-}
+ROADS: dict[str, type[RoadProfile]] = {}
+
+
+def register_road(cls: type[RoadProfile]) -> type[RoadProfile]:
+    """Make the profile class ``cls`` the road of ``[road] kind = cls.kind`` (a class decorator).
+
+    The class is a frozen, validated (pydantic) dataclass whose fields are its configuration keys.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, RoadProfile)):
+        raise TypeError(f"a road must be a subclass of ridecontrol.roads.RoadProfile, got {cls!r}")
+    ROADS[cls.kind] = cls
+    return cls
+
+
+for _cls in (HarmonicRoad, FlatRoad, ISO8608Road, BumpRoad, MeasuredRoad):
+    register_road(_cls)

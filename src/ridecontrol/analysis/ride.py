@@ -71,8 +71,11 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
     u = trajectory.u_grid[keep]
     travel = [trajectory[f"deflection{c}"][keep] for c in model.corners]
     rate = [trajectory[f"deflection_rate{c}"][keep] for c in model.corners]
-    tyre = [trajectory[f"tyre_load{c}"][keep] for c in model.corners]
     static = model.static_tyre_loads
+    if static is None:  # a model without tyres: no road-holding metrics
+        tyre, static = [np.full(keep.sum(), np.nan) for _ in model.corners], [np.nan] * len(model.corners)
+    else:
+        tyre = [trajectory[f"tyre_load{c}"][keep] for c in model.corners]
     return {
         "rms_body_acceleration": _rms(acc[keep]),
         "peak_body_acceleration": float(np.max(np.abs(acc[keep]))),
@@ -80,7 +83,8 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
         "rms_suspension_travel": max(_rms(d) for d in travel),
         "max_suspension_travel": max(float(np.max(np.abs(d))) for d in travel),
         "rms_tyre_load_ratio": max(_rms(f) / f0 for f, f0 in zip(tyre, static)),
-        "contact_loss_fraction": float(np.mean(np.any([f0 + f <= 0.0 for f, f0 in zip(tyre, static)], axis=0))),
+        "contact_loss_fraction": float(np.mean(np.any([f0 + f <= 0.0 for f, f0 in zip(tyre, static)], axis=0)))
+        if model.static_tyre_loads is not None else float("nan"),
         "rms_force": max(_rms(ui) for ui in u.T),
         "peak_force": float(np.max(np.abs(u))),
         "mean_power": float(sum(np.mean(ui * di) for ui, di in zip(u.T, rate))),

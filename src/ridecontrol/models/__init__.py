@@ -4,13 +4,14 @@
 adds one (a model defined anywhere, e.g. in a user's own module).
 """
 
-from .base import CAPABILITIES, JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Mode, Model, Perturbation
+from .base import (CAPABILITIES, JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Mode, Model, Perturbation,
+                   UnsupportedModel, require)
 from .bouc_wen import BoucWen
 from .half_car import HalfCar, HalfCarParams
 from .quarter_car import QuarterCar
 
 __all__ = ["Model", "Mode", "Perturbation", "BoucWen", "QuarterCar", "HalfCar", "HalfCarParams", "MODELS",
-           "register_model", "CAPABILITIES", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE"]
+           "register_model", "CAPABILITIES", "UnsupportedModel", "require", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE"]
 
 #: Configuration ``[model] kind`` -> model class.
 MODELS: dict[str, type[Model]] = {}

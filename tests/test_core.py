@@ -390,3 +390,17 @@ def test_results_are_immutable_with_scipy_names_and_a_dataframe():
     assert {"x1", "u", "h", "body_acceleration", "deflection", "tyre_load"} <= set(df.columns)
     assert df.attrs["units"]["body_acceleration"] == "m/s^2" and df.attrs["units"]["tyre_load"] == "N"
     assert np.array_equal(df["x2"].to_numpy(), traj["x2"])
+
+
+def test_version_and_help_load_no_kernels():
+    import subprocess
+    import sys
+
+    code = ("import sys, contextlib, io\n"
+            "from ridecontrol.cli import main\n"
+            "for argv in (['--version'], ['--help']):\n"
+            "    with contextlib.suppress(SystemExit), contextlib.redirect_stdout(io.StringIO()):\n"
+            "        main(argv)\n"
+            "print(sorted(m for m in ('numba', 'scipy', 'pydantic', 'matplotlib') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

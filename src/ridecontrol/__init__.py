@@ -1,29 +1,45 @@
-"""ridecontrol: ride control of a quarter-car with a hysteretic (Bouc-Wen) suspension.
+"""ridecontrol: vehicle ride control with hysteretic (Bouc-Wen) suspensions.
 
 Simulation and iterative adjoint-based optimal control after Guida and Pappalardo,
-FME Transactions 41 (2013) 285-290.
+FME Transactions 41 (2013) 285-290, on a core that every model, controller and study shares.
+
+The names below load on first use, so ``import ridecontrol`` (and ``ridecontrol --version``)
+does not compile or load the numerical kernels until something needs them.
 """
 
-from .analysis import amplitude_reduction, modes, ride_metrics
-from .config import Config, load_config
-from .controllers import CONTROLLERS, AffinePolicy, Controller, Policy, SampledPolicy, register_controller
-from .gradcheck import GradientCheck, check_gradient
-from .models import MODELS, BoucWen, Model, QuarterCar, register_model
-from .models.half_car import HalfCar, HalfCarParams
-from .optimizers import METHODS, Optimizer, SolverOptions, Status, register_method, solve
-from .params import Actuator, Analysis, BoucWenParams, ConfigError, Horizon, QuarterCarParams, Weights
-from .problem import OptimalControlProblem
-from .results import OptimizationResult, SimulationDiverged, Trajectory
-from .roads import ROADS, BumpRoad, FlatRoad, HarmonicRoad, ISO8608Road, MeasuredRoad, register_road
+from importlib import import_module
 
-__all__ = [
-    "Config", "load_config", "ConfigError",
-    "QuarterCarParams", "BoucWenParams", "Horizon", "Weights", "Analysis", "Actuator",
-    "Model", "QuarterCar", "HalfCar", "HalfCarParams", "BoucWen", "MODELS", "register_model",
-    "HarmonicRoad", "ISO8608Road", "BumpRoad", "MeasuredRoad", "FlatRoad", "ROADS", "register_road",
-    "Controller", "Policy", "AffinePolicy", "SampledPolicy", "CONTROLLERS", "register_controller",
-    "OptimalControlProblem", "solve", "METHODS", "Optimizer", "SolverOptions", "Status", "register_method",
-    "OptimizationResult", "Trajectory", "SimulationDiverged",
-    "check_gradient", "GradientCheck", "modes", "amplitude_reduction", "ride_metrics",
-]
 __version__ = "0.1.0"
+
+#: public name -> module that defines it
+_EXPORTS = {
+    "Config": "config", "load_config": "config",
+    "ConfigError": "params", "QuarterCarParams": "params", "BoucWenParams": "params", "Horizon": "params",
+    "Weights": "params", "Analysis": "params", "Actuator": "params",
+    "Model": "models", "QuarterCar": "models", "HalfCar": "models", "HalfCarParams": "models", "BoucWen": "models",
+    "MODELS": "models", "register_model": "models", "UnsupportedModel": "models",
+    "HarmonicRoad": "roads", "ISO8608Road": "roads", "BumpRoad": "roads", "MeasuredRoad": "roads",
+    "FlatRoad": "roads", "ROADS": "roads", "register_road": "roads",
+    "Controller": "controllers", "Policy": "controllers", "AffinePolicy": "controllers",
+    "SampledPolicy": "controllers", "CONTROLLERS": "controllers", "register_controller": "controllers",
+    "OptimalControlProblem": "problem",
+    "solve": "optimizers", "METHODS": "optimizers", "Optimizer": "optimizers", "SolverOptions": "optimizers",
+    "Status": "optimizers", "register_method": "optimizers",
+    "OptimizationResult": "results", "Trajectory": "results", "SimulationDiverged": "results",
+    "check_gradient": "gradcheck", "GradientCheck": "gradcheck",
+    "modes": "analysis", "amplitude_reduction": "analysis", "ride_metrics": "analysis",
+}
+
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        value = getattr(import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ridecontrol' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)

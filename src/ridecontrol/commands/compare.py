@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import SUMMARIES
+
 from ..comparison import COLUMNS, REQUIRES, compare
 from ..models.base import require
 from ..controllers import CONTROLLERS, build_controllers
@@ -44,11 +46,12 @@ def chosen_controllers(args, config, model):
 
 
 def register(sub) -> None:
-    parser = sub.add_parser("compare", help="compare passive, skyhook, LQR, the optimum and tracking",
-                            description="Design the chosen controllers on the configured vehicle and road, "
-                                        "run each through the same closed-loop simulation (with the actuator "
-                                        "limit of [actuator]), and write comparison.csv, comparison.png, "
-                                        "summary.json and one trajectory per controller.")
+    parser = sub.add_parser(
+        "compare", help=SUMMARIES["compare"],
+        description="Design the chosen controllers on the configured vehicle and road, "
+                    "run each through the same closed-loop simulation (with the actuator "
+                    "limit of [actuator]), and write comparison.csv, comparison.png, "
+                    "summary.json and one trajectory per controller.")
     add_config(parser)
     add_controllers_option(parser)
     add_output(parser, "out/compare")

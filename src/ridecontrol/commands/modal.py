@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+from . import SUMMARIES
+
 import json
 
 from .common import add_config, load, modes_json, modes_table
 
 
 def register(sub) -> None:
-    parser = sub.add_parser("modal", help="modes of the model linearised about equilibrium",
-                            description="Natural frequencies and damping ratios of the vibration modes of "
-                                        "the model linearised about z = 0, sorted by frequency.")
+    parser = sub.add_parser(
+        "modal", help=SUMMARIES["modal"],
+        description="Natural frequencies and damping ratios of the vibration modes of "
+                    "the model linearised about z = 0, sorted by frequency.")
     add_config(parser)
     parser.add_argument("--json", action="store_true", help='print one JSON object {"modes": [...]}')
     parser.set_defaults(run=run)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import SUMMARIES
+
 import sys
 
 import numpy as np
@@ -30,10 +32,14 @@ def add_solver_options(parser, max_iter: int = DEFAULT_MAX_ITER) -> None:
 
 
 def register(sub) -> None:
-    parser = sub.add_parser("optimize", help="compute the optimal actuator force (adjoint method)",
-                            description="Minimise the cost J over the open-loop actuator force with the "
-                                        "adjoint gradient. One progress line per iteration; Ctrl-C stops "
-                                        "and writes the best control found so far, marked not converged.")
+    parser = sub.add_parser(
+        "optimize", help=SUMMARIES["optimize"],
+        description="Minimise the cost J over the open-loop actuator force with the "
+                    "adjoint gradient, for any model. Writes control.csv, trajectory_controlled.csv, "
+                    "cost_history.csv, summary.json and the figures cost_history.png, control.png, "
+                    "displacements.png (controlled against uncontrolled) and hysteresis.png (one loop "
+                    "per corner). One progress line per iteration; Ctrl-C stops and writes the best "
+                    "control found so far, marked not converged.")
     add_config(parser)
     add_output(parser, "out/optimize")
     add_solver_options(parser)

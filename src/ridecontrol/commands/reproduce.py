@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import SUMMARIES
+
 from ..analysis import amplitude_keys, amplitudes
 from ..io import write_json
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
@@ -10,10 +12,11 @@ from .optimize import (add_solver_options, exit_status, result_summary, run_solv
 
 
 def register(sub) -> None:
-    parser = sub.add_parser("reproduce", help="reproduce the paper: modes, optimisation, responses, figures",
-                            description="The paper's case end to end: modal table, optimal control, "
-                                        "uncontrolled and controlled responses, amplitude reductions, and "
-                                        "the figures, written into --out.")
+    parser = sub.add_parser(
+        "reproduce", help=SUMMARIES["reproduce"],
+        description="The paper's case end to end: modal table, optimal control, "
+                    "uncontrolled and controlled responses, amplitude reductions, and "
+                    "the figures, written into --out.")
     add_config(parser)
     add_output(parser, "out/reproduce")
     add_solver_options(parser)

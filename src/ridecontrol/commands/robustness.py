@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import SUMMARIES
+
 import numpy as np
 
 from ..io import save_figure, write_json, write_text
@@ -12,13 +14,14 @@ from .compare import add_controllers_option, chosen_controllers
 
 
 def register(sub) -> None:
-    parser = sub.add_parser("robustness", help="controllers designed on the nominal model, run on perturbed plants",
-                            description="Design the controllers on the nominal model and road, then run them "
-                                        "on plants with the sprung mass, tyre stiffness and hysteresis changed, "
-                                        "the road delayed and roughened ([robustness] section). Benefit = "
-                                        "reduction of J (and of the Wk-weighted RMS body acceleration) "
-                                        "relative to passive on the same plant; retained = perturbed / nominal "
-                                        "benefit. Writes robustness.csv, robustness.png and summary.json.")
+    parser = sub.add_parser(
+        "robustness", help=SUMMARIES["robustness"],
+        description="Design the controllers on the nominal model and road, then run them "
+                    "on plants with the sprung mass, tyre stiffness and hysteresis changed, "
+                    "the road delayed and roughened ([robustness] section). Benefit = "
+                    "reduction of J (and of the Wk-weighted RMS body acceleration) "
+                    "relative to passive on the same plant; retained = perturbed / nominal "
+                    "benefit. Writes robustness.csv, robustness.png and summary.json.")
     add_config(parser)
     add_controllers_option(parser)
     add_output(parser, "out/robustness")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import SUMMARIES
+
 from ..analysis import ride_metrics
 from ..io import save_figure, write_json
 from ..plotting import response_figure
@@ -9,9 +11,10 @@ from .common import add_config, add_output, load, output_dir, write_trajectory
 
 
 def register(sub) -> None:
-    parser = sub.add_parser("simulate", help="simulate the uncontrolled response (u = 0)",
-                            description="Simulate the configured vehicle on the configured road without "
-                                        "control; write trajectory.csv, summary.json and response.png.")
+    parser = sub.add_parser(
+        "simulate", help=SUMMARIES["simulate"],
+        description="Simulate the configured vehicle on the configured road without "
+                    "control; write trajectory.csv, summary.json and response.png.")
     add_config(parser)
     add_output(parser, "out/simulate")
     parser.set_defaults(run=run)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import SUMMARIES
+
 import sys
 
 from ..io import prepare_output_dir
@@ -10,7 +12,7 @@ from ..params import ConfigError
 
 def register(sub) -> None:
     parser = sub.add_parser(
-        "sweep", help="run a scenario study (a sweep file) on Dask",
+        "sweep", help=SUMMARIES["sweep"],
         description="Run every case of a sweep file: a base configuration varied along axes, each case "
                     "simulated or optimised. By default on a local Dask cluster of --workers processes; "
                     "with --scheduler on an existing cluster. One line per finished case on stderr; each "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import minimize
 
 from .base import Optimizer, Status, register_method
 
@@ -25,8 +26,6 @@ class LBFGS(Optimizer):
         raise NotImplementedError
 
     def run(self, x0):
-        from scipy.optimize import minimize
-
         obj = self.obj
         if self.begin(x0) is None:
             return None
@@ -63,10 +62,12 @@ class LBFGS(Optimizer):
         return Status.NO_DECREASE, f"L-BFGS-B stopped: {_in_words(message)}. The result is the best control found"
 
 
+#: scipy's L-BFGS-B stop codes (older versions spell them with underscores), in words
+_WORDS = {"RELATIVE REDUCTION OF F <= FACTR*EPSMCH": "the relative decrease of J fell to tol",
+          "NORM OF PROJECTED GRADIENT <= PGTOL": "the projected gradient vanished"}
+
+
 def _in_words(message: str) -> str:
-    """scipy's L-BFGS-B messages in words ("CONVERGENCE: REL_REDUCTION_OF_F_<=_FACTR*EPSMCH")."""
-    words = {"REL_REDUCTION_OF_F_<=_FACTR*EPSMCH": "the relative decrease of J fell below tol",
-             "NORM_OF_PROJECTED_GRADIENT_<=_PGTOL": "the projected gradient vanished"}
-    for code, text in words.items():
-        message = message.replace(code, text)
-    return message.replace("CONVERGENCE: ", "").replace("_", " ").lower() if message.isupper() else message
+    text = message.replace("_", " ").upper().removeprefix("CONVERGENCE: ")
+    text = text.replace("REL REDUCTION", "RELATIVE REDUCTION")
+    return _WORDS.get(text, message.lower() if message.isupper() else message)

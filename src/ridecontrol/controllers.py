@@ -49,6 +49,7 @@ from pydantic.dataclasses import dataclass
 from .models.base import UnsupportedModel, require
 from .optimizers.base import DEFAULT_MAX_ITER, MaxIter, Method, SolverOptions, Tol, known_method
 from .params import STRICT, ConfigError, NonNegative, Positive
+from .registry import Registry
 from .results import Trajectory
 
 __all__ = ["Policy", "AffinePolicy", "SampledPolicy", "Controller", "ControllerParams", "CONTROLLERS",
@@ -321,15 +322,9 @@ class Tracking(Controller):
 
 
 #: name -> controller class.
-CONTROLLERS: dict[str, type[Controller]] = {}
-
-
-def register_controller(cls: type[Controller]) -> type[Controller]:
-    """Make ``cls`` available by its ``name`` in ``[controllers] names`` and ``--controllers``."""
-    if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        raise TypeError(f"a controller must be a subclass of ridecontrol.controllers.Controller, got {cls!r}")
-    CONTROLLERS[cls.name] = cls
-    return cls
+CONTROLLERS = Registry("controller", Controller)
+#: Make a controller class available by its ``name`` in ``[controllers] names`` and ``--controllers``.
+register_controller = CONTROLLERS.register
 
 
 for _cls in (Passive, Skyhook, LQR, OpenLoopOptimal, Tracking):

@@ -17,6 +17,7 @@ from pydantic import Field, Strict, model_validator
 from pydantic.dataclasses import dataclass
 
 from .params import STRICT, ConfigError, NonNegative, Positive, Real
+from .registry import Registry
 
 __all__ = ["RoadProfile", "HarmonicRoad", "FlatRoad", "ISO8608Road", "BumpRoad", "MeasuredRoad",
            "DelayedRoad", "SumRoad", "ROADS", "register_road", "ISO8608_GD_N0", "ISO8608_N0", "ISO8608_BAND"]
@@ -374,18 +375,10 @@ class SumRoad(RoadProfile):
 
 
 #: Configuration ``[road] kind`` -> profile class.
-ROADS: dict[str, type[RoadProfile]] = {}
-
-
-def register_road(cls: type[RoadProfile]) -> type[RoadProfile]:
-    """Make the profile class ``cls`` the road of ``[road] kind = cls.kind`` (a class decorator).
-
-    The class is a frozen, validated (pydantic) dataclass whose fields are its configuration keys.
-    """
-    if not (isinstance(cls, type) and issubclass(cls, RoadProfile)):
-        raise TypeError(f"a road must be a subclass of ridecontrol.roads.RoadProfile, got {cls!r}")
-    ROADS[cls.kind] = cls
-    return cls
+ROADS = Registry("road", RoadProfile, key="kind")
+#: Make a profile class (a frozen, validated dataclass whose fields are its configuration keys)
+#: the road of ``[road] kind = cls.kind``.
+register_road = ROADS.register
 
 
 for _cls in (HarmonicRoad, FlatRoad, ISO8608Road, BumpRoad, MeasuredRoad):

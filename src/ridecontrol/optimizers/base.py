@@ -16,6 +16,7 @@ from pydantic import AliasChoices, Field, Strict, field_validator
 from pydantic.dataclasses import dataclass
 
 from ..params import STRICT, ConfigError, NonNegative
+from ..registry import Registry
 from .objective import Objective
 
 __all__ = ["Status", "SolverOptions", "Optimizer", "METHODS", "register_method", "resolve_method",
@@ -43,17 +44,6 @@ class Status(IntEnum):
 
 
 #: name -> optimiser class, the registry behind ``solve(method=...)``.
-METHODS: dict[str, type["Optimizer"]] = {}
-
-
-def register_method(cls: type["Optimizer"]) -> type["Optimizer"]:
-    """Make the optimiser class ``cls`` available as ``method=cls.name`` (a class decorator)."""
-    if not (isinstance(cls, type) and issubclass(cls, Optimizer)):
-        raise TypeError(f"an optimiser must be a subclass of ridecontrol.optimizers.Optimizer, got {cls!r}")
-    METHODS[cls.name] = cls
-    return cls
-
-
 def resolve_method(method, bounded: bool, key: str = "method") -> type["Optimizer"]:
     """The optimiser class for ``method`` (a name, a class or ``None`` for the default).
 
@@ -182,3 +172,9 @@ class Optimizer(ABC):
                 return outcome
             x, f, g = x_new, f_new, g_new
         return self.iteration_limit()
+
+
+#: name -> optimiser class, the registry behind ``solve(method=...)``.
+METHODS = Registry("optimiser", Optimizer)
+#: Make an optimiser class available as ``method=cls.name`` (a class decorator).
+register_method = METHODS.register

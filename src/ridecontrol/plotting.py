@@ -28,8 +28,14 @@ def _words(name, trajectory) -> str:
     return trajectory.model.label(name)
 
 
-def _label(name, trajectory):
-    return f"{_words(name, trajectory)} [{_unit(name, trajectory)}]"
+def _label(name, trajectory, wrap: int | None = None):
+    """``words [unit]``; with ``wrap``, broken onto two lines at the space nearest the middle when longer."""
+    text = f"{_words(name, trajectory)} [{_unit(name, trajectory)}]"
+    if wrap is None or len(text) <= wrap:
+        return text
+    spaces = [i for i, c in enumerate(text) if c == " " and text[:i].count("$") % 2 == 0]  # not inside $...$
+    cut = min(spaces, key=lambda i: abs(i - len(text) / 2))
+    return text[:cut] + "\n" + text[cut + 1:]
 
 
 def plot_signals(trajectory, names, ax=None, **style):
@@ -103,7 +109,7 @@ def response_figure(trajectory, title: str = ""):
     return fig
 
 
-def plot_runs(runs: dict, name: str, ax=None):
+def plot_runs(runs: dict, name: str, ax=None, wrap: int | None = None):
     """One signal of any number of trajectories overlaid, line styles cycling so that
     coinciding curves (e.g. tracking on the nominal plant and the optimum) stay visible."""
     if ax is None:
@@ -113,7 +119,7 @@ def plot_runs(runs: dict, name: str, ax=None):
         ax.plot(trajectory.t, trajectory[name], label=label, lw=max(2.2 - 0.4 * i, 0.8),
                 ls="-" if i < 4 else (0, (4, 2)))
     ax.set_xlabel("time $t$ [s]")
-    ax.set_ylabel(_label(name, next(iter(runs.values()))))
+    ax.set_ylabel(_label(name, next(iter(runs.values())), wrap))
     ax.grid(True, alpha=0.3)
     return ax
 
@@ -136,9 +142,10 @@ def comparison_figure(runs: dict, title: str = ""):
     model = next(iter(runs.values())).model
     names = ("body_acceleration", *(f"deflection{c}" for c in model.corners), *model.input_names)
     runs = merge_identical(runs, names)  # a curve hidden under its twin would look missing
-    fig, axes = new_axes(len(names), 1, size=(9.0, 2.6 if len(names) <= 3 else 2.0), sharex=True)
+    many = len(names) > 3
+    fig, axes = new_axes(len(names), 1, size=(9.0, 2.2 if many else 2.6), sharex=True)
     for ax, name in zip(axes, names):
-        plot_runs(runs, name, ax=ax)
+        plot_runs(runs, name, ax=ax, wrap=22 if many else None)
         ax.set_xlabel("")
     axes[-1].set_xlabel("time $t$ [s]")
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small",

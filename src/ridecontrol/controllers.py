@@ -69,7 +69,7 @@ class ControllerParams:
     skyhook_gain: Positive = 2500.0
     """Skyhook damping c_sky of u = -c_sky v2 [N s/m]."""
     lqr_Q: NonNegative | tuple[NonNegative, ...] | None = None
-    """LQR state weight on (x1, x2, v1, v2): a scalar or the diagonal; when omitted, the cost's Qz seen on s = a d."""
+    """LQR state weight on the mechanical states (x1, x2, v1, v2 for the quarter-car): a scalar or the diagonal; when omitted, the cost's Qz seen on s = a d."""
     lqr_R: Positive | None = None
     """LQR input weight [1/(N**2 s)], like Qu; the cost's Qu when omitted."""
     method: Method = None

@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 __all__ = ["new_axes", "plot_signals", "plot_comparison", "plot_cost_history", "plot_hysteresis", "optimum_figures",
-           "response_figure", "plot_runs", "comparison_figure", "retained_figure", "plot_sweep"]
+           "response_figure", "plot_runs", "comparison_figure", "retained_figure", "plot_sweep", "transmissibility_figure"]
 
 
 
@@ -287,3 +287,33 @@ def optimum_figures(result, uncontrolled, t_ss: float | None = None) -> dict:
             ax.set_title(f"Hysteresis loop of the suspension spring{where}")
         figures["hysteresis.png"] = fig
     return figures
+
+
+def transmissibility_figure(results: dict, model, title: str = ""):
+    """``|H|`` from the road to body acceleration (plain and Wk-weighted), suspension travel and
+    dynamic tyre load per corner, one line per controller, on log-log axes.
+
+    ``results`` maps a controller label to its :class:`ridecontrol.analysis.frequency.Transmissibility`.
+    """
+    panels = (("body acceleration / road", ["body_acceleration", "wk_body_acceleration"]),
+              ("suspension travel / road", [f"deflection{c}" for c in model.corners]),
+              ("dynamic tyre load / road", [f"tyre_load{c}" for c in model.corners]))
+    fig, axes = new_axes(3, 1, size=(8.0, 2.8), sharex=True)
+    styles = ("-", "--", ":", "-.")
+    for ax, (what, names) in zip(axes, panels):
+        for i, (label, tr) in enumerate(results.items()):
+            for j, name in enumerate(names):
+                corner = next((c for c in model.corners if c and name.endswith(c)), "")
+                detail = "Wk-weighted" if name.startswith("wk_") else corner.strip("_")
+                line_label = f"{label} ({detail})" if detail else label
+                ax.loglog(tr.frequency_hz, tr.magnitude(name), ls=styles[j % len(styles)], color=f"C{i}",
+                          lw=1.2, label=line_label)
+        unit = next(iter(results.values())).units[names[0]].replace("^2", "$^2$")
+        ax.set_ylabel(f"|H| [{unit}]")
+        ax.set_title(what, fontsize="medium")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize="x-small", ncol=2, loc="best")
+    axes[-1].set_xlabel("frequency $f$ [Hz]")
+    if title:
+        fig.suptitle(title)
+    return fig

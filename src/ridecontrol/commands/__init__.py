@@ -12,6 +12,7 @@ SUMMARIES = {
     "optimize": "compute the optimal actuator force (adjoint method), with its figures",
     "reproduce": "reproduce the paper: modes, optimisation, responses, figures",
     "compare": "compare passive, skyhook, LQR, the optimum and tracking",
+    "frequency": "transmissibility of the linearised model: road to comfort, travel and tyre load",
     "robustness": "controllers designed on the nominal model, run on perturbed plants",
     "sweep": "run a scenario study (a sweep file) on Dask",
 }

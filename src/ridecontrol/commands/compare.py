@@ -21,9 +21,9 @@ SHORT = {
 }
 
 
-def add_controllers_option(parser) -> None:
-    parser.add_argument("--controllers", metavar="LIST",
-                        help=f"comma-separated controllers (default: [controllers] names); "
+def add_controllers_option(parser, default: str | None = None) -> None:
+    parser.add_argument("--controllers", metavar="LIST", default=default,
+                        help=f"comma-separated controllers (default: {default or '[controllers] names'}); "
                              f"available: {','.join(CONTROLLERS)}")
 
 

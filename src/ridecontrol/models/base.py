@@ -30,7 +30,10 @@ instead of reading a particular car's state names:
 ``perturbations``
     the parameters a robustness study may change (:attr:`Model.perturbations`);
 ``tyres``
-    static tyre loads, for the road-holding metrics.
+    static tyre loads, for the road-holding metrics;
+``frequency``
+    how the road inputs follow from the road profile in the frequency domain
+    (:meth:`Model.road_input_transfer`), for transmissibilities.
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ VJP_TYPE = types.FunctionType(VJP_SIGNATURE)
 
 #: What a model may offer beyond the kernel contract (see the module docstring).
 Capability = str
-CAPABILITIES: tuple[Capability, ...] = ("corners", "linearisation", "perturbations", "tyres")
+CAPABILITIES: tuple[Capability, ...] = ("corners", "linearisation", "perturbations", "tyres", "frequency")
 
 #: Units of the derived outputs, by name without the corner suffix.
 OUTPUT_UNITS = {"deflection": "m", "deflection_rate": "m/s", "restoring_force": "N", "suspension_force": "N",
@@ -190,6 +193,13 @@ class Model(ABC):
         """Tyre load of each corner at rest [N] (for ride metrics); ``None`` for a model without tyres."""
         return None
 
+    def road_input_transfer(self, s: np.ndarray) -> np.ndarray | None:
+        """Factors ``g_i(s)`` with ``W_i(s) = g_i(s) H(s)``: each road input from the road profile ``h``.
+
+        ``s`` complex, shape (nf,); returns shape (nw, nf), or ``None`` if the model does not say.
+        """
+        return None
+
     def offers(self, capability: Capability) -> bool:
         """Whether the model declares ``capability`` (one of :data:`CAPABILITIES`)."""
         if capability == "corners":
@@ -202,6 +212,8 @@ class Model(ABC):
             return bool(self.perturbations)
         if capability == "tyres":
             return self.static_tyre_loads is not None
+        if capability == "frequency":
+            return self.road_input_transfer(np.array([1j])) is not None
         raise ValueError(f"unknown capability {capability!r}; capabilities are {CAPABILITIES}")
 
     def missing(self, capabilities) -> list[Capability]:
@@ -287,8 +299,7 @@ class Model(ABC):
     def state_space(self, reduced: bool = False):
         """The linearised model as a python-control ``StateSpace`` (outputs: the states).
 
-        Needs python-control (``pip install 'ridecontrol[control]'``). ``reduced=True`` gives
-        the stabilisable model of :meth:`reduced_linearisation`.
+        ``reduced=True`` gives the stabilisable model of :meth:`reduced_linearisation`.
         """
         import control
 

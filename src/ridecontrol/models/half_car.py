@@ -249,6 +249,12 @@ class HalfCar(Model):
         """``vb + l_c omega``: the body's vertical velocity above each axle."""
         return self._corner_rows((_VB, _OM), None)
 
+    def road_input_transfer(self, s):
+        """``(hf, hfdot, hr, hrdot) = (1, s, e^(-s tau), s e^(-s tau)) H(s)``, ``tau = (a + b)/V``."""
+        s = np.asarray(s)
+        delay = np.exp(-s * self.vehicle.delay)
+        return np.vstack([np.ones_like(s), s, delay, s * delay])
+
     def road_inputs(self, road, t):
         """``(hf, hfdot, hr, hrdot)`` at ``t``: the rear sees the front road ``(a + b)/V`` later."""
         t = np.asarray(t, dtype=float)

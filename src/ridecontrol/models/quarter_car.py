@@ -167,6 +167,11 @@ class QuarterCar(Model):
         """``v2``."""
         return np.array([[0.0, 0.0, 0.0, 1.0, 0.0]])
 
+    def road_input_transfer(self, s):
+        """``(h, hdot) = (1, s) H(s)``."""
+        s = np.asarray(s)
+        return np.vstack([np.ones_like(s), s])
+
     def road_inputs(self, road, t):
         t = np.asarray(t, dtype=float)
         return np.column_stack([road.h(t), road.hdot(t)])

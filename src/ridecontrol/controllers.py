@@ -67,7 +67,7 @@ class ControllerParams:
     names: tuple[str, ...] = DEFAULT_NAMES
     """Controllers to run, by name: passive, skyhook, lqr, optimal, tracking."""
     skyhook_gain: Positive = 2500.0
-    """Skyhook damping c_sky of u = -c_sky v2 [N s/m]."""
+    """Skyhook damping c_sky of u_c = -c_sky times the body velocity above corner c (v2 for the quarter-car) [N s/m]."""
     lqr_Q: NonNegative | tuple[NonNegative, ...] | None = None
     """LQR state weight on the mechanical states (x1, x2, v1, v2 for the quarter-car): a scalar or the diagonal; when omitted, the cost's Qz seen on s = a d."""
     lqr_R: Positive | None = None

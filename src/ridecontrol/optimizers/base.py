@@ -65,10 +65,10 @@ def resolve_method(method, bounded: bool, key: str = "method") -> type["Optimize
     return cls
 
 
-Method = Annotated[str | None, Field(description="Optimiser: gn, lbfgs, cg or steepest (the paper's); the "
-                                                 "default (gn, or lbfgs with u_max) when omitted.")]
-MaxIter = Annotated[int, Strict(), Field(ge=1, description="Iteration limit [-].")]
-Tol = Annotated[NonNegative, Field(description="Stop when one iteration lowers J by less than this fraction [-].")]
+#: Field types of the solver settings, for every settings class that holds them.
+Method = str | None
+MaxIter = Annotated[int, Strict(), Field(ge=1)]
+Tol = NonNegative
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -79,8 +79,11 @@ class SolverOptions:
     """
 
     method: Method = None
+    """Optimiser: gn, lbfgs, cg or steepest (the paper's); the default (gn, or lbfgs with u_max) when omitted."""
     max_iter: MaxIter = Field(default=DEFAULT_MAX_ITER, validation_alias=AliasChoices("max_iter", "maxiter"))
+    """Iteration limit [-]."""
     tol: Tol = 1e-12
+    """Stop when one iteration lowers J by less than this fraction [-]."""
     gtol: NonNegative = 1e-9
     """Stop when the gradient norm falls to this fraction of its initial value [-]."""
 

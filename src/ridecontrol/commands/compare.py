@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from . import SUMMARIES
-
 from ..comparison import COLUMNS, REQUIRES, compare
 from ..models.base import require
 from ..controllers import CONTROLLERS, build_controllers

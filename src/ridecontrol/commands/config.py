@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from . import SUMMARIES
-
 from .common import add_config, load
 
 

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from . import SUMMARIES
-
 import json
 
+from . import SUMMARIES
 from .common import add_config, load, modes_json, modes_table
 
 

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from . import SUMMARIES
-
 import sys
 
 import numpy as np
 
+from . import SUMMARIES
 from ..analysis import ride_metrics
 from ..io import read_csv, save_figure, write_csv, write_json
 from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS, SolverOptions,

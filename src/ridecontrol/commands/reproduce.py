@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from . import SUMMARIES
-
 from ..analysis import amplitude_keys, amplitudes
 from ..io import write_json
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from . import SUMMARIES
-
 import numpy as np
 
+from . import SUMMARIES
 from ..io import save_figure, write_json, write_text
 from ..plotting import retained_figure
 from ..robustness import check_supported, retained_matrix, robustness_study

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from . import SUMMARIES
-
 from ..analysis import ride_metrics
 from ..io import save_figure, write_json
 from ..plotting import response_figure

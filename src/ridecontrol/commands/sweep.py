@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from . import SUMMARIES
-
 import sys
 
+from . import SUMMARIES
 from ..io import prepare_output_dir
 from ..params import ConfigError
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.linalg import eig
 
-from ridecontrol.analysis import modes
+from ridecontrol.analysis import mode_shapes, modes
 from ridecontrol.models import QuarterCar
 from ridecontrol.params import BoucWenParams, QuarterCarParams
 
@@ -44,3 +44,24 @@ def test_linearised_model_has_conserved_hysteretic_combination():
     left = np.array([a, -a, 0.0, 0.0, 1.0])
     np.testing.assert_allclose(left @ A, 0.0, atol=1e-12)
     np.testing.assert_allclose(left @ B, 0.0, atol=1e-12)
+
+
+def test_mode_shapes_solve_the_quadratic_eigenproblem_of_the_two_dof_system():
+    """(lam^2 M + lam C + K) x = 0 for each mode's eigenvalue; its null vector, scaled like the
+    returned shape (largest displacement 1), has the shape as its real part."""
+    model = QuarterCar()
+    v, kl = model.vehicle, model.linear_suspension_stiffness
+    M = np.diag([v.m1, v.m2])
+    C = np.array([[v.r1 + v.r2, -v.r2], [-v.r2, v.r2]])
+    K = np.array([[v.k1 + kl, -kl], [-kl, kl]])
+    shapes = mode_shapes(model)
+    assert len(shapes) == 2
+    for mode, shape in zip(modes(model), shapes):
+        w = 2 * np.pi * mode.frequency_hz
+        lam = w * (-mode.damping_ratio + 1j * np.sqrt(1 - mode.damping_ratio**2))
+        _, _, vh = np.linalg.svd(lam**2 * M + lam * C + K)
+        x = vh[-1].conj()
+        x = x / x[np.argmax(np.abs(x))]
+        assert np.allclose([shape["x1"], shape["x2"]], x.real, atol=1e-8)
+    assert abs(shapes[0]["x2"]) == 1.0 and abs(shapes[0]["x1"]) < 0.1  # body bounce
+    assert abs(shapes[1]["x1"]) == 1.0 and abs(shapes[1]["x2"]) < 0.1  # wheel hop

@@ -1,7 +1,7 @@
 """Analysis of models and trajectories."""
 
 from .amplitude import amplitude_keys, amplitude_reduction, amplitudes
-from .modal import modes
+from .modal import mode_shapes, modes
 from .ride import METRICS, ride_metrics
 
-__all__ = ["modes", "amplitude_reduction", "amplitude_keys", "amplitudes", "ride_metrics", "METRICS"]
+__all__ = ["modes", "mode_shapes", "amplitude_reduction", "amplitude_keys", "amplitudes", "ride_metrics", "METRICS"]

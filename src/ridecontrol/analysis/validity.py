@@ -1,0 +1,108 @@
+"""Physical validity: warnings about a case or a run that is numerically fine but physically doubtful.
+
+Warnings are never fatal. Each names the configuration key it concerns and the number that
+triggered it, so that a user can tell a typo (newtons typed as kilonewtons) from a road too
+rough for the car.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .modal import modes
+
+__all__ = ["ValidityWarning", "case_warnings", "run_warnings", "STEPS_PER_PERIOD", "CONTACT_LOSS_LIMIT",
+           "DEFAULT_TRAVEL_LIMIT"]
+
+#: Fewest time steps per period of the fastest road content or mode before the step is too coarse.
+STEPS_PER_PERIOD = 20
+#: Largest fraction of the time without tyre contact that a linear tyre model represents faithfully.
+CONTACT_LOSS_LIMIT = 0.01
+#: Suspension travel beyond which a passenger car meets its bump stops [m] (``[analysis] travel_limit``).
+DEFAULT_TRAVEL_LIMIT = 0.1
+#: A force limit below this fraction of the smallest static tyre load is probably a unit slip.
+FORCE_LIMIT_FRACTION = 0.01
+#: Road elevations beyond this are no road a vehicle drives on [m].
+ROAD_ELEVATION_LIMIT = 0.5
+#: Share of the road's rate variance below the frequency taken as its highest content.
+_CONTENT_SHARE = 0.999
+
+
+@dataclass(frozen=True)
+class ValidityWarning:
+    """One warning: the configuration key it concerns, the number, and the message."""
+
+    key: str
+    value: float
+    message: str
+
+    def __str__(self) -> str:
+        return f"warning: {self.key}: {self.message}"
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def road_content_frequency(problem) -> float:
+    """The frequency [Hz] below which 99.9 % of the variance of the road rate ``hdot`` lies,
+    from the road inputs on the problem's half-step grid (any road: harmonic, random, measured).
+
+    A Hann window keeps the leakage of a record that holds no whole number of periods out of
+    the estimate; its resolution, about ``2 / T``, is the accuracy.
+    """
+    h = problem.W[:, 0]
+    if not np.any(h != h[0]):
+        return 0.0
+    rate = np.diff(h) / (0.5 * problem.dt)
+    power = np.abs(np.fft.rfft((rate - rate.mean()) * np.hanning(len(rate)))) ** 2
+    freq = np.fft.rfftfreq(len(rate), 0.5 * problem.dt)
+    share = np.cumsum(power) / power.sum()
+    return float(freq[min(np.searchsorted(share, _CONTENT_SHARE), len(freq) - 1)])
+
+
+def case_warnings(problem) -> list[ValidityWarning]:
+    """Warnings about a case before it runs: the time step, the force limit, the road."""
+    found = []
+    dt, model = problem.dt, problem.model
+    highest_mode = max((m.frequency_hz for m in modes(model)), default=0.0)
+    road = road_content_frequency(problem)
+    for what, f in (("the road's content", road), ("the highest mode", highest_mode)):
+        if f > 0 and 1.0 / (f * dt) < STEPS_PER_PERIOD:
+            found.append(ValidityWarning(
+                "horizon.dt", dt, f"dt = {dt:g} s gives {1.0 / (f * dt):.1f} steps per period of {what} at "
+                                  f"{f:.3g} Hz (fewer than {STEPS_PER_PERIOD}); reduce dt to {1 / (STEPS_PER_PERIOD * f):.2g} s"))
+    loads = model.static_tyre_loads
+    if problem.u_max is not None and loads is not None:
+        smallest = min(loads)
+        if np.min(problem.u_max) < FORCE_LIMIT_FRACTION * smallest:
+            found.append(ValidityWarning(
+                "actuator.u_max", float(np.min(problem.u_max)),
+                f"{np.min(problem.u_max):g} N is less than {100 * FORCE_LIMIT_FRACTION:g} % of the static tyre load "
+                f"({smallest:.4g} N): the limit is in newtons, not kilonewtons"))
+    peak = float(np.max(np.abs(problem.W[:, 0])))
+    if peak > ROAD_ELEVATION_LIMIT:
+        found.append(ValidityWarning("road", peak, f"the road reaches {peak:.3g} m, beyond any road a vehicle "
+                                                   f"drives on ({ROAD_ELEVATION_LIMIT:g} m)"))
+    return found
+
+
+def run_warnings(metrics: dict, travel_limit: float = DEFAULT_TRAVEL_LIMIT, label: str = "") -> list[ValidityWarning]:
+    """Warnings about a run, from its :func:`ridecontrol.analysis.ride_metrics`.
+
+    ``label`` (e.g. the controller) starts each message.
+    """
+    found = []
+    who = f"{label}: " if label else ""
+    contact = metrics.get("contact_loss_fraction")
+    if contact is not None and np.isfinite(contact) and contact > CONTACT_LOSS_LIMIT:
+        found.append(ValidityWarning(
+            "road", contact, f"{who}the tyre pulls on the road {100 * contact:.1f} % of the time: the linear "
+                                   "tyre model is not valid there (the wheel would leave the road)"))
+    travel = metrics.get("max_suspension_travel")
+    if travel is not None and np.isfinite(travel) and travel > travel_limit:
+        found.append(ValidityWarning(
+            "analysis.travel_limit", travel, f"{who}the suspension travels {travel:.3g} m, beyond the limit of "
+                                             f"{travel_limit:g} m"))
+    return found

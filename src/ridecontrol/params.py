@@ -8,7 +8,7 @@ Defaults are the data of Guida and Pappalardo (2013), Table 1.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import ConfigDict, Field, Strict, ValidationError, model_validator
@@ -103,6 +103,8 @@ class QuarterCarParams:
     """Tyre damping [N s/m]."""
     r2: NonNegative = 800.0
     """Suspension damping [N s/m]."""
+    tyre: Literal["linear", "unilateral"] = "linear"
+    """Tyre model: "linear" (the paper's: it pulls on the road when unloaded) or "unilateral" (the total tyre force, static load included, cannot pull: the wheel leaves the road and lands again)."""
 
 
 @dataclass(frozen=True, config=STRICT)

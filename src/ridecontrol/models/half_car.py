@@ -35,6 +35,8 @@ State ``z = (x1f, x1r, zb, theta, v1f, v1r, vb, omega, sf, sr)``; inputs
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from numba import njit
 from pydantic.dataclasses import dataclass
@@ -90,6 +92,8 @@ class HalfCarParams:
     """Front suspension damping [N s/m]."""
     r2r: NonNegative = 1500.0
     """Rear suspension damping [N s/m]."""
+    tyre: Literal["linear", "unilateral"] = "linear"
+    """Tyre model: "linear" (it pulls on the road when unloaded) or "unilateral" (the total tyre force, static load included, cannot pull)."""
 
     @property
     def wheelbase(self) -> float:
@@ -104,8 +108,8 @@ class HalfCarParams:
 
 # Packed parameters: body and Bouc-Wen data, then one block of _NC values per corner.
 _M2, _IYY, _ALPHA, _A, _BETA, _GAMMA, _P = range(7)
-_CORNER0, _NC = 7, 6
-_LEVER, _M1, _K1, _R1, _K2, _R2 = range(_NC)  # offsets within a corner block
+_UNILATERAL, _CORNER0, _NC = 7, 8, 7
+_LEVER, _M1, _K1, _R1, _K2, _R2, _STATIC = range(_NC)  # offsets within a corner block
 # State indices: corner c has x1 at c, v1 at _V1 + c, s at _S + c.
 _ZB, _TH, _V1, _VB, _OM, _S = 2, 3, 4, 6, 7, 8
 
@@ -124,6 +128,8 @@ def half_car_rhs(z, u, w, p, out):
         dd = vb + lever * om - v1
         f_susp = alpha * k2 * d + (1.0 - alpha) * k2 * s + r2 * dd
         tyre = -p[q + _K1] * (x1 - w[2 * c]) - p[q + _R1] * (v1 - w[2 * c + 1])
+        if p[_UNILATERAL] != 0.0 and tyre < -p[q + _STATIC]:
+            tyre = -p[q + _STATIC]  # no contact: the total tyre force is zero
         on_body = u[c] - f_susp
         force += on_body
         moment += lever * on_body
@@ -159,8 +165,10 @@ def half_car_jac(z, u, w, p, dfdz, dfdu):
             dfdz[iv, cols[j]] += dF[j] / m1
             dfdz[_VB, cols[j]] -= dF[j] / m2
             dfdz[_OM, cols[j]] -= lever * dF[j] / iyy
-        dfdz[iv, ix] -= p[q + _K1] / m1
-        dfdz[iv, iv] -= p[q + _R1] / m1
+        tyre = -p[q + _K1] * (z[ix] - w[2 * c]) - p[q + _R1] * (z[iv] - w[2 * c + 1])
+        if not (p[_UNILATERAL] != 0.0 and tyre < -p[q + _STATIC]):  # in contact
+            dfdz[iv, ix] -= p[q + _K1] / m1
+            dfdz[iv, iv] -= p[q + _R1] / m1
         dpsi_ddd, dpsi_ds = hysteresis_partials(s, dd, p[_A], p[_BETA], p[_GAMMA], p[_P])
         dfdz[i_s, iv] = -dpsi_ddd
         dfdz[i_s, _VB] = dpsi_ddd
@@ -221,9 +229,10 @@ class HalfCar(Model):
         self.bouc_wen = bouc_wen or BoucWenParams()
         self.hysteresis = BoucWen(self.bouc_wen)
         v, bw = self.vehicle, self.bouc_wen
-        self._p = np.array([v.m2, v.Iyy, bw.alpha, bw.a, bw.beta, bw.gamma, bw.p,
-                            -v.a, v.m1f, v.k1f, v.r1f, v.k2f, v.r2f,
-                            +v.b, v.m1r, v.k1r, v.r1r, v.k2r, v.r2r])
+        front, rear = self.static_tyre_loads
+        self._p = np.array([v.m2, v.Iyy, bw.alpha, bw.a, bw.beta, bw.gamma, bw.p, float(v.tyre == "unilateral"),
+                            -v.a, v.m1f, v.k1f, v.r1f, v.k2f, v.r2f, front,
+                            +v.b, v.m1r, v.k1r, v.r1r, v.k2r, v.r2r, rear])
 
     def __repr__(self):
         return f"HalfCar(vehicle={self.vehicle!r}, bouc_wen={self.bouc_wen!r})"
@@ -293,6 +302,8 @@ class HalfCar(Model):
             restoring = bw.alpha * k2 * d + (1.0 - bw.alpha) * k2 * s
             suspension = restoring + r2 * dd
             tyre_load = -k1 * (x1 - w[:, 2 * c]) - r1 * (v1 - w[:, 2 * c + 1])
+            if v.tyre == "unilateral":  # the total tyre force, static load included, cannot pull
+                tyre_load = np.maximum(tyre_load, -self.static_tyre_loads[c])
             on_body = u[:, c] - suspension
             force += on_body
             moment += lever * on_body

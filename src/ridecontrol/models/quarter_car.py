@@ -28,6 +28,8 @@ STATE_UNITS = ("m", "m", "m/s", "m/s", "m")
 _M1, _M2, _K1, _K2, _R1, _R2, _ALPHA, _A, _BETA, _GAMMA, _P = range(11)
 (_INV_M1, _INV_M2, _KA, _KS,
  _J20, _J21, _J22, _J23, _J24, _J30, _J31, _J32, _J33, _J34) = range(11, 25)
+# a unilateral tyre: the static load, and row 2 of df/dz with the wheel off the road
+_STATIC, _J20_AIR, _J22_AIR = range(25, 28)
 
 
 def _pack(v: QuarterCarParams, b: BoucWenParams) -> np.ndarray:
@@ -38,6 +40,7 @@ def _pack(v: QuarterCarParams, b: BoucWenParams) -> np.ndarray:
         # rows 2 and 3 of df/dz (the linear part of the dynamics)
         (-v.k1 - ka) / v.m1, ka / v.m1, (-v.r1 - v.r2) / v.m1, v.r2 / v.m1, ks / v.m1,
         ka / v.m2, -ka / v.m2, v.r2 / v.m2, -v.r2 / v.m2, -ks / v.m2,
+        (v.m1 + v.m2) * STANDARD_GRAVITY, -ka / v.m1, -v.r2 / v.m1,
     ])
 
 
@@ -98,6 +101,41 @@ def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
     ubar[0] = p[_INV_M2] * l3 - p[_INV_M1] * l2
 
 
+# The unilateral tyre (``tyre = "unilateral"``): the total tyre force, static load included,
+# cannot pull. Its functions are the linear tyre's, corrected where the wheel is off the road
+# (kept apart so that the paper's linear tyre runs the functions above, unchanged and as fast).
+
+
+@njit(cache=True, error_model="numpy")
+def _pull(z, w, p):
+    """How far the linear tyre's total force would go below zero [N]: > 0 with the wheel off the road."""
+    return -p[_STATIC] + p[_K1] * (z[0] - w[0]) + p[_R1] * (z[2] - w[1])
+
+
+@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+def quarter_car_rhs_unilateral(z, u, w, p, out):
+    quarter_car_rhs(z, u, w, p, out)
+    pull = _pull(z, w, p)
+    if pull > 0.0:  # off the road: take back the force the linear tyre pulls with
+        out[2] += pull * p[_INV_M1]
+
+
+@njit(JAC_SIGNATURE, cache=True, error_model="numpy")
+def quarter_car_jac_unilateral(z, u, w, p, dfdz, dfdu):
+    quarter_car_jac(z, u, w, p, dfdz, dfdu)
+    if _pull(z, w, p) > 0.0:  # off the road the tyre's terms drop out of row 2
+        dfdz[2, 0] = p[_J20_AIR]
+        dfdz[2, 2] = p[_J22_AIR]
+
+
+@njit(VJP_SIGNATURE, cache=True, error_model="numpy")
+def quarter_car_vjp_unilateral(z, u, w, p, lam, zbar, ubar):
+    quarter_car_vjp(z, u, w, p, lam, zbar, ubar)
+    if _pull(z, w, p) > 0.0:
+        zbar[0] += (p[_J20_AIR] - p[_J20]) * lam[2]
+        zbar[2] += (p[_J22_AIR] - p[_J22]) * lam[2]
+
+
 class QuarterCar(Model):
     """The quarter-car of Guida and Pappalardo (2013).
 
@@ -141,6 +179,8 @@ class QuarterCar(Model):
         self.bouc_wen = bouc_wen or BoucWenParams()
         self.hysteresis = BoucWen(self.bouc_wen)
         self._p = _pack(self.vehicle, self.bouc_wen)
+        if self.vehicle.tyre == "unilateral":
+            self.rhs, self.jac, self.vjp = quarter_car_rhs_unilateral, quarter_car_jac_unilateral, quarter_car_vjp_unilateral
 
     def __repr__(self):
         return f"QuarterCar(vehicle={self.vehicle!r}, bouc_wen={self.bouc_wen!r})"
@@ -187,8 +227,11 @@ class QuarterCar(Model):
         d, dd = x2 - x1, v2 - v1
         restoring = b.alpha * v.k2 * d + (1.0 - b.alpha) * v.k2 * s
         suspension = restoring + v.r2 * dd
-        # Dynamic tyre load: compression beyond the static load, positive pushing the wheel up.
+        # Dynamic tyre load: compression beyond the static load, positive pushing the wheel up;
+        # a unilateral tyre never pulls (the total, static load included, stays >= 0).
         tyre_load = -v.k1 * (x1 - h) - v.r1 * (v1 - hdot)
+        if v.tyre == "unilateral":
+            tyre_load = np.maximum(tyre_load, -self.static_tyre_loads[0])
         return {
             "deflection": d,
             "deflection_rate": dd,

@@ -62,3 +62,40 @@ def test_the_unilateral_optimum_is_reached_by_every_method():
     results = {m: problem.solve(m, max_iter=3000) for m in ("gn", "lbfgs")}
     assert all(r.success for r in results.values())
     assert results["gn"].cost == pytest.approx(results["lbfgs"].cost, rel=1e-6)
+
+
+def with_bump_stops(config, travel):
+    vehicle = dataclasses.replace(config.model_params["vehicle"], bump_stop_travel=travel)
+    return config.replace(vehicle=vehicle)
+
+
+@pytest.mark.parametrize("base, travel", [(Config(), 0.1), (load_config(EXAMPLE), 0.1)], ids=["quarter_car", "half_car"])
+def test_bump_stops_limit_the_travel(base, travel):
+    free = base.problem().simulate()
+    stopped = with_bump_stops(base, travel).problem().simulate()
+    for c in free.model.corners:
+        d_free, d_stop = np.abs(free[f"deflection{c}"]), np.abs(stopped[f"deflection{c}"])
+        assert d_free.max() > 1.5 * travel  # the free suspension runs well past the stops
+        assert travel < d_stop.max() < d_free.max()
+        on_stop = d_stop > travel
+        assert np.all(stopped[f"bump_stop_force{c}"][~on_stop] == 0) and np.any(on_stop)
+        # the stop pushes back: its force has the sign of the deflection beyond the travel
+        assert np.all(np.sign(stopped[f"bump_stop_force{c}"][on_stop]) == np.sign(stopped[f"deflection{c}"][on_stop]))
+
+
+@pytest.mark.parametrize("base", [Config(), load_config(EXAMPLE)], ids=["quarter_car", "half_car"])
+def test_the_gradient_is_exact_on_the_bump_stops_and_off_the_road(base):
+    problem = unilateral(with_bump_stops(base, 0.1)).replace(horizon=Horizon(T=0.6, dt=0.001)).problem()
+    u = np.random.default_rng(3).normal(0, 300, problem.control_shape)
+    traj = problem.simulate(u)
+    assert any(np.any(traj[f"bump_stop_force{c}"] != 0) for c in traj.model.corners)  # the stops act
+    check = check_gradient(problem, u)
+    assert check.relative_error < 1e-6
+    assert check.order == pytest.approx(2.0, abs=0.3)
+
+
+def test_no_bump_stops_is_the_paper_car():
+    u = np.random.default_rng(4).normal(0, 500, Config().problem().control_shape)
+    far = with_bump_stops(Config(), 10.0).problem()  # stops that are never reached
+    assert np.array_equal(far.simulate(u).z, Config().problem().simulate(u).z)
+    assert np.allclose(far.gradient(u), Config().problem().gradient(u), rtol=1e-14, atol=0)

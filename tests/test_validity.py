@@ -51,5 +51,6 @@ def test_run_warnings_on_contact_and_travel():
     assert warnings[0].value == metrics["contact_loss_fraction"] > 0.3
     assert warnings[1].value == metrics["max_suspension_travel"] and "passive: " in warnings[1].message
     assert keys(run_warnings(metrics, travel_limit=1.0)) == ["road"]
+    assert run_warnings(metrics, travel_limit=1.0, linear_tyre=False) == []  # a unilateral tyre may lift
     gentle = Config(road=HarmonicRoad(amplitudes=(0.01,), frequencies=(1.0,))).problem()
     assert run_warnings(ride_metrics(gentle.simulate())) == []

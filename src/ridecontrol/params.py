@@ -105,6 +105,10 @@ class QuarterCarParams:
     """Suspension damping [N s/m]."""
     tyre: Literal["linear", "unilateral"] = "linear"
     """Tyre model: "linear" (the paper's: it pulls on the road when unloaded) or "unilateral" (the total tyre force, static load included, cannot pull: the wheel leaves the road and lands again)."""
+    bump_stop_travel: Positive | None = None
+    """Suspension travel |x2 - x1| beyond which the bump stops act [m]; no bump stops when omitted."""
+    bump_stop_stiffness: Positive = 200000.0
+    """Stiffness of the bump stops beyond their travel [N/m]."""
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -88,18 +88,21 @@ def case_warnings(problem) -> list[ValidityWarning]:
     return found
 
 
-def run_warnings(metrics: dict, travel_limit: float = DEFAULT_TRAVEL_LIMIT, label: str = "") -> list[ValidityWarning]:
+def run_warnings(metrics: dict, travel_limit: float = DEFAULT_TRAVEL_LIMIT, label: str = "",
+                 linear_tyre: bool = True) -> list[ValidityWarning]:
     """Warnings about a run, from its :func:`ridecontrol.analysis.ride_metrics`.
 
-    ``label`` (e.g. the controller) starts each message.
+    ``label`` (e.g. the controller) starts each message. Contact loss is a warning only for a
+    linear tyre, which pulls on the road where a real one would leave it.
     """
     found = []
     who = f"{label}: " if label else ""
     contact = metrics.get("contact_loss_fraction")
-    if contact is not None and np.isfinite(contact) and contact > CONTACT_LOSS_LIMIT:
+    if linear_tyre and contact is not None and np.isfinite(contact) and contact > CONTACT_LOSS_LIMIT:
         found.append(ValidityWarning(
             "road", contact, f"{who}the tyre pulls on the road {100 * contact:.1f} % of the time: the linear "
-                                   "tyre model is not valid there (the wheel would leave the road)"))
+                             "tyre model is not valid there (the wheel would leave the road; try "
+                             "[vehicle] tyre = \"unilateral\")"))
     travel = metrics.get("max_suspension_travel")
     if travel is not None and np.isfinite(travel) and travel > travel_limit:
         found.append(ValidityWarning(

@@ -44,7 +44,7 @@ from pydantic.dataclasses import dataclass
 from ..params import STRICT, BoucWenParams, NonNegative, Positive
 from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model, Perturbation
 from .bouc_wen import BoucWen, hysteresis_partials, hysteresis_rate
-from .quarter_car import STANDARD_GRAVITY
+from .quarter_car import STANDARD_GRAVITY, bump_stop_force
 
 __all__ = ["HalfCar", "HalfCarParams", "STATE_NAMES"]
 
@@ -94,6 +94,10 @@ class HalfCarParams:
     """Rear suspension damping [N s/m]."""
     tyre: Literal["linear", "unilateral"] = "linear"
     """Tyre model: "linear" (it pulls on the road when unloaded) or "unilateral" (the total tyre force, static load included, cannot pull)."""
+    bump_stop_travel: Positive | None = None
+    """Suspension travel beyond which the bump stops act, at both corners [m]; no bump stops when omitted."""
+    bump_stop_stiffness: Positive = 200000.0
+    """Stiffness of the bump stops beyond their travel [N/m]."""
 
     @property
     def wheelbase(self) -> float:
@@ -108,7 +112,8 @@ class HalfCarParams:
 
 # Packed parameters: body and Bouc-Wen data, then one block of _NC values per corner.
 _M2, _IYY, _ALPHA, _A, _BETA, _GAMMA, _P = range(7)
-_UNILATERAL, _CORNER0, _NC = 7, 8, 7
+# then: 1 if the tyres are unilateral, the bump stops' travel (inf: none) and stiffness
+_UNILATERAL, _STOP_TRAVEL, _STOP_K, _CORNER0, _NC = 7, 8, 9, 10, 7
 _LEVER, _M1, _K1, _R1, _K2, _R2, _STATIC = range(_NC)  # offsets within a corner block
 # State indices: corner c has x1 at c, v1 at _V1 + c, s at _S + c.
 _ZB, _TH, _V1, _VB, _OM, _S = 2, 3, 4, 6, 7, 8
@@ -127,6 +132,10 @@ def half_car_rhs(z, u, w, p, out):
         d = zb + lever * th - x1
         dd = vb + lever * om - v1
         f_susp = alpha * k2 * d + (1.0 - alpha) * k2 * s + r2 * dd
+        if d > p[_STOP_TRAVEL]:  # on a bump stop
+            f_susp += p[_STOP_K] * (d - p[_STOP_TRAVEL])
+        elif d < -p[_STOP_TRAVEL]:
+            f_susp += p[_STOP_K] * (d + p[_STOP_TRAVEL])
         tyre = -p[q + _K1] * (x1 - w[2 * c]) - p[q + _R1] * (v1 - w[2 * c + 1])
         if p[_UNILATERAL] != 0.0 and tyre < -p[q + _STATIC]:
             tyre = -p[q + _STATIC]  # no contact: the total tyre force is zero
@@ -157,6 +166,9 @@ def half_car_jac(z, u, w, p, dfdz, dfdu):
         s = z[i_s]
         dd = z[_VB] + lever * z[_OM] - z[iv]
         ka, ks = alpha * k2, (1.0 - alpha) * k2
+        d = z[_ZB] + lever * z[_TH] - z[ix]
+        if d > p[_STOP_TRAVEL] or d < -p[_STOP_TRAVEL]:  # a bump stop stiffens the spring
+            ka += p[_STOP_K]
         dfdz[ix, iv] = 1.0
         # Suspension force F_c: its partial derivatives, in the order x1, zb, theta, v1, vb, omega, s.
         cols = (ix, _ZB, _TH, iv, _VB, _OM, i_s)
@@ -230,7 +242,9 @@ class HalfCar(Model):
         self.hysteresis = BoucWen(self.bouc_wen)
         v, bw = self.vehicle, self.bouc_wen
         front, rear = self.static_tyre_loads
+        stop = np.inf if v.bump_stop_travel is None else v.bump_stop_travel
         self._p = np.array([v.m2, v.Iyy, bw.alpha, bw.a, bw.beta, bw.gamma, bw.p, float(v.tyre == "unilateral"),
+                            stop, v.bump_stop_stiffness,
                             -v.a, v.m1f, v.k1f, v.r1f, v.k2f, v.r2f, front,
                             +v.b, v.m1r, v.k1r, v.r1r, v.k2r, v.r2r, rear])
 
@@ -300,7 +314,8 @@ class HalfCar(Model):
             x1, v1, s = z[:, c], z[:, _V1 + c], z[:, _S + c]
             d, dd = zb + lever * th - x1, vb + lever * om - v1
             restoring = bw.alpha * k2 * d + (1.0 - bw.alpha) * k2 * s
-            suspension = restoring + r2 * dd
+            stop = bump_stop_force(d, v.bump_stop_travel, v.bump_stop_stiffness)
+            suspension = restoring + r2 * dd + stop
             tyre_load = -k1 * (x1 - w[:, 2 * c]) - r1 * (v1 - w[:, 2 * c + 1])
             if v.tyre == "unilateral":  # the total tyre force, static load included, cannot pull
                 tyre_load = np.maximum(tyre_load, -self.static_tyre_loads[c])
@@ -309,6 +324,7 @@ class HalfCar(Model):
             moment += lever * on_body
             out |= {f"deflection_{where}": d, f"deflection_rate_{where}": dd,
                     f"restoring_force_{where}": restoring, f"suspension_force_{where}": suspension,
+                    f"bump_stop_force_{where}": stop,
                     f"tyre_load_{where}": tyre_load,
                     f"wheel_acceleration_{where}": (tyre_load + suspension - u[:, c]) / m1}
         heave, pitch = force / v.m2, moment / v.Iyy

@@ -28,8 +28,9 @@ STATE_UNITS = ("m", "m", "m/s", "m/s", "m")
 _M1, _M2, _K1, _K2, _R1, _R2, _ALPHA, _A, _BETA, _GAMMA, _P = range(11)
 (_INV_M1, _INV_M2, _KA, _KS,
  _J20, _J21, _J22, _J23, _J24, _J30, _J31, _J32, _J33, _J34) = range(11, 25)
-# a unilateral tyre: the static load, and row 2 of df/dz with the wheel off the road
-_STATIC, _J20_AIR, _J22_AIR = range(25, 28)
+# the limits: the static tyre load, row 2 of df/dz with the wheel off the road, whether the tyre
+# is unilateral, the bump stops' travel (inf: none) and stiffness
+_STATIC, _J20_AIR, _J22_AIR, _UNILATERAL, _STOP_TRAVEL, _STOP_K = range(25, 31)
 
 
 def _pack(v: QuarterCarParams, b: BoucWenParams) -> np.ndarray:
@@ -40,7 +41,8 @@ def _pack(v: QuarterCarParams, b: BoucWenParams) -> np.ndarray:
         # rows 2 and 3 of df/dz (the linear part of the dynamics)
         (-v.k1 - ka) / v.m1, ka / v.m1, (-v.r1 - v.r2) / v.m1, v.r2 / v.m1, ks / v.m1,
         ka / v.m2, -ka / v.m2, v.r2 / v.m2, -v.r2 / v.m2, -ks / v.m2,
-        (v.m1 + v.m2) * STANDARD_GRAVITY, -ka / v.m1, -v.r2 / v.m1,
+        (v.m1 + v.m2) * STANDARD_GRAVITY, -ka / v.m1, -v.r2 / v.m1, float(v.tyre == "unilateral"),
+        np.inf if v.bump_stop_travel is None else v.bump_stop_travel, v.bump_stop_stiffness,
     ])
 
 
@@ -101,39 +103,74 @@ def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
     ubar[0] = p[_INV_M2] * l3 - p[_INV_M1] * l2
 
 
-# The unilateral tyre (``tyre = "unilateral"``): the total tyre force, static load included,
-# cannot pull. Its functions are the linear tyre's, corrected where the wheel is off the road
-# (kept apart so that the paper's linear tyre runs the functions above, unchanged and as fast).
+# The physical limits: a unilateral tyre (``tyre = "unilateral"``), whose total force, static
+# load included, cannot pull, and bump stops (a stiff spring beyond ``bump_stop_travel``).
+# Their functions are the paper's, corrected where a limit acts (kept apart so that the paper's
+# car runs the functions above, unchanged and as fast). Their kinks take one-sided derivatives.
 
 
 @njit(cache=True, error_model="numpy")
 def _pull(z, w, p):
-    """How far the linear tyre's total force would go below zero [N]: > 0 with the wheel off the road."""
+    """How far a unilateral tyre's total force would go below zero [N]: > 0 with the wheel off the road."""
+    if p[_UNILATERAL] == 0.0:
+        return 0.0
     return -p[_STATIC] + p[_K1] * (z[0] - w[0]) + p[_R1] * (z[2] - w[1])
 
 
+@njit(cache=True, error_model="numpy")
+def _stop(z, p):
+    """The bump stops' force on the suspension (as the spring's, compression positive on the wheel) [N]."""
+    d, travel = z[1] - z[0], p[_STOP_TRAVEL]
+    if d > travel:
+        return p[_STOP_K] * (d - travel)
+    if d < -travel:
+        return p[_STOP_K] * (d + travel)
+    return 0.0
+
+
 @njit(RHS_SIGNATURE, cache=True, error_model="numpy")
-def quarter_car_rhs_unilateral(z, u, w, p, out):
+def quarter_car_rhs_limits(z, u, w, p, out):
     quarter_car_rhs(z, u, w, p, out)
     pull = _pull(z, w, p)
     if pull > 0.0:  # off the road: take back the force the linear tyre pulls with
         out[2] += pull * p[_INV_M1]
+    stop = _stop(z, p)
+    out[2] += stop * p[_INV_M1]
+    out[3] -= stop * p[_INV_M2]
 
 
 @njit(JAC_SIGNATURE, cache=True, error_model="numpy")
-def quarter_car_jac_unilateral(z, u, w, p, dfdz, dfdu):
+def quarter_car_jac_limits(z, u, w, p, dfdz, dfdu):
     quarter_car_jac(z, u, w, p, dfdz, dfdu)
     if _pull(z, w, p) > 0.0:  # off the road the tyre's terms drop out of row 2
         dfdz[2, 0] = p[_J20_AIR]
         dfdz[2, 2] = p[_J22_AIR]
+    if _stop(z, p) != 0.0:  # the stop's stiffness acts on d = x2 - x1
+        k1, k2 = p[_STOP_K] * p[_INV_M1], p[_STOP_K] * p[_INV_M2]
+        dfdz[2, 0] -= k1
+        dfdz[2, 1] += k1
+        dfdz[3, 0] += k2
+        dfdz[3, 1] -= k2
 
 
 @njit(VJP_SIGNATURE, cache=True, error_model="numpy")
-def quarter_car_vjp_unilateral(z, u, w, p, lam, zbar, ubar):
+def quarter_car_vjp_limits(z, u, w, p, lam, zbar, ubar):
     quarter_car_vjp(z, u, w, p, lam, zbar, ubar)
     if _pull(z, w, p) > 0.0:
         zbar[0] += (p[_J20_AIR] - p[_J20]) * lam[2]
         zbar[2] += (p[_J22_AIR] - p[_J22]) * lam[2]
+    if _stop(z, p) != 0.0:
+        r = p[_STOP_K] * (p[_INV_M1] * lam[2] - p[_INV_M2] * lam[3])
+        zbar[0] -= r
+        zbar[1] += r
+
+
+def bump_stop_force(d, travel, stiffness) -> np.ndarray:
+    """Force of bump stops of ``stiffness`` beyond ``travel`` (None: none) on deflections ``d`` [N]."""
+    d = np.asarray(d, dtype=float)
+    if travel is None:
+        return np.zeros_like(d)
+    return stiffness * (np.maximum(d - travel, 0.0) + np.minimum(d + travel, 0.0))
 
 
 class QuarterCar(Model):
@@ -179,8 +216,8 @@ class QuarterCar(Model):
         self.bouc_wen = bouc_wen or BoucWenParams()
         self.hysteresis = BoucWen(self.bouc_wen)
         self._p = _pack(self.vehicle, self.bouc_wen)
-        if self.vehicle.tyre == "unilateral":
-            self.rhs, self.jac, self.vjp = quarter_car_rhs_unilateral, quarter_car_jac_unilateral, quarter_car_vjp_unilateral
+        if self.vehicle.tyre == "unilateral" or self.vehicle.bump_stop_travel is not None:
+            self.rhs, self.jac, self.vjp = quarter_car_rhs_limits, quarter_car_jac_limits, quarter_car_vjp_limits
 
     def __repr__(self):
         return f"QuarterCar(vehicle={self.vehicle!r}, bouc_wen={self.bouc_wen!r})"
@@ -226,7 +263,8 @@ class QuarterCar(Model):
         h, hdot = w.T
         d, dd = x2 - x1, v2 - v1
         restoring = b.alpha * v.k2 * d + (1.0 - b.alpha) * v.k2 * s
-        suspension = restoring + v.r2 * dd
+        stop = bump_stop_force(d, v.bump_stop_travel, v.bump_stop_stiffness)
+        suspension = restoring + v.r2 * dd + stop
         # Dynamic tyre load: compression beyond the static load, positive pushing the wheel up;
         # a unilateral tyre never pulls (the total, static load included, stays >= 0).
         tyre_load = -v.k1 * (x1 - h) - v.r1 * (v1 - hdot)
@@ -237,6 +275,7 @@ class QuarterCar(Model):
             "deflection_rate": dd,
             "restoring_force": restoring,
             "suspension_force": suspension,
+            "bump_stop_force": stop,
             "tyre_load": tyre_load,
             "body_acceleration": (-suspension + u[:, 0]) / v.m2,
             "wheel_acceleration": (tyre_load + suspension - u[:, 0]) / v.m1,

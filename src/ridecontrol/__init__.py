@@ -4,17 +4,24 @@ Simulation and iterative adjoint-based optimal control after Guida and Pappalard
 FME Transactions 41 (2013) 285-290.
 """
 
-from .analysis import amplitude_reduction, modes, ride_metrics
-from .config import Config, load_config
-from .controllers import CONTROLLERS
-from .gradcheck import GradientCheck, check_gradient
-from .models import MODELS, Model, QuarterCar
-from .models.half_car import HalfCar, HalfCarParams
-from .optimizers import METHODS, solve
-from .params import Actuator, Analysis, BoucWenParams, ConfigError, Horizon, QuarterCarParams, Weights
-from .problem import OptimalControlProblem
-from .results import OptimizationResult, SimulationDiverged, Trajectory
-from .roads import ROADS, BumpRoad, FlatRoad, HarmonicRoad, ISO8608Road, MeasuredRoad
+__version__ = "0.1.0"
+
+#: public name -> submodule that defines it; imported on first use, so that the command
+#: line starts (and can be interrupted) before numpy, numba and scipy are loaded
+_EXPORTS = {
+    "amplitude_reduction": "analysis", "modes": "analysis", "ride_metrics": "analysis",
+    "Config": "config", "load_config": "config", "CONTROLLERS": "controllers",
+    "GradientCheck": "gradcheck", "check_gradient": "gradcheck",
+    "MODELS": "models", "Model": "models", "QuarterCar": "models",
+    "HalfCar": "models.half_car", "HalfCarParams": "models.half_car",
+    "METHODS": "optimizers", "solve": "optimizers",
+    "Actuator": "params", "Analysis": "params", "BoucWenParams": "params", "ConfigError": "params",
+    "Horizon": "params", "QuarterCarParams": "params", "Weights": "params",
+    "OptimalControlProblem": "problem",
+    "OptimizationResult": "results", "SimulationDiverged": "results", "Trajectory": "results",
+    "ROADS": "roads", "BumpRoad": "roads", "FlatRoad": "roads", "HarmonicRoad": "roads",
+    "ISO8608Road": "roads", "MeasuredRoad": "roads",
+}
 
 __all__ = [
     "Config", "load_config", "ConfigError",
@@ -24,4 +31,17 @@ __all__ = [
     "OptimalControlProblem", "solve", "METHODS", "OptimizationResult", "Trajectory", "SimulationDiverged",
     "check_gradient", "GradientCheck", "modes", "amplitude_reduction", "ride_metrics",
 ]
-__version__ = "0.1.0"
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

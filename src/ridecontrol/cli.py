@@ -1,26 +1,29 @@
 """The ``ridecontrol`` command: a thin layer over the library.
 
 Each subcommand lives in :mod:`ridecontrol.commands` as a module with ``register(subparsers)``.
-Exit status: 0 success, 1 a run that failed (diverged, not converged where required),
-2 bad input (configuration, arguments, an output folder that needs ``--force``),
-130 interrupted.
+Exit status: 0 success, 1 a run that failed (diverged, not converged where required, a file
+that could not be written), 2 bad input (configuration, arguments, an output folder that
+needs ``--force`` or is in use), 130 interrupted (Ctrl-C or SIGTERM).
+
+Only the standard library is imported before :func:`main` runs, so an interrupt at any time
+(while numpy, numba or Dask load, or a cluster starts) ends with one line and status 130.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
+import signal
 import sys
 
 from . import __version__
-from .params import ConfigError
-from .results import SimulationDiverged
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = ("config", "simulate", "modal", "optimize", "reproduce", "compare", "robustness", "sweep")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser():
+    import argparse
+    import importlib
+
     parser = argparse.ArgumentParser(
         prog="ridecontrol",
         description="Vehicle ride control with hysteretic (Bouc-Wen) suspensions: simulation, "
@@ -32,19 +35,56 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    """SIGTERM does what SIGINT does at this moment (the optimisers defer it to a clean stop)."""
+    handler = signal.getsignal(signal.SIGINT)
+    if callable(handler) and handler is not _terminate:
+        return handler(signal.SIGINT, frame)
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    command = "ridecontrol"
+    args = None
+    previous = None
     try:
-        return args.run(args) or 0
+        try:
+            previous = signal.signal(signal.SIGTERM, _terminate)
+        except ValueError:  # not the main thread: no signal handling
+            previous = None
+        try:
+            args = build_parser().parse_args(argv)
+            command = f"ridecontrol {args.command}"
+            return _run(args, command)
+        except KeyboardInterrupt:
+            print(f"{command}: interrupted", file=sys.stderr)
+            return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args, command: str) -> int:
+    from .commands.common import finish_output
+    from .params import ConfigError
+    from .results import SimulationDiverged
+
+    try:
+        status = args.run(args) or 0
+        finish_output(args, True)
+        return status
     except ConfigError as error:
-        print(f"ridecontrol {args.command}: error: {error}", file=sys.stderr)
+        print(f"{command}: error: {error}", file=sys.stderr)
         return 2
     except SimulationDiverged as error:
-        print(f"ridecontrol {args.command}: error: {error}", file=sys.stderr)
+        print(f"{command}: error: {error}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"ridecontrol {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except OSError as error:  # e.g. a full disk while writing results
+        where = f" ({error.filename})" if getattr(error, "filename", None) else ""
+        print(f"{command}: error: {error.strerror or error}{where}; nothing was published", file=sys.stderr)
+        return 1
+    finally:
+        finish_output(args, False)  # the command raised: its unfinished folder goes
 
 
 if __name__ == "__main__":

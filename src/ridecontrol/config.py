@@ -115,7 +115,7 @@ class Config:
         model = dict(_table(data.pop("model", {}), "model"))
         kind = _kind(model, "model", MODELS, "quarter_car")
         if model:
-            raise ConfigError(f"model.{next(iter(model))}", "unknown key")
+            raise ConfigError(f"model.{_key_text(next(iter(model)))}", 'unknown key; [model] has "kind"')
         model_cls = MODELS[kind]
         model_params = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
                         for name, section_cls in model_cls.sections.items()}
@@ -125,7 +125,7 @@ class Config:
         sections = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
                     for name, section_cls in COMMON_SECTIONS.items()}
         if data:
-            raise ConfigError(next(iter(data)), f"unknown section; sections are "
+            raise ConfigError(_key_text(next(iter(data))), f"unknown section; sections are "
                                                 f"{['model', *model_cls.sections, 'road', 'initial_state', *COMMON_SECTIONS]}")
         return cls(model_kind=kind, model_params=model_params, road=road, initial_state=z0, sections=sections)
 
@@ -160,6 +160,12 @@ class Config:
         return "\n".join(lines)
 
 
+def _key_text(key) -> str:
+    from .safeio import key_text
+
+    return key_text(key)
+
+
 def _table(value, name) -> dict:
     if not isinstance(value, dict):
         raise ConfigError(name, "must be a table (a [section] of keys)")
@@ -178,7 +184,7 @@ def _initial_state(values: dict, model_cls) -> tuple[float, ...]:
     names = model_cls.state_names
     for key, value in values.items():
         if key not in names:
-            raise ConfigError(f"initial_state.{key}", f"unknown key; states are {names}")
+            raise ConfigError(f"initial_state.{_key_text(key)}", f"unknown key; states are {list(names)}")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ConfigError(f"initial_state.{key}", "must be a finite number")
     return tuple(float(values.get(n, d)) for n, d in zip(names, model_cls.default_initial_state))
@@ -210,17 +216,45 @@ def resolve_paths(data: dict, folder: str | Path) -> dict:
     return data
 
 
+#: Deepest nesting of tables and arrays a configuration or sweep file may have.
+MAX_DEPTH = 32
+
+
+def _depth(value, limit: int) -> int:
+    """Nesting depth of parsed TOML ``value`` (iterative: no recursion limit), capped at ``limit + 1``."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if deepest > limit:
+            break
+        if isinstance(item, dict):
+            stack.extend((v, depth + 1) for v in item.values())
+        elif isinstance(item, list):
+            stack.extend((v, depth + 1) for v in item)
+    return deepest
+
+
 def read_toml(path: str | Path, key: str = "--config") -> dict:
-    """Parse a TOML file; an unreadable or invalid file is a :class:`ConfigError` under ``key``."""
+    """Parse a TOML file; an unreadable or invalid file is a :class:`ConfigError` under ``key``.
+
+    Only a regular UTF-8 file of at most :data:`ridecontrol.safeio.MAX_INPUT_BYTES` is read
+    (a FIFO, a device or a folder is refused without reading), nested at most
+    :data:`MAX_DEPTH` deep.
+    """
+    from .safeio import read_input_text
+
     path = Path(path)
+    text = read_input_text(path, key)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ConfigError(key, f"cannot read {path}: {error.strerror or error}") from None
-    try:
-        return tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
         raise ConfigError(key, f"{path} is not valid TOML: {error}") from None
+    except RecursionError:
+        raise ConfigError(key, f"{path} nests tables or arrays too deeply (at most {MAX_DEPTH} levels)") from None
+    if _depth(data, MAX_DEPTH) > MAX_DEPTH:
+        raise ConfigError(key, f"{path} nests tables or arrays too deeply (at most {MAX_DEPTH} levels)")
+    return data
 
 
 def load_config(path: str | Path | None = None) -> Config:

@@ -20,7 +20,9 @@ import csv
 import io as _stringio
 import json
 import logging
+import math
 import os
+import stat
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -29,11 +31,12 @@ from importlib.util import find_spec
 from pathlib import Path
 from typing import Callable
 
-from .io import save_figure, write_bytes, write_json, write_text
+from .io import save_figure, write_bytes, write_json, write_summary, write_text
 from .params import ConfigError
 from .sweep import Case, Sweep, run_case
 
-__all__ = ["dask_client", "default_workers", "run_sweep", "SweepRun", "table_columns", "timing_columns"]
+__all__ = ["dask_client", "default_workers", "run_sweep", "check_output_folder", "resumed_records",
+           "probe_scheduler", "SweepRun", "table_columns", "timing_columns"]
 
 RECORD_FILE = "{}.json"
 
@@ -43,13 +46,69 @@ def default_workers() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
+#: Seconds to connect to a scheduler and get its first answer.
+CONNECT_TIMEOUT = 10.0
+#: Seconds to wait for the first worker of a cluster.
+WORKER_TIMEOUT = 60.0
+#: Seconds the workers may take to load (or, the first time, compile) the kernels.
+WARM_UP_TIMEOUT = 300.0
+#: Seconds between checks that the scheduler still answers while cases run, and for each check.
+HEARTBEAT_S = 30.0
+
+
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Check that a Dask scheduler answers at ``tcp://HOST:PORT`` within ``timeout`` seconds.
+
+    A Dask scheduler greets every new connection with a handshake; a server that accepts
+    the connection but stays silent (or says something else) would otherwise hang the
+    client, whose own timeout covers only the TCP connect.
+    """
+    import socket
+
+    from .safeio import excerpt
+
+    protocol, _, rest = address.rpartition("://")
+    if protocol not in ("", "tcp"):
+        return  # tls:// and others: left to Dask's own connect timeout
+    host, _, port_text = rest.rpartition(":")
+    host = host.strip("[]")
+    try:
+        port = int(port_text)
+        if not host or not 0 < port < 65536:
+            raise ValueError
+    except ValueError:
+        raise ConfigError("--scheduler", f"{excerpt(address, 80)} is not an address like tcp://HOST:PORT") from None
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            data = b""
+            while b"compression" not in data and len(data) < 4096:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise socket.timeout
+                sock.settimeout(left)
+                chunk = sock.recv(4096)
+                if not chunk:
+                    break
+                data += chunk
+    except socket.timeout:
+        raise ConfigError("--scheduler", f"{address} accepted the connection but did not answer within "
+                                         f"{timeout:g} s; is a Dask scheduler listening there?") from None
+    except OSError as error:
+        raise ConfigError("--scheduler", f"cannot connect to {address}: {error.strerror or error}") from None
+    if b"compression" not in data:
+        raise ConfigError("--scheduler", f"{address} answered, but not as a Dask scheduler "
+                                         f"(it sent {len(data)} bytes: {excerpt(data)})")
+
+
 @contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None, timeout: float = 10.0):
+def dask_client(workers: int | None = None, scheduler: str | None = None, timeout: float = CONNECT_TIMEOUT):
     """A Dask client: of an existing cluster at ``scheduler``, or of a new local one.
 
     The local cluster has ``workers`` processes (default: :func:`default_workers`) with one
     thread each (the kernels are single-threaded; processes sidestep the GIL of the Python
-    parts) on the loopback interface, and is shut down on exit.
+    parts) on the loopback interface, and is shut down on exit. Connecting to ``scheduler``
+    takes at most about ``timeout`` seconds, or fails with :class:`ConfigError`.
     """
     try:
         from dask.distributed import Client, LocalCluster
@@ -58,14 +117,18 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
     if scheduler is not None:
         if workers is not None:
             raise ConfigError("--workers", "the cluster at --scheduler has its own workers; drop --workers")
+        probe_scheduler(scheduler, timeout)
         try:
             client = Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as error:
             raise ConfigError("--scheduler", f"cannot connect to {scheduler}: {error}") from None
+        except Exception as error:  # e.g. a server that speaks another protocol
+            raise ConfigError("--scheduler", f"cannot connect to {scheduler}: {type(error).__name__}: "
+                                             f"{str(error)[:200]}") from None
         try:
             yield client
         finally:
-            client.close()
+            client.close(timeout=timeout)
         return
     n = default_workers() if workers is None else workers
     if n < 1:
@@ -74,7 +137,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                       worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+            Client(cluster, timeout=timeout) as client:
         yield client
 
 
@@ -115,57 +178,64 @@ class SweepRun:
         return self.computed / self.elapsed_s if self.elapsed_s > 0 else float("nan")
 
 
-def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[[str], None] | None = None) -> SweepRun:
+def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[[str], None] | None = None,
+              done: dict | None = None) -> SweepRun:
     """Run every case of ``sweep`` on the Dask ``client``, writing results into ``out``.
 
     Parameters
     ----------
     sweep : Sweep
     out : path
-        Output folder (created); prepare it with :func:`ridecontrol.io.prepare_output_dir`.
-    client : dask.distributed.Client
+        Output folder; check it first with :func:`check_output_folder`. Without ``resume`` it
+        is emptied (after the cluster proved usable) so that it holds this sweep only.
+    client : dask.distributed.Client or None
+        ``None`` is allowed when no case is left to run (everything resumed).
     resume : bool
-        Keep the cases whose record file exists; run only the others. ``out`` must hold the
-        same base configuration and work (axes may have grown).
+        Keep the cases whose record belongs to this sweep (same fingerprint: base
+        configuration, work, results format); run only the others.
     log : callable, optional
         Receives one line per finished case and a few notices.
+    done : dict, optional
+        The resumed records, as :func:`resumed_records` returned them (read again otherwise).
 
     Returns
     -------
     SweepRun
         Interrupting (Ctrl-C) writes the table of what finished, then re-raises.
     """
-    from dask.distributed import as_completed
-
     log = log or (lambda line: None)
     out = Path(out)
-    cases_dir = out / "cases"
-    cases_dir.mkdir(parents=True, exist_ok=True)
     cases = sweep.cases
-    done = _resumed(sweep, out, cases, log) if resume else {}
-    _write_definition(sweep, out, cases)
+    if done is None:
+        done = resumed_records(sweep, out, log) if resume else {}
     todo = [c for c in cases if c.id not in done]
-    workers = _check_workers(client, log)
+    if todo and client is None:
+        raise ValueError("cases are left to run: a client is needed")
+    workers = _check_workers(client, log) if todo else 0  # nothing is written before the cluster works
+    cases_dir = _prepare_folder(out, fresh=not resume)
+    _write_definition(sweep, out, cases)
     if done:
         log(f"resuming: {len(done)} of {len(cases)} cases done, {len(todo)} to run")
     records, lost, n = dict(done), [], len(done)
     started = time.perf_counter()
     futures = {}
+    fingerprint = sweep.fingerprint_hash
     try:
         for case in todo:
             task = client.submit(run_case, case, sweep.case_config(case), sweep.work.run, sweep.options,
                                  pure=False)
             futures[task] = case
-        for task in as_completed(list(futures)):
+        for task in _completed(client, list(futures)):
             case = futures.pop(task)
             try:
-                record = task.result()
+                record = task.result(timeout=HEARTBEAT_S)
             except Exception as error:  # the task never ran to its end (e.g. KilledWorker)
                 record = {"index": case.index, "id": case.id, "overrides": case.overrides, "status": "lost",
                           "error": f"{type(error).__name__}: {error}; no result file, --resume runs it again",
                           "metrics": {}, "wall_time_s": None}
                 lost.append(record)
             else:
+                record["fingerprint"] = fingerprint
                 write_json(cases_dir / RECORD_FILE.format(case.id), record)
             records[case.id] = record
             n += 1
@@ -185,18 +255,66 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
     return run
 
 
-def _check_workers(client, log, timeout: float = 60.0) -> int:
-    """Wait for a worker, warm the workers up; warn when they run another ridecontrol than this client."""
+def _completed(client, futures):
+    """The futures as they finish; every wait is bounded: a scheduler that stops answering is an error.
+
+    Cases may take long, so there is no limit on a case; every :data:`HEARTBEAT_S` seconds
+    without a result the scheduler must answer a request within that time.
+    """
+    from dask.distributed import wait
+
+    pending = set(futures)
+    while pending:
+        try:
+            finished, pending = wait(pending, timeout=HEARTBEAT_S, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            finished = {f for f in pending if f.done()}
+            pending -= finished
+        if not finished:
+            _ping(client)
+        yield from finished
+
+
+def _ping(client, timeout: float = HEARTBEAT_S) -> None:
+    try:
+        client.nthreads(callback_timeout=timeout)
+    except Exception as error:
+        raise ConfigError("--scheduler", f"the scheduler did not answer within {timeout:g} s "
+                                         f"({type(error).__name__}); the cluster is gone or stuck") from None
+
+
+def _check_workers(client, log, timeout: float = WORKER_TIMEOUT, warm_up_timeout: float = WARM_UP_TIMEOUT) -> int:
+    """Wait for a worker, warm the workers up; warn when they run another ridecontrol than this client.
+
+    Every step has a time limit; a cluster that does not get there is a :class:`ConfigError`.
+    """
+    from dask.distributed import wait
+
     try:
         client.wait_for_workers(1, timeout=timeout)
-    except TimeoutError:
+    except (TimeoutError, OSError):
         raise ConfigError("--scheduler", f"no worker joined the cluster within {timeout:g} s") from None
+    try:
+        addresses = list(client.nthreads(callback_timeout=timeout))
+    except Exception as error:
+        raise ConfigError("--scheduler", f"the scheduler did not list its workers within {timeout:g} s "
+                                         f"({type(error).__name__})") from None
+    tasks = {client.submit(_warm_up, workers=[a], allow_other_workers=False, pure=False): a for a in addresses}
+    try:
+        wait(list(tasks), timeout=warm_up_timeout)
+        versions = {a: t.result(timeout=1) for t, a in tasks.items()}
+    except TimeoutError:
+        client.cancel(list(tasks))
+        raise ConfigError("--scheduler", f"the workers did not load the kernels within {warm_up_timeout:g} s") \
+            from None
     mine = _version()
-    versions = client.run(_warm_up)
     other = {addr: v for addr, v in versions.items() if v != mine}
     if other:
         log(f"warning: workers run other ridecontrol versions than {mine}: {other}")
-    return sum(client.nthreads().values())
+    try:
+        return sum(client.nthreads(callback_timeout=timeout).values())
+    except Exception as error:
+        raise ConfigError("--scheduler", f"the scheduler stopped answering ({type(error).__name__})") from None
 
 
 def _warm_up() -> str:
@@ -239,6 +357,7 @@ def _short(v) -> str:
 
 def _write_definition(sweep: Sweep, out: Path, cases: list[Case]) -> None:
     write_json(out / "sweep.json", {
+        "fingerprint": sweep.fingerprint_hash,
         **sweep.fingerprint(),
         "axes": sweep.axes,
         "combine": sweep.combine,
@@ -246,31 +365,148 @@ def _write_definition(sweep: Sweep, out: Path, cases: list[Case]) -> None:
     })
 
 
-def _resumed(sweep: Sweep, out: Path, cases: list[Case], log) -> dict:
-    """The records of ``out`` that belong to ``sweep``: case id -> record."""
+#: What a sweep writes into its folder (and may remove again with ``--force``).
+SWEEP_FILES = ("sweep.json", "cases", "results.csv", "results.units.json", "results.parquet", "summary.json",
+               "summary.png")
+
+
+def check_output_folder(out, *, resume: bool = False, force: bool = False) -> Path:
+    """Check ``--out`` of a sweep before anything starts; create nothing.
+
+    A non-empty folder needs ``resume`` or ``force``; ``force`` empties only a folder that
+    holds nothing but what a sweep writes. A ``cases`` entry that is a symlink or not a
+    folder is refused: nothing is written through a link ridecontrol did not create.
+    """
+    from .io import prepare_output_dir
+    from .safeio import excerpt
+
+    out = Path(out)
+    if out.is_dir() and any(out.iterdir()) and not (resume or force):
+        raise ConfigError("--out", f"{out} is not empty; pass --resume to keep its finished cases and run the "
+                                   "others, or --force to start afresh (its old results are removed)")
+    out = prepare_output_dir(out, force=True)
+    if out.is_dir():
+        cases = out / "cases"
+        if cases.is_symlink() or (cases.exists() and not cases.is_dir()):
+            raise ConfigError("--out", f"{cases} is {'a symlink' if cases.is_symlink() else 'not a folder'}; "
+                                       "ridecontrol writes case records only into a folder it created. Remove it")
+        if force:
+            strange = [p.name for p in out.iterdir() if p.name not in SWEEP_FILES and not p.name.startswith(".")]
+            if strange:
+                raise ConfigError("--out", f"{out} holds {excerpt(strange[0])}, which a sweep does not write; "
+                                           "--force empties only a sweep's folder. Choose another --out")
+    return out
+
+
+def _prepare_folder(out: Path, fresh: bool) -> Path:
+    """Create ``out`` and ``out/cases``; ``fresh``: remove what an earlier sweep left there first."""
+    import shutil
+
+    out.mkdir(parents=True, exist_ok=True)
+    if fresh:
+        for name in SWEEP_FILES:
+            path = out / name
+            if path.is_symlink() or path.is_file():
+                path.unlink()
+            elif path.is_dir():
+                shutil.rmtree(path)
+        for path in out.glob(".*.tmp"):
+            path.unlink(missing_ok=True)
+    cases = out / "cases"
+    try:
+        cases.mkdir()
+    except FileExistsError:
+        pass
+    info = os.lstat(cases)
+    if not stat.S_ISDIR(info.st_mode):
+        raise ConfigError("--out", f"{cases} is not a folder ridecontrol created (a symlink?); remove it")
+    for path in cases.glob(".*.tmp"):  # temporary files of a killed run
+        path.unlink(missing_ok=True)
+    return cases
+
+
+#: Largest case record or ``sweep.json`` read back [bytes].
+MAX_RECORD_BYTES = 64 * 1024 * 1024
+_STATUSES = ("ok", "failed")
+
+
+def _read_json(path: Path, limit: int = MAX_RECORD_BYTES):
+    """Parsed JSON of a regular file (not a symlink); :class:`ConfigError` naming the file otherwise."""
+    from .safeio import read_input_text
+
+    if path.is_symlink():
+        raise ConfigError("--resume", f"{path} is a symlink; ridecontrol reads back only files it wrote")
+    text = read_input_text(path, "--resume", limit)
+    try:
+        return json.loads(text)
+    except RecursionError:
+        raise ConfigError("--resume", f"{path} nests too deeply to be a ridecontrol file") from None
+    except ValueError as error:
+        raise ConfigError("--resume", f"{path} is not valid JSON ({error.msg}, line {error.lineno})") from None
+
+
+def _record_problem(record, case: Case, fingerprint: str, metrics: tuple) -> str | None:
+    """Why ``record`` cannot stand for ``case`` of this sweep, or None if it can."""
+    if not isinstance(record, dict):
+        return "is not a case record (a JSON object)"
+    if record.get("fingerprint") != fingerprint:
+        return ("belongs to another sweep (another base configuration, work or results format)"
+                if "fingerprint" in record else "has no fingerprint (an older ridecontrol wrote it)")
+    if record.get("id") != case.id or record.get("overrides") != case.overrides:
+        return "belongs to another case"
+    if record.get("status") not in _STATUSES:
+        return "has no valid status"
+    if not (record.get("error") is None or isinstance(record.get("error"), str)):
+        return "has an invalid error message"
+    values = record.get("metrics")
+    if not isinstance(values, dict) or not all(
+            v is None or (isinstance(v, (int, float)) and (isinstance(v, bool) or math.isfinite(v)))
+            for v in values.values()):
+        return "has invalid metrics"
+    wall = record.get("wall_time_s")
+    if not (wall is None or (isinstance(wall, (int, float)) and not isinstance(wall, bool))):
+        return "has an invalid wall_time_s"
+    return None
+
+
+def resumed_records(sweep: Sweep, out, log) -> dict:
+    """The records of ``out`` that belong to ``sweep``: case id -> record.
+
+    ``sweep.json`` must be that of this sweep (same fingerprint), else :class:`ConfigError`;
+    a record that is unreadable, malformed or of another sweep is named and run again.
+    """
+    out = Path(out)
     definition = out / "sweep.json"
-    if definition.exists():
-        try:
-            stored = json.loads(definition.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as error:
-            raise ConfigError("--resume", f"cannot read {definition}: {error}") from None
-        mine = json.loads(json.dumps(sweep.fingerprint()))
-        for part in ("config", "work"):
-            if stored.get(part) != mine[part]:
-                raise ConfigError("--resume", f"{out} holds a sweep with another {part}; its results do not "
-                                              "apply. Use another --out, or --force to start afresh")
+    if definition.exists() or definition.is_symlink():
+        stored = _read_json(definition)
+        if not isinstance(stored, dict):
+            raise ConfigError("--resume", f"{definition} is not a sweep definition (a JSON object)")
+        if stored.get("fingerprint") != sweep.fingerprint_hash:
+            mine = json.loads(json.dumps(sweep.fingerprint()))
+            parts = [part for part in ("config", "work", "format", "road_file_sha256")
+                     if stored.get(part) != mine.get(part)]
+            what = ("another " + " and ".join({"config": "base configuration", "work": "work",
+                                               "format": "results format", "road_file_sha256": "road file"}[p]
+                                              for p in parts)) if parts else "another fingerprint"
+            raise ConfigError("--resume", f"{out} holds a sweep with {what}; its results do not apply. "
+                                          "Use another --out, or --force to start afresh")
+    elif (out / "cases").is_dir() and any((out / "cases").glob("*.json")):
+        raise ConfigError("--resume", f"{out} has case records but no sweep.json, so they cannot be checked; "
+                                      "use --force to start afresh")
     done = {}
-    for case in cases:
+    fingerprint = sweep.fingerprint_hash
+    for case in sweep.cases:
         path = out / "cases" / RECORD_FILE.format(case.id)
-        if not path.exists():
+        if not (path.exists() or path.is_symlink()):
             continue
         try:
-            record = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            log(f"warning: {path} is unreadable; running case {case.index} again")
+            record = _read_json(path)
+        except ConfigError as error:
+            log(f"warning: {error.rule}; running case {case.index} again")
             continue
-        if record.get("id") != case.id or record.get("overrides") != case.overrides:
-            log(f"warning: {path} belongs to another case; running case {case.index} again")
+        problem = _record_problem(record, case, fingerprint, sweep.work.metrics)
+        if problem:
+            log(f"warning: {path} {problem}; running case {case.index} again")
             continue
         done[case.id] = record | {"index": case.index}
     return done
@@ -310,23 +546,47 @@ def write_outputs(run: SweepRun) -> None:
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(columns)
     writer.writerows([_csv_cell(row[c]) for c in columns] for row in rows)
-    write_text(run.out / "results.csv", text.getvalue())
+    write_text(run.out / "results.csv", text.getvalue(), units=column_units(run.sweep))
     if find_spec("pyarrow") is not None:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        table = pa.Table.from_pylist(rows) if rows else pa.table({c: pa.array([], pa.null()) for c in columns})
-        for i, column in enumerate(table.schema):
-            if pa.types.is_null(column.type):  # no case gave a value: still a typed column
-                kind = pa.string() if column.name in ("case_id", "status", "error") else pa.float64()
-                table = table.set_column(i, column.name, table.column(i).cast(kind))
-        buffer = pa.BufferOutputStream()
-        pq.write_table(table, buffer)
-        write_bytes(run.out / "results.parquet", buffer.getvalue().to_pybytes())
-    write_json(run.out / "summary.json", summary(run))
-    figure = summary_figure(run)
+        write_bytes(run.out / "results.parquet", parquet_bytes(columns, rows))
+    write_summary(run.out / "summary.json", summary(run), config=run.sweep.fingerprint())
+    try:
+        figure = summary_figure(run)
+    except (TypeError, ValueError):  # axis values that cannot be plotted (mixed types): no figure
+        figure = None
+        (run.out / "summary.png").unlink(missing_ok=True)
     if figure is not None:
         save_figure(figure, run.out / "summary.png")
+
+
+def column_units(sweep: Sweep) -> dict:
+    """Unit of every column of ``results.csv`` (the axes' from the configuration, the metrics' from the work)."""
+    units = {key: _axis_label(sweep, key).rsplit(" [", 1)[1].rstrip("]") for key in sweep.axes}
+    units |= {m: sweep.work.units.get(m, "-") for m in sweep.work.metrics}
+    return units | {"index": "-", "case_id": "id", "status": "text", "error": "text", "wall_time_s": "s"}
+
+
+def parquet_bytes(columns: list[str], rows: list[dict]) -> bytes:
+    """The table as Parquet. A column whose values do not share one type (an axis of numbers and
+    strings, say) is stored as text, as in the CSV; a column without any value as float or text."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays = []
+    for name in columns:
+        values = [row[name] for row in rows]
+        try:
+            array = pa.array(values)
+            if pa.types.is_struct(array.type) or pa.types.is_union(array.type):
+                raise pa.ArrowInvalid("nested")
+        except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError, OverflowError):
+            array = pa.array([None if v is None else _csv_cell(v) for v in values], pa.string())
+        if pa.types.is_null(array.type):  # no case gave a value: still a typed column
+            array = array.cast(pa.string() if name in ("case_id", "status", "error") else pa.float64())
+        arrays.append(array)
+    buffer = pa.BufferOutputStream()
+    pq.write_table(pa.table(arrays, names=columns), buffer)
+    return buffer.getvalue().to_pybytes()
 
 
 def summary(run: SweepRun) -> dict:

@@ -1,32 +1,69 @@
-"""Writing results: output folders that are never silently overwritten, atomic files."""
+"""Writing results: output folders published whole, atomic files, and guarded CSV reading.
+
+A command's results go into a fresh hidden sibling of ``--out`` (``.<name>....partial-*``)
+and the folder is published by one rename when the run ends (:class:`OutputRun`): an
+``--out`` folder holds one complete run or the previous one, never a mixture. A lock file
+next to it (``.<name>....lock``, removed at the end) makes a second concurrent run into the
+same folder fail at once. Leftovers of a killed run (SIGKILL) are removed by the next run.
+"""
 
 from __future__ import annotations
 
+import errno
+import fcntl
+import hashlib
 import json
 import math
 import os
+import shutil
+import stat
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .params import ConfigError
+from .safeio import excerpt, provenance, read_input_text
 
-__all__ = ["prepare_output_dir", "write_text", "write_bytes", "write_json", "write_csv", "save_figure", "read_csv"]
+__all__ = ["prepare_output_dir", "OutputRun", "output_run", "OutputLock", "write_text", "write_bytes",
+           "write_json", "write_summary", "write_csv", "save_figure", "read_csv", "column_unit"]
+
+
+def _check_names(path: Path) -> None:
+    """Refuse a path with a component longer than the file system allows (before anything runs)."""
+    absolute = path.absolute()
+    existing = next((p for p in (absolute, *absolute.parents) if p.exists()), Path("/"))
+    try:
+        name_max = os.pathconf(existing if existing.is_dir() else existing.parent, "PC_NAME_MAX")
+        path_max = os.pathconf(existing if existing.is_dir() else existing.parent, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    for part in absolute.parts:
+        if len(os.fsencode(part)) > name_max - 24:  # room for the hidden sibling's suffix
+            raise ConfigError("--out", f"the name {excerpt(part)} has {len(os.fsencode(part))} bytes; the file "
+                                       f"system allows {name_max} (ridecontrol needs {name_max - 24} at most)")
+    if len(os.fsencode(str(absolute))) > path_max - 64:
+        raise ConfigError("--out", f"the path has {len(os.fsencode(str(absolute)))} bytes; at most "
+                                   f"{path_max - 64} are allowed")
 
 
 def prepare_output_dir(path, force: bool = False) -> Path:
     """Check that results may be written into folder ``path``; create nothing yet.
 
-    An existing non-empty folder needs ``force``. The folder itself is created with the
-    first file written into it, so a run that fails before it has results leaves nothing.
+    An existing non-empty folder needs ``force``. A symlink to a folder means that folder;
+    a dangling symlink, a name too long for the file system or an unwritable parent is
+    refused here, before any computation.
     """
     path = Path(path)
+    if path.is_symlink() and not path.exists():
+        raise ConfigError("--out", f"{path} is a symlink to {excerpt(os.readlink(path), 80)}, which does not "
+                                   "exist; remove the link or give another folder")
+    _check_names(path)
     if path.exists() and not path.is_dir():
         raise ConfigError("--out", f"{path} exists and is not a folder")
     if path.is_dir():
         if any(path.iterdir()) and not force:
-            raise ConfigError("--out", f"{path} is not empty; pass --force to overwrite the files ridecontrol writes there")
+            raise ConfigError("--out", f"{path} is not empty; pass --force to replace it with the new results")
         existing = path
     else:
         existing = next(parent for parent in path.absolute().parents if parent.exists())
@@ -35,6 +72,193 @@ def prepare_output_dir(path, force: bool = False) -> Path:
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ConfigError("--out", f"cannot write into {existing}: permission denied")
     return path
+
+
+def _stem(path: Path) -> str:
+    """Prefix of the hidden siblings of ``path`` (short even for long names)."""
+    name = path.name or "out"
+    return f".{name[:40]}.{hashlib.sha256(os.fsencode(name)).hexdigest()[:8]}"
+
+
+class OutputLock:
+    """An exclusive lock on output folder ``path``: a lock file next to it, held with ``flock``.
+
+    A second holder fails at once with :class:`ConfigError` (exit 2). The kernel drops the
+    lock of a killed process, so a stale lock file never blocks; it is removed on release.
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.file = self.path.absolute().parent / (_stem(self.path) + ".lock")
+        self.fd = None
+
+    def acquire(self) -> "OutputLock":
+        for _ in range(100):  # bounded: another process may remove the file between open and flock
+            try:
+                fd = os.open(self.file, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
+            except OSError as error:
+                raise ConfigError("--out", f"cannot lock {self.path}: {error.strerror or error}") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as error:
+                try:
+                    holder = os.pread(fd, 64, 0).decode("ascii", "replace").strip()
+                except OSError:
+                    holder = ""
+                os.close(fd)
+                if error.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                    who = f" (process {holder})" if holder.isdigit() else ""
+                    raise ConfigError("--out", f"{self.path} is in use by another ridecontrol run{who}; wait "
+                                               "for it to finish or choose another --out") from None
+                raise ConfigError("--out", f"cannot lock {self.path}: {error.strerror or error}") from None
+            try:
+                same = os.stat(self.file).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+                self.fd = fd
+                return self
+            os.close(fd)
+        raise ConfigError("--out", f"cannot lock {self.path}: the lock file keeps changing")
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        try:
+            self.file.unlink(missing_ok=True)
+        finally:
+            os.close(self.fd)
+            self.fd = None
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *exc):
+        self.release()
+
+
+def _dir_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o777 & ~umask
+
+
+class OutputRun:
+    """One run's output folder: files go into :attr:`tmp`, :meth:`publish` renames it to ``path``.
+
+    Built by :func:`output_run`. ``force`` allows replacing an existing folder (only one that
+    holds files and no subfolders, never the working folder or one of its parents); the old
+    folder is replaced at publication, so a failed or interrupted run leaves it as it was.
+    :meth:`abort` removes everything the run created (its temporary folder, parents created
+    for it, the lock).
+    """
+
+    def __init__(self, path, force: bool = False):
+        path = Path(path)
+        if path.is_symlink() and path.exists():
+            path = path.resolve()  # results go where the link points; the link stays
+        self.path = prepare_output_dir(path, force)
+        self.force = force
+        if self.path.exists():
+            self._check_replaceable()
+        self._created: list[Path] = []
+        self.tmp: Path | None = None
+        parent = self.path.absolute().parent
+        missing = [p for p in (parent, *parent.parents) if not p.exists()]
+        try:
+            for folder in reversed(missing):
+                folder.mkdir()
+                self._created.append(folder)
+        except OSError as error:
+            self._remove_created()
+            raise ConfigError("--out", f"cannot create {self.path}: {error.strerror or error}") from None
+        self.lock = OutputLock(self.path)
+        try:
+            self.lock.acquire()
+            self._clean_leftovers()
+            self.tmp = Path(tempfile.mkdtemp(prefix=_stem(self.path) + ".partial-", dir=parent))
+            os.chmod(self.tmp, _dir_mode())
+        except BaseException as error:
+            self.lock.release()
+            self._remove_created()
+            if isinstance(error, OSError):
+                raise ConfigError("--out", f"cannot create {self.path}: {error.strerror or error}") from None
+            raise
+
+    def _check_replaceable(self) -> None:
+        here = Path.cwd().resolve()
+        target = self.path.resolve()
+        if target == here or target in here.parents:
+            raise ConfigError("--out", f"{self.path} is the working folder or one of its parents; "
+                                       "give a folder of its own")
+        if any(p.is_dir() and not p.is_symlink() for p in self.path.iterdir()):
+            raise ConfigError("--out", f"{self.path} holds subfolders, so it is not a result folder of this "
+                                       "command; --force replaces only such folders. Choose another --out")
+
+    def _clean_leftovers(self) -> None:
+        """Remove temporary siblings of runs that were killed (we hold the lock: none is alive)."""
+        parent = self.path.absolute().parent
+        stem = _stem(self.path)
+        for leftover in parent.glob(glob_escape(stem) + ".partial-*"):
+            shutil.rmtree(leftover, ignore_errors=True)
+        for leftover in parent.glob(glob_escape(stem) + ".old-*"):
+            shutil.rmtree(leftover, ignore_errors=True)
+
+    def _remove_created(self) -> None:
+        for folder in reversed(self._created):
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        self._created = []
+
+    def publish(self) -> Path:
+        """Make the run's folder ``path`` (replacing the old one, if any), release the lock."""
+        try:
+            parent = self.path.absolute().parent
+            if self.path.exists() or self.path.is_symlink():
+                old = Path(tempfile.mkdtemp(prefix=_stem(self.path) + ".old-", dir=parent))
+                os.replace(self.path, old / "previous")
+                os.replace(self.tmp, self.path)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(self.tmp, self.path)
+            self.tmp = None
+            self._created = []
+        finally:
+            self.lock.release()
+        return self.path
+
+    def __enter__(self) -> Path:
+        return self.tmp
+
+    def __exit__(self, kind, value, traceback) -> bool:
+        if kind is None:
+            self.publish()
+        else:
+            self.abort()
+        return False
+
+    def abort(self) -> None:
+        """Remove the temporary folder and what was created for it; keep any old folder."""
+        try:
+            if self.tmp is not None:
+                shutil.rmtree(self.tmp, ignore_errors=True)
+                self.tmp = None
+            self._remove_created()
+        finally:
+            self.lock.release()
+
+
+def glob_escape(text: str) -> str:
+    return "".join(f"[{c}]" if c in "*?[" else c for c in text)
+
+
+def output_run(path, force: bool = False) -> OutputRun:
+    """Start a run into output folder ``path``: see :class:`OutputRun` (use as a context manager)."""
+    return OutputRun(path, force)
 
 
 def _file_mode() -> int:
@@ -60,8 +284,13 @@ def _atomic(path: Path, write, mode: str) -> Path:
     return path
 
 
-def write_text(path, text: str) -> Path:
-    return _atomic(path, lambda f: f.write(text), "w")
+def write_text(path, text: str, units: dict | None = None) -> Path:
+    """Write ``text``; a ``.csv`` file also gets its units sidecar (:func:`write_units`)."""
+    path = _atomic(path, lambda f: f.write(text), "w")
+    if Path(path).suffix == ".csv":
+        first = text.split("\n", 1)[0]
+        write_units(path, [c.strip() for c in first.split(",")], units)
+    return path
 
 
 def write_bytes(path, data: bytes) -> Path:
@@ -84,19 +313,110 @@ def write_json(path, data) -> Path:
     return write_text(path, json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
 
 
-def write_csv(path, header, columns) -> Path:
-    """``columns``: a 2-D array (rows) or a sequence of equally long 1-D arrays."""
+def write_summary(path, data: dict, config: dict | None = None) -> Path:
+    """Write a ``summary.json``: ``data`` plus ``provenance`` (versions, date, hash of the configuration).
+
+    The configuration hashed is ``config``, else ``data["config"]``.
+    """
+    return write_json(path, {**data, "provenance": provenance(config if config is not None else data.get("config"))})
+
+
+# --- units of CSV columns ---------------------------------------------------------------
+
+#: Units of columns that are not model signals or ride metrics.
+_UNITS = {"t": "s", "iteration": "-", "cost": "-", "gradient_norm": "1/(N s^0.5)", "controller": "name",
+          "plant": "name", "index": "-", "case_id": "id", "status": "text", "error": "text",
+          "wall_time_s": "s", "J": "-"}
+
+
+def column_unit(name: str) -> str | None:
+    """The unit of a CSV column ridecontrol writes, or None if it does not know it."""
+    if name in _UNITS:
+        return _UNITS[name]
+    from .analysis.ride import METRICS
+    from .models import MODELS
+
+    if name in METRICS:
+        return METRICS[name][0]
+    for model in MODELS.values():
+        units = dict(zip(model.state_names, model.state_units)) | dict(getattr(model, "signal_units", {}))
+        if name in units:
+            return units[name]
+        if name in model.input_names:
+            return "N"
+        if name in model.road_input_names:
+            return "m/s" if name.endswith("dot") else "m"
+    if name.startswith(("cost", "wk", "retained", "at_bound")):
+        return {"cost": "-", "wk": "m/s^2", "retained": "-", "at_bound": "-"}[
+            next(p for p in ("cost", "wk", "retained", "at_bound") if name.startswith(p))]
+    return None
+
+
+def units_path(path) -> Path:
+    """``<name>.units.json`` next to the CSV file ``<name>.csv``."""
+    path = Path(path)
+    return path.with_name(path.stem + ".units.json")
+
+
+def write_units(path, header, units: dict | None = None) -> Path:
+    """The sidecar of CSV ``path``: ``{"file", "columns": {name: unit}}`` (unit ``"-"``: dimensionless)."""
+    units = units or {}
+    columns = {name: units.get(name) or column_unit(name) or "unknown" for name in header}
+    return _atomic(units_path(path), lambda f: f.write(json.dumps(
+        {"file": Path(path).name, "columns": columns}, indent=2) + "\n"), "w")
+
+
+def write_csv(path, header, columns, units: dict | None = None) -> Path:
+    """``columns``: a 2-D array (rows) or a sequence of equally long 1-D arrays.
+
+    Writes the units of the columns to ``<name>.units.json`` beside it (``units`` overrides
+    :func:`column_unit`).
+    """
     data = np.asarray(columns, dtype=float)
     if data.ndim == 2 and data.shape[1] != len(header):
         data = data.T
-    return _atomic(path, lambda f: np.savetxt(f, data, delimiter=",", header=",".join(header),
-                                               comments="", fmt="%.10g"), "w")
+    _atomic(path, lambda f: np.savetxt(f, data, delimiter=",", header=",".join(header),
+                                       comments="", fmt="%.10g"), "w")
+    write_units(path, header, units)
+    return Path(path)
 
 
-def read_csv(path) -> dict[str, np.ndarray]:
-    """A CSV with a header line, as ``{column: values}``."""
-    data = np.genfromtxt(path, delimiter=",", names=True)
-    return {name: np.atleast_1d(data[name]) for name in data.dtype.names}
+def read_csv(path, key: str = "file") -> dict[str, np.ndarray]:
+    """A CSV of numbers with a header line, as ``{column: values}``.
+
+    Only a regular UTF-8 file of limited size is read (:func:`ridecontrol.safeio.read_input_text`).
+    A malformed file is a :class:`ConfigError` under ``key`` naming the file, the line and
+    the column, quoting at most a short printable excerpt of the content.
+    """
+    text = read_input_text(path, key)
+    lines = text.splitlines()
+    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
+    if not numbered:
+        raise ConfigError(key, f"{path} is empty; expected a header line of column names and rows of numbers")
+    head_line, head = numbered[0]
+    names = [name.strip() for name in head.split(",")]
+    for column, name in enumerate(names, 1):
+        if not name.isidentifier():
+            raise ConfigError(key, f"line {head_line}, column {column} of {path}: {excerpt(name)} is not a column "
+                                   "name; the first line must name the columns (e.g. t,h)")
+    if len(set(names)) != len(names):
+        raise ConfigError(key, f"line {head_line} of {path} names a column twice")
+    rows = numbered[1:]
+    if not rows:
+        raise ConfigError(key, f"{path} has a header but no rows of numbers")
+    data = np.empty((len(rows), len(names)))
+    for r, (line_no, line) in enumerate(rows):
+        fields = line.split(",")
+        if len(fields) != len(names):
+            raise ConfigError(key, f"line {line_no} of {path} has {len(fields)} fields; the header has "
+                                   f"{len(names)}")
+        for c, field in enumerate(fields):
+            try:
+                data[r, c] = float(field)
+            except ValueError:
+                raise ConfigError(key, f"line {line_no}, column {c + 1} ({names[c]}) of {path} is not a number: "
+                                       f"{excerpt(field.strip())}") from None
+    return {name: data[:, i].copy() for i, name in enumerate(names)}
 
 
 def save_figure(fig, path) -> Path:

@@ -57,14 +57,19 @@ class ConfigError(ValueError):
         super().__init__(f"{key}: {rule}" if key else rule)
 
 
-def _explain(error: ValidationError, prefix: str = "") -> ConfigError:
+def _explain(error: ValidationError, prefix: str = "", cls=None) -> ConfigError:
+    from .safeio import key_text
+
     first = error.errors()[0]
     # keep field names and list indices; drop pydantic's union-member tags
     loc = ".".join(str(part) for part in first["loc"] if isinstance(part, int) or part.isidentifier())
     key = ".".join(part for part in (prefix, loc) if part)
     msg = first["msg"].removeprefix("Value error, ")
     if first["type"] == "unexpected_keyword_argument":
-        msg = "unknown key"
+        # the key as written (it need not be an identifier), and the keys there are
+        key = ".".join(part for part in (prefix, key_text(first["loc"][-1]) if first["loc"] else "") if part)
+        known = list(getattr(cls, "__dataclass_fields__", {}))
+        msg = f"unknown key; the keys are {known}" if known else "unknown key; this table takes no keys"
     elif not loc and ": " in msg and msg.split(": ", 1)[0].isidentifier():
         # a cross-field rule names its field as "field: rule"
         field_name, msg = msg.split(": ", 1)
@@ -82,7 +87,7 @@ def validated(cls, prefix: str = "", /, **values):
     try:
         return cls(**values)
     except ValidationError as error:
-        raise _explain(error, prefix) from None
+        raise _explain(error, prefix, cls) from None
     except TypeError as error:  # a positional or missing argument
         raise ConfigError(prefix, str(error)) from None
 

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Annotated, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, Strict, model_validator
+from pydantic import Field, Strict, field_validator, model_validator
 from pydantic.dataclasses import dataclass
 
 from .params import STRICT, ConfigError, NonNegative, Positive, Real
@@ -109,6 +109,12 @@ ISO8608_BAND = (0.011, 2.83)
 _EVAL_BLOCK = 4096  # time samples per block when summing many sinusoids (bounded memory)
 
 
+def iso_block(n_waves: int) -> int:
+    """Time samples per block for ``n_waves`` sinusoids: 4096 up to 1000 waves, then fewer, so
+    that a block holds at most about 4096 x 1000 values (~33 MB)."""
+    return _EVAL_BLOCK if n_waves <= 1000 else max(16, _EVAL_BLOCK * 1000 // n_waves)
+
+
 @dataclass(frozen=True, config=STRICT)
 class ISO8608Road(RoadProfile):
     """Random road of an ISO 8608 class, driven at a constant speed.
@@ -132,7 +138,7 @@ class ISO8608Road(RoadProfile):
         return f"ISO 8608 class {self.road_class} road at {self.speed:g} m/s"
 
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
-    """ISO 8608 class, A (very good) to H (very poor)."""
+    """ISO 8608 class, A (very good) to H (very poor); case-insensitive ("c" is "C")."""
     speed: Positive = 20.0
     """Vehicle speed [m/s]."""
     seed: Annotated[int, Strict(), Field(ge=0)] = 0
@@ -145,6 +151,11 @@ class ISO8608Road(RoadProfile):
     """Highest spatial frequency [cycles/m]."""
     waviness: Positive = 2.0
     """Exponent w of ``Gd(n) = Gd(n0) (n/n0)**(-w)`` [-]."""
+
+    @field_validator("road_class", mode="before")
+    @classmethod
+    def _upper_case(cls, value):
+        return value.strip().upper() if isinstance(value, str) and len(value.strip()) == 1 else value
 
     @model_validator(mode="after")
     def _band(self):
@@ -185,9 +196,10 @@ class ISO8608Road(RoadProfile):
         out = np.empty_like(flat)
         weights = -omega * amplitude if derivative else amplitude
         wave = np.sin if derivative else np.cos
-        for start in range(0, flat.size, _EVAL_BLOCK):
-            block = flat[start:start + _EVAL_BLOCK]
-            out[start:start + _EVAL_BLOCK] = wave(np.multiply.outer(block, omega) + phase) @ weights
+        size = iso_block(self.n_waves)
+        for start in range(0, flat.size, size):
+            block = flat[start:start + size]
+            out[start:start + size] = wave(np.multiply.outer(block, omega) + phase) @ weights
         return out.reshape(t.shape)
 
     def h(self, t):
@@ -267,17 +279,18 @@ class MeasuredRoad(RoadProfile):
     @model_validator(mode="after")
     def _load(self):
         from .io import read_csv
+        from .safeio import excerpt
 
         path = Path(self.file)
-        if not self.file or not path.is_file():
-            raise ValueError(f"file: no such file {self.file!r}")
-        try:
-            columns = read_csv(path)
-        except (ValueError, OSError) as error:
-            raise ValueError(f"file: cannot read {path} as CSV with a header: {error}") from None
+        if not self.file or not (path.exists() or path.is_symlink()):
+            raise ValueError(f"file: no such file {excerpt(self.file, 200)}")
+        # read_csv reads only a regular UTF-8 file of bounded size and quotes at most a short
+        # excerpt of a bad line: a file that is no road profile does not end up in messages
+        columns = read_csv(path, key="file")
         names = set(columns)
         if "h" not in names or not names & {"t", "x"} or {"t", "x"} <= names:
-            raise ValueError(f"file: {path} must have columns t,h or x,h; found {sorted(names)}")
+            raise ValueError(f"file: line 1 of {path} must name the columns t,h or x,h; found "
+                             f"{excerpt(','.join(columns))}")
         if "x" in names and self.speed is None:
             raise ValueError("speed: required for a profile given against distance x")
         if "t" in names and self.speed is not None:

@@ -45,15 +45,16 @@ import time
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Callable
+from typing import Annotated, Any, Callable
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, Strict, model_validator
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 from .config import COMMON_SECTIONS, Config, _table, read_toml, resolve_paths
 from .params import STRICT, ConfigError, NonNegative, validated
 from .results import SimulationDiverged
+from .safeio import key_text
 
 __all__ = ["Sweep", "Case", "Work", "WORKS", "register_work", "CaseFailed", "load_sweep", "parse_sweep",
            "case_id", "run_case"]
@@ -143,8 +144,8 @@ class OptimizeOptions:
 
     method: str | None = None
     """Optimiser: "gn", "lbfgs", "cg" or "steepest" (the paper's); the default (gn, or lbfgs with u_max) when omitted."""
-    max_iter: int = Field(default=1000, ge=1)
-    """Iteration limit [-]."""
+    max_iter: Annotated[int, Strict(), Field(ge=1)] = 1000
+    """Iteration limit [-], an integer (not a string, a boolean or a float)."""
     tol: NonNegative = 1e-12
     """Stop when one iteration lowers J by less than this fraction [-]."""
     gtol: NonNegative = 1e-9
@@ -233,6 +234,15 @@ register_work(Work(
 # --- the sweep description -------------------------------------------------------------
 
 
+#: Version of the case records and ``sweep.json``: records of another version are not resumed.
+RESULTS_FORMAT = 2
+
+#: Largest number of cases of a sweep (besides the memory budget).
+MAX_CASES = 10_000_000
+#: Memory a sweep keeps per case on the client (the case, its record, its table row) [bytes], an estimate.
+BYTES_PER_CASE = 4096
+
+
 def case_id(overrides: dict) -> str:
     """A stable id of a case: 12 hex digits of the SHA-256 of its canonical JSON."""
     text = json.dumps(overrides, sort_keys=True, separators=(",", ":"), allow_nan=False)
@@ -295,8 +305,24 @@ class Sweep:
         return self.config.to_dict()
 
     def fingerprint(self) -> dict:
-        """What fixes the result of a case beyond its overrides: the base and the work."""
-        return {"config": self.config.to_dict(), "work": {"kind": self.work.name, **_options_dict(self.options)}}
+        """What fixes the result of a case beyond its overrides: the base, the work, the results format.
+
+        A measured road adds the SHA-256 of its file, so an edited profile is another sweep.
+        """
+        data = {"config": self.config.to_dict(), "work": {"kind": self.work.name, **_options_dict(self.options)},
+                "format": RESULTS_FORMAT}
+        road = self.config.road
+        if getattr(road, "kind", None) == "measured":
+            from .safeio import read_input_bytes
+
+            data["road_file_sha256"] = hashlib.sha256(read_input_bytes(road.file, "road.file")).hexdigest()
+        return data
+
+    @cached_property
+    def fingerprint_hash(self) -> str:
+        """SHA-256 (hex) of :meth:`fingerprint`: stored in ``sweep.json`` and in every case record."""
+        text = json.dumps(self.fingerprint(), sort_keys=True, separators=(",", ":"), default=str)
+        return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _options_dict(options) -> dict:
@@ -333,7 +359,9 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
     data = dict(data)
     for key in data:
         if key not in _SWEEP_KEYS:
-            raise ConfigError(key, f"unknown key; a sweep file has {list(_SWEEP_KEYS)}")
+            from .safeio import key_text
+
+            raise ConfigError(key_text(key), f"unknown key; a sweep file has {list(_SWEEP_KEYS)}")
     base = _base(data.get("base"), Path(folder))
     inline = resolve_paths(_table(data.get("config", {}), "config"), folder)  # files relative to the sweep file
     for section, table in inline.items():
@@ -344,6 +372,9 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
         config = Config.from_dict(base)
     except ConfigError as error:
         raise ConfigError(error.key, f"{error.rule} (in the base configuration of the sweep)") from None
+    from .safeio import check_run_memory
+
+    check_run_memory(config)
     if config.model_kind != "quarter_car":  # the work types measure x1, x2 and use its controllers
         raise ConfigError("config.model.kind", f"sweeps are for the quarter_car, got {config.model_kind!r}")
     work_table = dict(_table(data.get("work", {}), "work"))
@@ -351,6 +382,7 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
     if kind not in WORKS:
         raise ConfigError("work.kind", f"must be one of {sorted(WORKS)}, got {kind!r}")
     work = WORKS[kind]
+    _known_options(kind, work, work_table)
     options = validated(work.options, "work", **work_table)
     if getattr(options, "method", None) == "gn" and config.u_max is not None:
         raise ConfigError("work.method", "gn does not handle the force limit [actuator] u_max; use lbfgs, cg or steepest")
@@ -363,14 +395,47 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
     if combine == "zip" and len({len(v) for v in axes.values()}) > 1:
         lengths = {k: len(v) for k, v in axes.items()}
         raise ConfigError("combine", f'"zip" needs axes of equal length, got {lengths}')
+    _check_size(axes, combine)
     plot = dict(_table(data.get("plot", {}), "plot"))
     metric = plot.pop("metric", work.main_metric)
     if plot:
-        raise ConfigError(f"plot.{next(iter(plot))}", 'unknown key; [plot] has "metric"')
+        from .safeio import key_text
+
+        raise ConfigError(f"plot.{key_text(next(iter(plot)))}", 'unknown key; [plot] has "metric"')
     if metric not in work.metrics:
         raise ConfigError("plot.metric", f"must be a metric of {kind!r}: {list(work.metrics)}, got {metric!r}")
     return Sweep(base=base, config=config, work=work, options=options, axes=axes, combine=combine,
                  plot_metric=metric)
+
+
+def _option_names(work: Work) -> list[str]:
+    return list(getattr(work.options, "__dataclass_fields__", {}))
+
+
+def _known_options(kind: str, work: Work, table: dict) -> None:
+    """An unknown ``[work]`` key: name the work types that take it, and the keys this one takes."""
+    from .safeio import key_text
+
+    for key in table:
+        mine = _option_names(work)
+        if key in mine:
+            continue
+        takes = f"kind = {kind!r} takes " + (", ".join(mine) if mine else "no other keys")
+        others = [name for name, w in WORKS.items() if name != kind and key in _option_names(w)]
+        where = (f"; {key} is an option of kind = " + " and ".join(repr(o) for o in others)) if others else ""
+        raise ConfigError(f"work.{key_text(key)}", f"unknown key for this work type ({takes}){where}")
+
+
+def _check_size(axes: dict, combine: str) -> None:
+    """Refuse at once a sweep whose cases do not fit (before any case is built)."""
+    from .safeio import check_memory
+
+    lengths = [len(v) for v in axes.values()]
+    n = math.prod(lengths) if combine == "grid" else (lengths[0] if lengths else 0)
+    if n > MAX_CASES:
+        raise ConfigError("axes", f"{n:.4g} cases ({' x '.join(map(str, lengths))}) is more than the "
+                                  f"{MAX_CASES:.0e} a sweep may have")
+    check_memory(n * BYTES_PER_CASE, "axes", f"a sweep of {n} cases ({' x '.join(map(str, lengths))})")
 
 
 def _base(path, folder: Path) -> dict:
@@ -398,7 +463,7 @@ def _axes(table: dict, full: dict) -> dict:
     swept_kinds = {key.split(".")[0] for key in _flatten(table) if key in ("model.kind", "road.kind")}
     axes = {}
     for key, spec in _flatten(table).items():
-        where = f'axes."{key}"'
+        where = f"axes.{key_text(key)}"
         base_value = _check_key(key, full, where, swept_kinds)
         values = _axis_values(spec, where, base_value)
         values = [_resolve(v, base_value, f"{where}.values[{i}]") for i, v in enumerate(values)]
@@ -461,6 +526,8 @@ def _axis_values(spec, where: str, base_value) -> list:
     num = spec.pop("num", None)
     if not isinstance(num, int) or isinstance(num, bool) or num < 1:
         raise ConfigError(f"{where}.num", f"must be an integer >= 1, got {num!r}")
+    if num > MAX_CASES:
+        raise ConfigError(f"{where}.num", f"must be at most {MAX_CASES:.0e} (the cases a sweep may have), got {num}")
     if "random" in spec:
         kind = spec.pop("random")
         if kind not in ("uniform", "loguniform"):
@@ -490,7 +557,7 @@ def _axis_values(spec, where: str, base_value) -> list:
 
 def _no_more(spec: dict, where: str) -> None:
     if spec:
-        raise ConfigError(f"{where}.{next(iter(spec))}",
+        raise ConfigError(f"{where}.{key_text(next(iter(spec)))}",
                           "unknown key; an axis is {values}, {start, stop, num, log} or "
                           "{random, low, high, num, seed}")
 
@@ -542,7 +609,11 @@ def run_case(case: Case, config: dict, run: Callable, options) -> dict:
               "metrics": {}}
     started = time.perf_counter()
     try:
-        record["metrics"] = run(Config.from_dict(config), options)
+        from .safeio import check_run_memory
+
+        case_config = Config.from_dict(config)
+        check_run_memory(case_config)
+        record["metrics"] = run(case_config, options)
     except CaseFailed as error:
         record |= {"status": "failed", "error": str(error), "metrics": error.metrics}
     except (ConfigError, SimulationDiverged) as error:

@@ -6,10 +6,11 @@ import argparse
 
 from ..analysis import modes
 from ..config import load_config
-from ..io import prepare_output_dir, write_csv
+from ..io import OutputRun, write_csv
 from ..params import ConfigError
+from ..safeio import check_run_memory
 
-__all__ = ["add_config", "add_output", "load", "output_dir", "modes_table", "modes_json", "write_trajectory"]
+__all__ = ["add_config", "add_output", "load", "output_dir", "finish_output", "out_name", "modes_table", "modes_json", "write_trajectory"]
 
 
 def add_config(parser: argparse.ArgumentParser) -> None:
@@ -19,7 +20,8 @@ def add_config(parser: argparse.ArgumentParser) -> None:
 
 def add_output(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument("--out", metavar="DIR", default=default, help=f"output folder (default: {default})")
-    parser.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    parser.add_argument("--force", action="store_true",
+                        help="replace a non-empty output folder (when the new run is complete)")
 
 
 def load(args, quarter_car_only: bool = False):
@@ -29,11 +31,42 @@ def load(args, quarter_car_only: bool = False):
         # these commands use the quarter-car's states and controllers (x1, x2, v2, ...)
         raise ConfigError("model.kind", f"`ridecontrol {args.command}` is for the quarter_car, got "
                                         f"{config.model_kind!r}; `simulate`, `modal` and `optimize` take every model")
+    if args.command not in ("config", "modal"):  # these two print; the others simulate
+        check_run_memory(config)
     return config
 
 
 def output_dir(args):
-    return prepare_output_dir(args.out, args.force)
+    """The folder to write this run's files into: a fresh temporary sibling of ``--out``.
+
+    :func:`ridecontrol.cli.main` publishes it as ``--out`` when the command returns (whatever
+    its exit status: an interrupted optimisation is a complete result marked not converged)
+    and removes it when the command raises. ``--out`` is locked meanwhile.
+    """
+    run = OutputRun(args.out, args.force)
+    args.output_run = run
+    return run.tmp
+
+
+def finish_output(args, ok: bool) -> None:
+    """Publish (``ok``) or discard the folder of :func:`output_dir`, if the command opened one."""
+    run = getattr(args, "output_run", None)
+    if run is None:
+        return
+    args.output_run = None
+    if not ok:
+        run.abort()
+        return
+    try:
+        run.publish()
+    except BaseException:
+        run.abort()
+        raise
+
+
+def out_name(args) -> str:
+    """``--out`` as the user gave it, for messages."""
+    return str(args.out)
 
 
 def modes_json(model) -> list[dict]:
@@ -48,5 +81,6 @@ def modes_table(model) -> str:
 
 def write_trajectory(path, trajectory) -> None:
     header, data = trajectory.table()
-    write_csv(path, header, data)
+    model = trajectory.model
+    write_csv(path, header, data, {n: model.unit(n) for n in header if model.unit(n) != "-"})
 

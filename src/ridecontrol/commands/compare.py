@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..comparison import COLUMNS, compare
 from ..controllers import CONTROLLERS, build_controllers
 from ..params import ConfigError
-from ..io import save_figure, write_json, write_text
+from ..io import save_figure, write_summary, write_text
 from ..plotting import comparison_figure
 from .common import add_config, add_output, load, output_dir, write_trajectory
 
@@ -90,10 +90,10 @@ def run(args) -> int:
         "road": config.road.describe(),
         "config": config.to_dict(),
     }
-    write_json(out / "summary.json", summary)
+    write_summary(out / "summary.json", summary)
     print()
     print(table)
-    print(f"\nwrote {out}/comparison.csv, comparison.png, summary.json, trajectory_<controller>.csv")
+    print(f"\nwrote {args.out}/comparison.csv, comparison.png, summary.json, trajectory_<controller>.csv")
     not_converged = [e.name for e in evaluations if e.policy.info.get("converged") is False]
     if not_converged:
         print(f"warning: the optimiser did not converge for {', '.join(not_converged)}; raise "

@@ -7,7 +7,7 @@ import sys
 from ..analysis import ride_metrics
 import numpy as np
 
-from ..io import read_csv, write_csv, write_json
+from ..io import read_csv, write_csv, write_summary
 from ..params import ConfigError
 from ..optimizers import DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS
 from .common import add_config, add_output, load, output_dir, write_trajectory
@@ -63,10 +63,7 @@ def check_solver_args(args, problem) -> None:
 
 def read_control(path, problem):
     """A control written by ``optimize`` (``control.csv``: ``t`` and one column per input)."""
-    try:
-        table = read_csv(path)
-    except (OSError, ValueError) as error:
-        raise ConfigError("--warm-start", f"cannot read {path}: {error}") from None
+    table = read_csv(path, key="--warm-start")  # a regular UTF-8 CSV of numbers, else a ConfigError
     names = problem.model.input_names
     missing = [n for n in ("t", *names) if n not in table]
     if missing:
@@ -126,9 +123,9 @@ def run(args) -> int:
         "ride_uncontrolled": ride_metrics(problem.simulate(), config.u_max),
         "config": config.to_dict(),
     }
-    write_json(out / "summary.json", summary)
+    write_summary(out / "summary.json", summary)
     print(result.message)
-    print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {out}")
+    print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {args.out}")
     return exit_status(result)
 
 

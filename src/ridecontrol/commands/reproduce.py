@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..analysis import amplitude_reduction
-from ..io import save_figure, write_json
+from ..io import save_figure, write_summary
 from ..plotting import new_axes, plot_comparison, plot_cost_history, plot_hysteresis, plot_signals
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
 from .optimize import add_solver_options, check_solver_args, exit_status, result_summary, run_solver, write_result
@@ -99,8 +99,8 @@ def run(args) -> int:
     write_result(out, result)
     write_trajectory(out / "trajectory_uncontrolled.csv", uncontrolled)
     figures(out, result, uncontrolled, controlled, t_ss)
-    write_json(out / "summary.json", summary)
+    write_summary(out / "summary.json", summary)
     print()
     print(summary_table(summary))
-    print(f"\n{result.message}\nwrote {out}")
+    print(f"\n{result.message}\nwrote {args.out}")
     return exit_status(result)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io import save_figure, write_json, write_text
+from ..io import save_figure, write_summary, write_text
 from ..plotting import retained_figure
 from ..robustness import retained_matrix, robustness_study
 from .common import add_config, add_output, load, output_dir
@@ -52,10 +52,10 @@ def run(args) -> int:
     fig = retained_figure([labels[p] for p in plant_names], names, panels,
                           "Controllers designed on the nominal model, run on perturbed plants")
     save_figure(fig, out / "robustness.png")
-    write_json(out / "summary.json", {
+    write_summary(out / "summary.json", {
         "plants": [{"name": p.name, "label": p.label, "road": p.problem.road.describe()} for p in plants],
         "rows": [r.as_dict() for r in rows],
         "config": config.to_dict(),
     })
-    print(f"\nwrote {out}/robustness.csv, robustness.png, summary.json")
+    print(f"\nwrote {args.out}/robustness.csv, robustness.png, summary.json")
     return 0

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..analysis import ride_metrics
-from ..io import save_figure, write_json
+from ..io import save_figure, write_summary
 from ..plotting import response_figure
 from .common import add_config, add_output, load, output_dir, write_trajectory
 
@@ -37,11 +37,11 @@ def run(args) -> int:
         "road": config.road.describe(),
         "config": config.to_dict(),
     }
-    write_json(out / "summary.json", summary)
+    write_summary(out / "summary.json", summary)
     save_figure(response_figure(trajectory, "Uncontrolled response (u = 0)"), out / "response.png")
     for n in names:
         unit = model.unit(n)
         print(f"{n}: peak {summary['peak'][n]:.6g} {unit}, steady-state amplitude (t >= {t_ss:g} s) "
               f"{summary['steady_state_amplitude'][n]:.6g} {unit}")
-    print(f"wrote {out}/trajectory.csv, summary.json, response.png")
+    print(f"wrote {args.out}/trajectory.csv, summary.json, response.png")
     return 0

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import sys
 
-from ..io import prepare_output_dir
 from ..params import ConfigError
 
 
@@ -24,8 +23,9 @@ def register(sub) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="run on the existing Dask cluster there, e.g. tcp://127.0.0.1:8786")
     parser.add_argument("--resume", action="store_true",
-                        help="keep the cases already in DIR, run only the others")
-    parser.add_argument("--force", action="store_true", help="start afresh in a non-empty DIR")
+                        help="keep the cases already in DIR (of this very sweep), run only the others")
+    parser.add_argument("--force", action="store_true",
+                        help="start afresh in a non-empty DIR: its earlier results are removed")
     parser.add_argument("--quiet", action="store_true", help="no line per finished case")
     parser.set_defaults(run=run)
 
@@ -35,27 +35,42 @@ def _stderr(line: str) -> None:
 
 
 def run(args) -> int:
-    from ..executor import dask_client, default_workers, run_sweep
+    from ..executor import check_output_folder, dask_client, default_workers, resumed_records, run_sweep
+    from ..io import OutputLock
     from ..sweep import load_sweep
 
     if args.resume and args.force:
         raise ConfigError("--resume", "cannot be combined with --force (which starts afresh)")
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", f"must be >= 1, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise ConfigError("--workers", "the cluster at --scheduler has its own workers; drop --workers")
     sweep = load_sweep(args.sweep)
-    out = prepare_output_dir(args.out, force=args.force or args.resume)
-    n = len(sweep.cases)
-    where = args.scheduler or f"a local cluster of {args.workers or default_workers()} worker processes"
-    _stderr(f"sweep: {n} {sweep.work.name} cases on {where}")
+    out = check_output_folder(args.out, resume=args.resume, force=args.force)
+    if not out.absolute().parent.is_dir():
+        raise ConfigError("--out", f"the folder {out.absolute().parent} does not exist; create it first")
     log = (lambda line: None if line.startswith("[") else _stderr(line)) if args.quiet else _stderr
-    try:
-        with dask_client(args.workers, args.scheduler) as client:
-            result = run_sweep(sweep, out, client, resume=args.resume, log=log)
-    except KeyboardInterrupt:
-        saved = sum(1 for c in sweep.cases if (out / "cases" / f"{c.id}.json").exists())
-        _stderr(f"interrupted: {saved} of {n} cases are saved in {out}/cases; "
-                f"rerun with --resume to finish the others")
-        raise
+    n = len(sweep.cases)
+    with OutputLock(out):  # a second sweep into this folder fails at once
+        done = resumed_records(sweep, out, log) if args.resume and out.is_dir() else {}
+        started = False
+        try:
+            if len(done) == n:  # nothing left to run: no cluster
+                _stderr(f"sweep: all {n} {sweep.work.name} cases are done; writing the table")
+                result = run_sweep(sweep, out, None, resume=True, log=log, done=done)
+            else:
+                where = args.scheduler or f"a local cluster of {args.workers or default_workers()} worker processes"
+                _stderr(f"sweep: {n - len(done)} of {n} {sweep.work.name} cases to run on {where}")
+                with dask_client(args.workers, args.scheduler) as client:
+                    started = True
+                    result = run_sweep(sweep, out, client, resume=args.resume, log=log, done=done)
+        except KeyboardInterrupt:
+            cases = out / "cases"
+            if started and cases.is_dir():
+                saved = sum(1 for c in sweep.cases if (cases / f"{c.id}.json").exists())
+                _stderr(f"interrupted: {saved} of {n} cases are saved in {args.out}/cases; "
+                        f"rerun with --resume to finish the others")
+            raise
     failed = result.failed
     rate = f", {result.cases_per_second:.3g} cases/s" if result.computed else ""
     print(f"{len(result.records)} cases: {len(result.records) - len(failed)} ok, {len(failed)} failed "
@@ -65,5 +80,5 @@ def run(args) -> int:
         print(f"  case {record['index']} ({record['id']}, {record['overrides']}): {record['error']}")
     files = ["results.csv", *(["results.parquet"] if (out / "results.parquet").exists() else []),
              "summary.json", *(["summary.png"] if (out / "summary.png").exists() else []), "cases/"]
-    print(f"wrote {out}/{', '.join(files)}")
+    print(f"wrote {args.out}/{', '.join(files)}")
     return 1 if failed else 0

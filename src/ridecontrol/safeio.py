@@ -1,0 +1,215 @@
+"""Guarded reading of input files, memory estimates, short excerpts and provenance.
+
+Every file a user names (configurations, sweep files, measured roads, warm-start controls)
+is read through :func:`read_input_text`: only a regular file, at most
+:data:`MAX_INPUT_BYTES`, UTF-8; anything else is a :class:`ConfigError` naming the file.
+A FIFO, ``/dev/zero`` or a folder is refused without reading from it (no hang, no endless
+read). Messages quote file contents only through :func:`excerpt` (short, printable).
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import json
+import os
+import stat
+from pathlib import Path
+
+from .params import ConfigError
+
+__all__ = ["MAX_INPUT_BYTES", "key_text", "read_input_bytes", "read_input_text", "excerpt", "memory_budget",
+           "check_memory", "provenance", "config_hash", "format_bytes"]
+
+#: Largest input file read [bytes].
+MAX_INPUT_BYTES = 64 * 1024 * 1024
+
+#: Fraction of the physical memory a run may plan to use unless RIDECONTROL_MEMORY_BUDGET_MB says otherwise.
+MEMORY_FRACTION = 0.5
+BUDGET_ENV = "RIDECONTROL_MEMORY_BUDGET_MB"
+
+
+def excerpt(text, limit: int = 40) -> str:
+    """At most ``limit`` printable characters of ``text``, quoted; others shown as ``?``."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", errors="replace")
+    text = str(text)
+    cut = len(text) > limit
+    clean = "".join(c if c.isprintable() and c not in "\"'\\" else "?" for c in text[:limit])
+    return f"'{clean}'" + ("..." if cut else "")
+
+
+def key_text(key, limit: int = 60) -> str:
+    """A configuration key as written: bare if it is an identifier (or an index), else quoted as in
+    TOML, with unprintable characters shown as ``?``."""
+    key = str(key)
+    if key.isidentifier() or key.isdigit():
+        return key
+    shown = "".join(c if c.isprintable() and c not in '"\\' else "?" for c in key[:limit])
+    return f'"{shown}"' + ("..." if len(key) > limit else "")
+
+
+def _kind_of(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode):
+        return "a character device"
+    if stat.S_ISBLK(mode):
+        return "a block device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def read_input_bytes(path, key: str, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of the regular file ``path``; :class:`ConfigError` under ``key`` otherwise.
+
+    Opened without blocking (a FIFO with no writer does not hang) and checked with
+    ``fstat`` on the open descriptor before a byte is read.
+    """
+    path = Path(path)
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except OSError as error:
+        raise ConfigError(key, f"cannot read {path}: {error.strerror or error}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ConfigError(key, f"cannot read {path}: it is {_kind_of(info.st_mode)}; give a regular file")
+        if info.st_size > limit:
+            raise ConfigError(key, f"{path} is {format_bytes(info.st_size)}; input files may have at most "
+                                   f"{format_bytes(limit)}")
+        chunks, total = [], 0
+        while True:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > limit:
+                raise ConfigError(key, f"{path} has more than {format_bytes(limit)}; input files may have at "
+                                       f"most that")
+        return b"".join(chunks)
+    except OSError as error:
+        raise ConfigError(key, f"cannot read {path}: {error.strerror or error}") from None
+    finally:
+        os.close(fd)
+
+
+def read_input_text(path, key: str, limit: int = MAX_INPUT_BYTES) -> str:
+    """The UTF-8 text of the regular file ``path`` (see :func:`read_input_bytes`)."""
+    data = read_input_bytes(path, key, limit)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = data.count(b"\n", 0, error.start) + 1
+        raise ConfigError(key, f"{path} is not UTF-8 text (byte {error.start}, line {line}); save it as UTF-8") \
+            from None
+
+
+# --- memory ---------------------------------------------------------------------------
+
+
+def format_bytes(n: float) -> str:
+    for unit in ("bytes", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024 or unit == "PiB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} EiB"  # pragma: no cover
+
+
+def physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def memory_budget() -> int:
+    """Bytes a run may plan to use: ``$RIDECONTROL_MEMORY_BUDGET_MB`` MiB, else half the physical memory."""
+    text = os.environ.get(BUDGET_ENV)
+    if text is not None and text.strip():
+        try:
+            mb = float(text)
+        except ValueError:
+            mb = float("nan")
+        if not mb > 0 or mb == float("inf"):
+            raise ConfigError(BUDGET_ENV, f"must be a positive number of MiB, got {excerpt(text)}")
+        return int(mb * 1024 * 1024)
+    physical = physical_memory()
+    return int(MEMORY_FRACTION * physical) if physical else 8 * 1024 ** 3
+
+
+def check_memory(nbytes: float, key: str, what: str) -> None:
+    """Refuse (:class:`ConfigError` under ``key``) a run whose estimate ``nbytes`` exceeds the budget."""
+    budget = memory_budget()
+    if nbytes > budget:
+        source = f"${BUDGET_ENV}" if os.environ.get(BUDGET_ENV, "").strip() else \
+            f"{MEMORY_FRACTION:.0%} of the physical memory; set ${BUDGET_ENV} to change it"
+        raise ConfigError(key, f"{what} needs about {format_bytes(nbytes)} of memory, more than the budget of "
+                               f"{format_bytes(budget)} ({source})")
+
+
+def run_memory(config) -> list[tuple[str, float, str]]:
+    """Estimated memory of one simulation or optimisation of ``config``: ``[(key, bytes, what)]``.
+
+    Per time step: the states, RK4 stages and adjoint, road inputs at half steps, the
+    optimisers' vectors (L-BFGS memory, CG directions) and Gauss-Newton's per-step
+    Jacobians and gains, with copies for results; ISO 8608 roads add the block of sinusoids
+    evaluated at once.
+    """
+    from .models import MODELS
+
+    model = MODELS[config.model_kind]
+    nz, nu, nw = len(model.state_names), len(model.input_names), len(model.road_input_names)
+    n = config.horizon.n_steps
+    per_step = 8 * (3 * nz * nz + 12 * nz + 4 * nw + 50 * nu)
+    horizon = n * per_step
+    checks = [("horizon.dt", horizon, f"a horizon of T/dt = {n} steps")]
+    road = config.road
+    if getattr(road, "kind", None) == "iso8608":
+        from .roads import iso_block
+
+        waves = 3 * 8 * iso_block(road.n_waves) * road.n_waves
+        checks.append(("road.n_waves", horizon + waves, f"an ISO 8608 road of {road.n_waves} waves on {n} steps"))
+    return checks
+
+
+def check_run_memory(config) -> None:
+    """:func:`check_memory` for every estimate of :func:`run_memory`."""
+    for key, nbytes, what in run_memory(config):
+        check_memory(nbytes, key, what)
+
+
+# --- provenance -----------------------------------------------------------------------
+
+
+def config_hash(data) -> str:
+    """SHA-256 of the canonical JSON of a configuration dict (first 16 hex digits)."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _version(name: str) -> str | None:
+    from importlib import metadata
+
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def provenance(config: dict | None = None) -> dict:
+    """What produced a result: versions of ridecontrol and its numerical stack, the date, the config hash."""
+    from . import __version__
+
+    return {
+        "ridecontrol": __version__,
+        "numpy": _version("numpy"),
+        "scipy": _version("scipy"),
+        "numba": _version("numba"),
+        "config_sha256": None if config is None else config_hash(config),
+        "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }

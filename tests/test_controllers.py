@@ -57,7 +57,7 @@ def test_no_applied_force_exceeds_the_limit():
         assert np.abs(e.trajectory.u).max() <= 800.0
         if e.name != "passive":
             assert e.metrics["at_bound_fraction"] > 0  # this limit is tight for every active controller
-        assert e.metrics["at_bound_fraction"] == np.mean(np.abs(e.trajectory.u_grid[:, 0]) >= 800.0 * (1 - 1e-9))
+        assert e.metrics["at_bound_fraction"] == np.mean(np.abs(e.trajectory.u[:, 0]) >= 800.0 * (1 - 1e-9))
 
 
 def test_bounded_optimum_costs_at_least_the_unbounded_one():

@@ -40,7 +40,8 @@ def test_power_and_bound(passive):
     traj = problem.simulate(u)
     m = ride_metrics(traj, u_max=250.0)
     assert m["peak_force"] == 250.0
-    assert m["at_bound_fraction"] == pytest.approx(np.mean(traj.u_grid[:, 0] == 250.0))
+    # counted over the N steps (250 of 500 at the bound), not the N + 1 grid samples
+    assert m["at_bound_fraction"] == 0.5 == np.mean(traj.u[:, 0] == 250.0)
     assert m["mean_power"] == pytest.approx(np.mean(traj.u_grid[:, 0] * (traj["v2"] - traj["v1"])))
 
 

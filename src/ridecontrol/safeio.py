@@ -183,6 +183,21 @@ def check_run_memory(config) -> None:
         check_memory(nbytes, key, what)
 
 
+def cost_not_finite(cost: float) -> ConfigError:
+    """The error for a cost ``J`` that is not finite although the simulation is (an overflow of the weights)."""
+    return ConfigError("weights", f"the cost J = {cost} is not a finite number although the simulation is: the "
+                                  "weights QT, Qz, Qu are too large for this response (J overflows); scale them down")
+
+
+def finite_cost(cost: float) -> float:
+    """``cost`` if it is finite, else :func:`cost_not_finite` raised."""
+    import math
+
+    if not math.isfinite(cost):
+        raise cost_not_finite(cost)
+    return cost
+
+
 # --- provenance -----------------------------------------------------------------------
 
 

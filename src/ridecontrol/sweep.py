@@ -123,12 +123,14 @@ class SimulateOptions:
 
 def simulate_case(config: Config, options: SimulateOptions) -> dict:
     """Steady-state amplitudes ``X1``, ``X2`` (``t >= t_ss``) [m] and the cost ``J(0)``."""
+    from .safeio import finite_cost
+
     problem = config.problem()
     trajectory = problem.simulate()
     return {
         "X1": trajectory.peak("x1", config.t_ss),
         "X2": trajectory.peak("x2", config.t_ss),
-        "cost": problem.cost(trajectory.u),
+        "cost": finite_cost(problem.cost(trajectory.u)),
     }
 
 

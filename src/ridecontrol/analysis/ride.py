@@ -1,7 +1,8 @@
 """Ride metrics of a trajectory: comfort, suspension travel, road holding, actuator effort.
 
 All averages are over the grid samples with ``t >= t_from`` (the whole horizon by
-default); forces use the control held on each step (:attr:`Trajectory.u_grid`).
+default); forces use the control held on each step (:attr:`Trajectory.u_grid`), and the
+fraction of time at the force bound counts the N steps (each holds one value of ``u``).
 """
 
 from __future__ import annotations
@@ -84,5 +85,6 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
         "rms_force": max(_rms(ui) for ui in u.T),
         "peak_force": float(np.max(np.abs(u))),
         "mean_power": float(sum(np.mean(ui * di) for ui, di in zip(u.T, rate))),
-        "at_bound_fraction": at_bound_fraction(u, u_max),
+        # over the N steps: u has one value per step (u_grid repeats the last one at t_N)
+        "at_bound_fraction": at_bound_fraction(trajectory.u[keep[:-1]], u_max),
     }

@@ -10,7 +10,7 @@ from ..io import OutputRun, write_csv
 from ..params import ConfigError
 from ..safeio import check_run_memory
 
-__all__ = ["add_config", "add_output", "load", "output_dir", "finish_output", "out_name", "modes_table", "modes_json", "write_trajectory"]
+__all__ = ["add_config", "add_output", "load", "output_dir", "finish_output", "out_name", "name_list", "modes_table", "modes_json", "write_trajectory"]
 
 
 def add_config(parser: argparse.ArgumentParser) -> None:
@@ -34,6 +34,22 @@ def load(args, quarter_car_only: bool = False):
     if args.command not in ("config", "modal"):  # these two print; the others simulate
         check_run_memory(config)
     return config
+
+
+def name_list(text: str, option: str, available) -> list[str]:
+    """Comma-separated names of ``option``: each one of ``available``, none twice, at least one."""
+    from ..safeio import excerpt
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ConfigError(option, f"names no controller; choose from {','.join(available)}")
+    for name in names:
+        if name not in available:
+            raise ConfigError(option, f"unknown name {excerpt(name)}; choose from {','.join(available)}")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ConfigError(option, f"names {', '.join(repeated)} more than once; give each name once")
+    return names
 
 
 def output_dir(args):

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from ..comparison import COLUMNS, compare
 from ..controllers import CONTROLLERS, build_controllers
-from ..params import ConfigError
 from ..io import save_figure, write_summary, write_text
 from ..plotting import comparison_figure
-from .common import add_config, add_output, load, output_dir, write_trajectory
+from .common import add_config, add_output, load, name_list, output_dir, write_trajectory
 
 #: Short column headings of the printed table (unit in brackets).
 SHORT = {
@@ -27,9 +26,7 @@ def add_controllers_option(parser) -> None:
 def chosen_controllers(args, config):
     names = None
     if args.controllers is not None:
-        names = [n.strip() for n in args.controllers.split(",") if n.strip()]
-        if not names:
-            raise ConfigError("--controllers", f"names no controller; choose from {','.join(CONTROLLERS)}")
+        names = name_list(args.controllers, "--controllers", CONTROLLERS)
     return build_controllers(config.sections["controllers"], names)
 
 

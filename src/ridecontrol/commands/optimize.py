@@ -53,8 +53,8 @@ def check_solver_args(args, problem) -> None:
     """Refuse bad solver arguments before anything runs or is written."""
     if args.max_iter < 1:
         raise ConfigError("--max-iter", f"must be >= 1, got {args.max_iter}")
-    if not args.tol >= 0:
-        raise ConfigError("--tol", f"must be >= 0, got {args.tol}")
+    if not 0 <= args.tol < float("inf"):
+        raise ConfigError("--tol", f"must be a finite number >= 0, got {args.tol}")
     if args.method == "gn" and problem.u_max is not None:
         raise ConfigError("--method", "gn does not handle the force limit [actuator] u_max; "
                                       "use lbfgs (the default then), cg or steepest")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..analysis import ride_metrics
 from ..io import save_figure, write_summary
 from ..plotting import response_figure
+from ..safeio import finite_cost
 from .common import add_config, add_output, load, output_dir, write_trajectory
 
 
@@ -32,7 +33,7 @@ def run(args) -> int:
         "t_ss": t_ss,
         "peak": {n: trajectory.peak(n) for n in names},
         "steady_state_amplitude": {n: trajectory.peak(n, t_ss) for n in names},
-        "cost": problem.cost(trajectory.u),
+        "cost": finite_cost(problem.cost(trajectory.u)),
         "ride": ride_metrics(trajectory, config.u_max),
         "road": config.road.describe(),
         "config": config.to_dict(),

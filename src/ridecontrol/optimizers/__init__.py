@@ -83,4 +83,7 @@ def solve(problem, method: str | None = None, u0=None, *, max_iter: int = DEFAUL
                                   "warm-start from this control to go on")
     if obj.best_x is None or not np.isfinite(obj.best_cost):
         problem.simulate(obj.to_u(x0))  # the initial control diverges: raises SimulationDiverged, naming the time
+        from ..safeio import cost_not_finite
+
+        raise cost_not_finite(obj.best_cost)  # a finite simulation whose cost overflows: the weights
     return obj.result(method, status, message)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
+from ..scipy_messages import lbfgs_message
 from .objective import Objective
 
 __all__ = ["lbfgs"]
@@ -35,7 +36,7 @@ def lbfgs(obj: Objective, x0, max_iter, tol, gtol, memory: int = 20):
     out = minimize(obj, x0, jac=True, method="L-BFGS-B", bounds=bounds, callback=callback,
                    options={"maxiter": max_iter, "maxfun": 20 * max_iter + 20, "ftol": tol,
                             "gtol": 0.0, "maxcor": memory})
-    message = str(out.message)
+    message = lbfgs_message(out.message)  # scipy's capitals in words
     if "gnorm" in last:
         return 0, f"converged: gradient norm reduced by {last['gnorm'] / gnorm0:.2e} <= gtol {gtol:.1e}"
     if out.status == 0:

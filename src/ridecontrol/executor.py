@@ -56,7 +56,7 @@ WARM_UP_TIMEOUT = 300.0
 HEARTBEAT_S = 30.0
 
 
-def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+def probe_scheduler(address: str, timeout: float | None = None) -> None:
     """Check that a Dask scheduler answers at ``tcp://HOST:PORT`` within ``timeout`` seconds.
 
     A Dask scheduler greets every new connection with a handshake; a server that accepts
@@ -67,6 +67,7 @@ def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
 
     from .safeio import excerpt
 
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
     protocol, _, rest = address.rpartition("://")
     if protocol not in ("", "tcp"):
         return  # tls:// and others: left to Dask's own connect timeout
@@ -79,10 +80,12 @@ def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
     except ValueError:
         raise ConfigError("--scheduler", f"{excerpt(address, 80)} is not an address like tcp://HOST:PORT") from None
     deadline = time.monotonic() + timeout
+    data = b""
     try:
         with socket.create_connection((host, port), timeout=timeout) as sock:
-            data = b""
-            while b"compression" not in data and len(data) < 4096:
+            # Dask's first message starts with a small little-endian 64-bit frame count
+            while b"compression" not in data and len(data) < 4096 and not (
+                    len(data) >= 8 and data[4:8] != bytes(4)):
                 left = deadline - time.monotonic()
                 if left <= 0:
                     raise socket.timeout
@@ -92,8 +95,9 @@ def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
                     break
                 data += chunk
     except socket.timeout:
-        raise ConfigError("--scheduler", f"{address} accepted the connection but did not answer within "
-                                         f"{timeout:g} s; is a Dask scheduler listening there?") from None
+        if not data:
+            raise ConfigError("--scheduler", f"{address} accepted the connection but did not answer within "
+                                             f"{timeout:g} s; is a Dask scheduler listening there?") from None
     except OSError as error:
         raise ConfigError("--scheduler", f"cannot connect to {address}: {error.strerror or error}") from None
     if b"compression" not in data:
@@ -102,7 +106,7 @@ def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
 
 
 @contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None, timeout: float = CONNECT_TIMEOUT):
+def dask_client(workers: int | None = None, scheduler: str | None = None, timeout: float | None = None):
     """A Dask client: of an existing cluster at ``scheduler``, or of a new local one.
 
     The local cluster has ``workers`` processes (default: :func:`default_workers`) with one
@@ -114,6 +118,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise ConfigError("dask", "sweeps run on Dask: pip install 'ridecontrol[dask]'") from None
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
     if scheduler is not None:
         if workers is not None:
             raise ConfigError("--workers", "the cluster at --scheduler has its own workers; drop --workers")
@@ -283,12 +288,16 @@ def _ping(client, timeout: float = HEARTBEAT_S) -> None:
                                          f"({type(error).__name__}); the cluster is gone or stuck") from None
 
 
-def _check_workers(client, log, timeout: float = WORKER_TIMEOUT, warm_up_timeout: float = WARM_UP_TIMEOUT) -> int:
+def _check_workers(client, log, timeout: float | None = None, warm_up_timeout: float | None = None) -> int:
     """Wait for a worker, warm the workers up; warn when they run another ridecontrol than this client.
 
-    Every step has a time limit; a cluster that does not get there is a :class:`ConfigError`.
+    Every step has a time limit (:data:`WORKER_TIMEOUT`, :data:`WARM_UP_TIMEOUT` unless
+    given); a cluster that does not get there is a :class:`ConfigError`.
     """
     from dask.distributed import wait
+
+    timeout = WORKER_TIMEOUT if timeout is None else timeout
+    warm_up_timeout = WARM_UP_TIMEOUT if warm_up_timeout is None else warm_up_timeout
 
     try:
         client.wait_for_workers(1, timeout=timeout)

@@ -328,3 +328,147 @@ def test_two_sweeps_into_one_folder(tmp_path, capsys):
         assert main(["sweep", str(path), "--out", str(out), "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert "in use by another ridecontrol run" in capsys.readouterr().err
     assert not out.exists()
+
+
+# =========================================================================================
+# 2. Output folders: one run, published whole; SIGTERM as SIGINT; locks; bad --out
+# =========================================================================================
+
+
+@pytest.fixture
+def short(tmp_path):
+    return write(tmp_path, SHORT, "short.toml")
+
+
+def summary_of(out) -> dict:
+    return json.loads((Path(out) / "summary.json").read_text())
+
+
+@pytest.mark.parametrize("command", ["simulate", "optimize", "reproduce", "compare", "robustness"])
+def test_a_run_that_fails_midway_leaves_the_old_folder_whole(command, tmp_path, short, monkeypatch, capsys):
+    """An interrupt (or any error) while the results are written: the earlier run stays, complete."""
+    import ridecontrol.io as rio
+
+    out = tmp_path / "out"
+    assert main([command, "--config", str(short), "--out", str(out), *(["--quiet"] if command in (
+        "optimize", "reproduce") else [])]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    other = write(tmp_path, SHORT.replace("T = 0.3", "T = 0.2"), "other.toml")
+    calls = []
+
+    def interrupted(*args, **kwargs):  # the third file written is never finished
+        calls.append(args)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return original(*args, **kwargs)
+
+    original = rio._atomic
+    monkeypatch.setattr(rio, "_atomic", interrupted)
+    args = [command, "--config", str(other), "--out", str(out), "--force"]
+    assert main(args + (["--quiet"] if command in ("optimize", "reproduce") else [])) == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1].endswith("interrupted")
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert hidden(tmp_path) == []  # no temporary folder, no lock file
+    monkeypatch.setattr(rio, "_atomic", original)
+    assert main(args + (["--quiet"] if command in ("optimize", "reproduce") else [])) == 0
+    assert summary_of(out)["config"]["horizon"]["T"] == 0.2  # the new run replaced the old one whole
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_during_the_solve_keeps_a_complete_result_marked_not_converged(sig, tmp_path):
+    out = tmp_path / "out"
+    assert main(["optimize", "--config", str(write(tmp_path, SHORT, "s.toml")), "--out", str(out), "--quiet"]) == 0
+    assert summary_of(out)["converged"] is True
+    proc = start(*LONG_STEEPEST, "--out", out, "--force")
+    wait_for_lines(proc, 6)
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    summary = summary_of(out)
+    assert summary["converged"] is False and summary["status"] == 3
+    assert summary["config"]["horizon"]["T"] == 5.0  # the new run, whole: no file of the old one
+    assert len(read_csv(out / "control.csv")["u"]) == 5000
+    assert len(read_csv(out / "trajectory_controlled.csv")["t"]) == 5001
+    assert hidden(tmp_path) == []
+
+
+def test_sigterm_outside_the_solve_publishes_nothing(tmp_path):
+    """SIGTERM while reproduce writes its figures (after the solve): exit 130, no folder, no temporary files."""
+    out = tmp_path / "out"
+    code = ("import os, signal, sys\n"
+            "import ridecontrol.commands.reproduce as r\n"
+            "from ridecontrol.cli import main\n"
+            "real = r.figures\n"
+            "def figures(*a):\n"
+            "    os.kill(os.getpid(), signal.SIGTERM)\n"
+            "    real(*a)\n"
+            "r.figures = figures\n"
+            f"sys.exit(main(['reproduce', '--config', {str(write(tmp_path, SHORT, 's.toml'))!r}, '--out', "
+            f"{str(out)!r}, '--quiet']))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    one_line_exit_130(proc, proc.stderr)
+    assert not out.exists() and hidden(tmp_path) == []
+
+
+def test_a_second_run_into_the_same_folder_fails_at_once(tmp_path, capsys):
+    out = tmp_path / "out"
+    proc = start(*LONG_STEEPEST, "--out", out)
+    try:
+        wait_for_lines(proc, 2)
+        for command in ("optimize", "simulate", "reproduce"):
+            assert main([command, "--config", str(write(tmp_path, SHORT, "s.toml")), "--out", str(out)]) == 2
+            assert "in use by another ridecontrol run" in capsys.readouterr().err
+        with OutputLock(out):
+            pass
+    except ConfigError:
+        pass  # the lock is held: expected
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert summary_of(out)["config"]["horizon"]["T"] == 5.0  # the first run's result only
+
+
+def test_leftovers_of_a_killed_run_never_block_the_next(tmp_path, short):
+    out = tmp_path / "out"
+    proc = start(*LONG_STEEPEST, "--out", out)
+    wait_for_lines(proc, 3)
+    proc.kill()
+    proc.wait(timeout=30)
+    left = hidden(tmp_path)
+    assert any(".partial-" in name for name in left) and any(name.endswith(".lock") for name in left)
+    assert not out.exists()
+    assert main(["optimize", "--config", str(short), "--out", str(out), "--quiet"]) == 0
+    assert hidden(tmp_path) == [] and summary_of(out)["converged"] is True
+
+
+def test_bad_out_is_refused_before_the_computation(tmp_path, short, capsys):
+    (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
+    (tmp_path / "afile").write_text("x")
+    cases = {
+        "dangling symlink": tmp_path / "dangling",
+        "too long a name": tmp_path / ("x" * 300),
+        "too long a nested name": tmp_path / "new" / ("y" * 250) / "z",
+        "below a file": tmp_path / "afile" / "sub",
+    }
+    sweep = write(tmp_path, SWEEP.format(T=0.2), "s.toml")
+    for command in ("simulate", "optimize", "reproduce", "sweep"):
+        for what, out in cases.items():
+            args = [command, "--config", str(short)] if command != "sweep" else \
+                ["sweep", str(sweep), "--scheduler", "tcp://127.0.0.1:1"]
+            assert main([*args, "--out", str(out)]) == 2, what
+            assert "--out" in capsys.readouterr().err
+    sweep.unlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "dangling", "short.toml"]
+    # --force never replaces the working folder or a folder with subfolders
+    (tmp_path / "tree" / "sub").mkdir(parents=True)
+    assert main(["simulate", "--config", str(short), "--out", str(tmp_path / "tree"), "--force"]) == 2
+    assert (tmp_path / "tree" / "sub").is_dir()
+
+
+def test_out_through_a_symlink_to_a_folder_publishes_there(tmp_path, short):
+    target = tmp_path / "target"
+    target.mkdir()
+    (tmp_path / "link").symlink_to(target)
+    assert main(["simulate", "--config", str(short), "--out", str(tmp_path / "link")]) == 0
+    assert (tmp_path / "link").is_symlink() and (target / "summary.json").is_file()

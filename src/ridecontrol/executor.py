@@ -386,10 +386,11 @@ def check_output_folder(out, *, resume: bool = False, force: bool = False) -> Pa
     holds nothing but what a sweep writes. A ``cases`` entry that is a symlink or not a
     folder is refused: nothing is written through a link ridecontrol did not create.
     """
-    from .io import prepare_output_dir
+    from .io import check_names, prepare_output_dir
     from .safeio import excerpt
 
     out = Path(out)
+    check_names(out)
     if out.is_dir() and any(out.iterdir()) and not (resume or force):
         raise ConfigError("--out", f"{out} is not empty; pass --resume to keep its finished cases and run the "
                                    "others, or --force to start afresh (its old results are removed)")

@@ -29,13 +29,20 @@ __all__ = ["prepare_output_dir", "OutputRun", "output_run", "OutputLock", "write
            "write_json", "write_summary", "write_csv", "save_figure", "read_csv", "column_unit"]
 
 
-def _check_names(path: Path) -> None:
+def check_names(path: Path) -> None:
     """Refuse a path with a component longer than the file system allows (before anything runs)."""
     absolute = path.absolute()
-    existing = next((p for p in (absolute, *absolute.parents) if p.exists()), Path("/"))
+    existing = Path(absolute.anchor or "/")
+    for candidate in reversed(absolute.parents):  # the deepest existing folder, from the root down
+        try:
+            if not candidate.is_dir():
+                break
+        except OSError:
+            break
+        existing = candidate
     try:
-        name_max = os.pathconf(existing if existing.is_dir() else existing.parent, "PC_NAME_MAX")
-        path_max = os.pathconf(existing if existing.is_dir() else existing.parent, "PC_PATH_MAX")
+        name_max = os.pathconf(existing, "PC_NAME_MAX")
+        path_max = os.pathconf(existing, "PC_PATH_MAX")
     except (OSError, ValueError):
         name_max, path_max = 255, 4096
     for part in absolute.parts:
@@ -55,10 +62,10 @@ def prepare_output_dir(path, force: bool = False) -> Path:
     refused here, before any computation.
     """
     path = Path(path)
+    check_names(path)
     if path.is_symlink() and not path.exists():
         raise ConfigError("--out", f"{path} is a symlink to {excerpt(os.readlink(path), 80)}, which does not "
                                    "exist; remove the link or give another folder")
-    _check_names(path)
     if path.exists() and not path.is_dir():
         raise ConfigError("--out", f"{path} exists and is not a folder")
     if path.is_dir():
@@ -157,6 +164,7 @@ class OutputRun:
 
     def __init__(self, path, force: bool = False):
         path = Path(path)
+        check_names(path)
         if path.is_symlink() and path.exists():
             path = path.resolve()  # results go where the link points; the link stays
         self.path = prepare_output_dir(path, force)

@@ -472,3 +472,363 @@ def test_out_through_a_symlink_to_a_folder_publishes_there(tmp_path, short):
     (tmp_path / "link").symlink_to(target)
     assert main(["simulate", "--config", str(short), "--out", str(tmp_path / "link")]) == 0
     assert (tmp_path / "link").is_symlink() and (target / "summary.json").is_file()
+
+
+# =========================================================================================
+# 3. File contents never leak into messages or results
+# =========================================================================================
+
+SECRET = "AKIAIOSFODNN7EXAMPLE-wJalrXUtnFEMI-K7MDENG-bPxRfiCYEXAMPLEKEY-0123456789"
+
+LEAKY_FILES = {
+    "a secret as the header": f"{SECRET}\n1,2\n",
+    "a secret in a row": f"t,h\n0.0,0.0\n0.1,{SECRET}\n",
+    "a secret after the columns": f"t,h\n0.0,0.0,{SECRET}\n",
+    "a non-road CSV header": f"user,password\nroot,{SECRET}\n",
+    "control characters": "t,h\n0,\x1b[31m" + SECRET + "\x07\n",
+}
+
+
+@pytest.mark.parametrize("what", sorted(LEAKY_FILES))
+def test_a_file_that_is_not_a_road_is_not_echoed(what, tmp_path, capsys):
+    write(tmp_path, LEAKY_FILES[what], "road.csv")
+    config = write(tmp_path, '[road]\nkind = "measured"\nfile = "road.csv"\n', "c.toml")
+    assert main(["simulate", "--config", str(config), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "road.csv" in err and "road.file" in err and "line" in err
+    assert SECRET not in err and SECRET[:41] not in err and "\x1b" not in err and "\x07" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_sweep_does_not_copy_a_road_file_into_its_results(cluster, tmp_path):
+    write(tmp_path, LEAKY_FILES["a secret in a row"], "road.csv")
+    write(tmp_path, "t,h\n" + "".join(f"{0.01 * k:.2f},0.0\n" for k in range(40)), "flat.csv")
+    text = ('[config.horizon]\nT = 0.2\n[config.road]\nkind = "measured"\nfile = "flat.csv"\n'
+            '[axes]\n"road.file" = ["flat.csv", "road.csv"]\n')
+    out = tmp_path / "out"
+    assert run_sweep_cli(write(tmp_path, text, "s.toml"), out, cluster) == 1
+    for path in out.rglob("*"):
+        if path.is_file():
+            assert SECRET[:41].encode() not in path.read_bytes(), path
+
+
+# =========================================================================================
+# 4. Input files: only regular UTF-8 files of bounded size, clear exit-2 errors
+# =========================================================================================
+
+
+def bad_inputs(folder: Path) -> dict[str, Path]:
+    folder.mkdir(exist_ok=True)
+    fifo = folder / "fifo"
+    os.mkfifo(fifo)
+    big = folder / "big"
+    with open(big, "wb") as f:
+        f.truncate(65 * 1024 * 1024)  # sparse: more than the limit, nothing really written
+    (folder / "latin1").write_bytes("[vehicle]\n# Fahrzeug \xfcber alles\nm1 = 40.0\n".encode("latin-1"))
+    (folder / "deep").write_text("a = " + "[" * 3000 + "]" * 3000 + "\n")
+    (folder / "deep_tables").write_text("a = " + "{b = " * 3000 + "1" + "}" * 3000 + "\n")
+    (folder / "empty").write_text("")
+    (folder / "dir").mkdir()
+    return {"not UTF-8": folder / "latin1", "nested thousands deep": folder / "deep",
+            "inline tables thousands deep": folder / "deep_tables", "/dev/zero": Path("/dev/zero"),
+            "a FIFO": fifo, "a folder": folder / "dir", "over 64 MiB": big, "empty": folder / "empty"}
+
+
+def test_bad_input_files_are_exit_2_errors_naming_the_file(tmp_path, capsys):
+    """Every input a user names; the FIFO in a fresh process with a time limit (it must not hang)."""
+    files = bad_inputs(tmp_path / "in")
+    road = '[road]\nkind = "measured"\nfile = "{}"\n'
+    for what, path in files.items():
+        uses = []
+        if what != "empty":  # an empty TOML file is the default configuration, an empty sweep lacks axes
+            uses += [("simulate", "--config", path, "--out", tmp_path / "out"),
+                     ("sweep", path, "--out", tmp_path / "o")]
+        uses.append(("simulate", "--config", write(tmp_path, road.format(path), "road.toml"), "--out",
+                     tmp_path / "out"))
+        uses.append(("optimize", "--warm-start", path, "--out", tmp_path / "out"))
+        for use in uses:
+            if what == "a FIFO":
+                status, _, err = cli(*use, timeout=60)
+            else:
+                status, err = main([str(a) for a in use]), capsys.readouterr().err
+            assert status == 2, (what, use, err)
+            assert str(path) in err and "Traceback" not in err, (what, use, err)
+            assert not (tmp_path / "out").exists() and not (tmp_path / "o").exists()
+
+
+def test_the_loaders_raise_only_config_errors_for_bad_files(tmp_path):
+    from ridecontrol.sweep import load_sweep
+
+    for what, path in bad_inputs(tmp_path / "in").items():
+        for load in (load_config, load_sweep, lambda p: read_csv(p, "file")):
+            if what == "empty" and load is load_config:
+                assert load(path) == Config()
+                continue
+            with pytest.raises(ConfigError) as error:
+                load(path)
+            assert str(path) in str(error.value) or error.value.key == "axes", what
+
+
+def test_csv_rows_are_checked_with_line_and_column(tmp_path):
+    cases = {"t,h\n0,0\n1\n": "line 3 of", "t,h\n0,0\n1,x\n": "line 3, column 2 (h)",
+             "t,t\n0,0\n": "names a column twice", "t,h\n": "no rows", "\n\n": "is empty"}
+    for text, words in cases.items():
+        with pytest.raises(ConfigError, match=r"file: .*") as error:
+            read_csv(write(tmp_path, text, "x.csv"))
+        assert words in str(error.value)
+
+
+# =========================================================================================
+# 5. A cost that overflows is an error naming the weights, never a traceback or a null
+# =========================================================================================
+
+
+@pytest.mark.parametrize("weights", ["Qz = 1e305", "QT = 1e308\nQz = 1e307", "Qz = [1.0, 1.0, 1e308, 1e308, 1.0]"])
+def test_a_non_finite_cost_is_an_error_naming_the_weights(weights, tmp_path, capsys):
+    config = write(tmp_path, SHORT + f"[weights]\n{weights}\n", "w.toml")
+    for args in (["simulate"], ["optimize", "--quiet"], ["optimize", "--quiet", "--method", "lbfgs"],
+                 ["optimize", "--quiet", "--method", "cg"], ["reproduce", "--quiet"]):
+        assert main([*args, "--config", str(config), "--out", str(tmp_path / "out")]) == 2, args
+        err = capsys.readouterr().err
+        assert "weights" in err and "not a finite number" in err
+        assert not (tmp_path / "out").exists()
+
+
+def test_a_sweep_case_with_a_non_finite_cost_fails_alone():
+    from ridecontrol.sweep import parse_sweep, run_case
+
+    sweep = parse_sweep({"config": {"horizon": {"T": 0.2}}, "axes": {"weights.Qz": [1.0e4, 1.0e307]}})
+    ok, overflow = (run_case(c, sweep.case_config(c), sweep.work.run, sweep.options) for c in sweep.cases)
+    assert ok["status"] == "ok" and overflow["status"] == "failed" and "weights" in overflow["error"]
+
+
+# =========================================================================================
+# 6. Sizes: what does not fit in memory is refused at once, naming the key and the estimate
+# =========================================================================================
+
+
+def test_sizes_that_do_not_fit_are_refused(tmp_path, capsys, monkeypatch):
+    from ridecontrol.sweep import parse_sweep
+
+    cases = {
+        "[horizon]\nT = 100000.0\ndt = 0.001\n": ("horizon.dt", {}),
+        '[road]\nkind = "iso8608"\nn_waves = 100000\n': ("road.n_waves", {"RIDECONTROL_MEMORY_BUDGET_MB": "50"}),
+        "[horizon]\nT = 50.0\n": ("horizon.dt", {"RIDECONTROL_MEMORY_BUDGET_MB": "20"}),
+    }
+    for text, (key, env) in cases.items():
+        for name, value in env.items():
+            monkeypatch.setenv(name, value)
+        for command in ("simulate", "optimize", "compare"):
+            assert main([command, "--config", str(write(tmp_path, text, "c.toml")), "--out",
+                         str(tmp_path / "out")]) == 2
+            err = capsys.readouterr().err
+            assert key in err and "needs about" in err and "MiB" in err or "GiB" in err
+        for name in env:
+            monkeypatch.delenv(name)
+    monkeypatch.setenv("RIDECONTROL_MEMORY_BUDGET_MB", "lots")
+    assert main(["simulate", "--out", str(tmp_path / "out")]) == 2
+    assert "RIDECONTROL_MEMORY_BUDGET_MB" in capsys.readouterr().err
+    monkeypatch.delenv("RIDECONTROL_MEMORY_BUDGET_MB")
+    # sweeps of a billion cases, and single axes of a billion values, are refused at once
+    billion = {"start": 1.0, "stop": 2.0, "num": 1000}
+    for axes, key in (({"vehicle.m2": billion, "vehicle.m1": billion, "vehicle.k1": billion}, "axes"),
+                      ({"vehicle.m2": {"start": 1.0, "stop": 2.0, "num": 10**9}}, 'axes."vehicle.m2".num'),
+                      ({"vehicle.m2": {"random": "uniform", "low": 1.0, "high": 2.0, "num": 10**9, "seed": 1}},
+                       'axes."vehicle.m2".num')):
+        started = time.process_time()
+        with pytest.raises(ConfigError) as error:
+            parse_sweep({"axes": axes})
+        assert error.value.key == key
+    assert main(["sweep", str(write(tmp_path, '[axes]\n"vehicle.m2" = {start = 1.0, stop = 2.0, num = 1000}\n'
+                                              '"vehicle.m1" = {start = 1.0, stop = 2.0, num = 1000}\n'
+                                              '"vehicle.k1" = {start = 1.0, stop = 2.0, num = 1000}\n',
+                                    "big.toml")), "--out", str(tmp_path / "sw")]) == 2
+    assert "1e+09 cases" in capsys.readouterr().err and not (tmp_path / "sw").exists()
+
+
+# =========================================================================================
+# 7. Values: non-finite tolerances, repeated names, keys that are not identifiers
+# =========================================================================================
+
+
+def test_bad_values_are_exit_2_errors(tmp_path, capsys):
+    short = write(tmp_path, SHORT, "s.toml")
+    for args, key in ((["optimize", "--tol", "inf"], "--tol"), (["reproduce", "--tol", "inf"], "--tol"),
+                      (["optimize", "--tol=-inf"], "--tol"),
+                      (["compare", "--controllers", "lqr,skyhook,lqr"], "--controllers"),
+                      (["robustness", "--controllers", "skyhook,skyhook"], "--controllers"),
+                      (["compare", "--controllers", "lqr,fuzzy"], "--controllers")):
+        assert main([*args, "--config", str(short), "--out", str(tmp_path / "out")]) == 2, args
+        assert key in capsys.readouterr().err
+        assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("text, shown", [
+    ('[vehicle]\n"m 1" = 40.0\n', 'vehicle."m 1"'),
+    ('[vehicle]\n"m1\\t" = 40.0\n', 'vehicle."m1?"'),
+    ('["my vehicle"]\nm1 = 40.0\n', '"my vehicle"'),
+    ('[model]\n"kind " = "quarter_car"\n', 'model."kind "'),
+    ('[initial_state]\n"x-1" = 0.0\n', 'initial_state."x-1"'),
+])
+def test_keys_that_are_not_identifiers_are_shown_as_written(text, shown, tmp_path, capsys):
+    assert main(["simulate", "--config", str(write(tmp_path, text, "c.toml")), "--out", str(tmp_path / "o")]) == 2
+    assert f"error: {shown}: unknown" in capsys.readouterr().err
+
+
+def test_sweep_keys_that_are_not_identifiers_are_shown_as_written():
+    from ridecontrol.sweep import parse_sweep
+
+    for data, key in (({"axes": {"vehicle.m2": [1.0]}, "my axes": 1}, '"my axes"'),
+                      ({"axes": {"vehicle.m2": [1.0]}, "work": {"kind": "optimize", "max iter": 3}},
+                       'work."max iter"'),
+                      ({"axes": {"vehicle.m2": [1.0]}, "plot": {"the metric": "X2"}}, 'plot."the metric"')):
+        with pytest.raises(ConfigError) as error:
+            parse_sweep(data)
+        assert error.value.key == key
+
+
+# =========================================================================================
+# 8. Ctrl-C during start-up or cluster start: exit 130, one line, no traceback
+# =========================================================================================
+
+
+@pytest.mark.parametrize("delay", [0.6, 1.0, 1.5])
+def test_ctrl_c_during_start_up(delay, tmp_path):
+    proc = start("simulate", "--out", tmp_path / "out")
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    if proc.returncode == 0:  # it finished before the signal: nothing to check
+        return
+    one_line_exit_130(proc, stderr)
+    assert len(stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("delay", [0.2, 1.0, 2.0])
+def test_ctrl_c_during_cluster_start(delay, tmp_path):
+    path = write(tmp_path, SWEEP.format(T=0.2), "s.toml")
+    proc = start("sweep", path, "--out", tmp_path / "out", "--workers", "1")
+    deadline = time.monotonic() + 60
+    line = proc.stderr.readline()  # "sweep: 3 of 3 simulate cases to run on a local cluster ..."
+    assert "cases to run" in line and time.monotonic() < deadline
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode in (0, 130), stderr
+    if proc.returncode == 130:
+        one_line_exit_130(proc, stderr)
+        lines = stderr.strip().splitlines()
+        assert lines[-1] == "ridecontrol sweep: interrupted"
+        if (tmp_path / "out").exists():  # the cluster was up: what finished is kept, resumable
+            assert "--resume" in stderr
+        else:  # interrupted while the cluster started: nothing written, one line after the plan
+            assert lines[:-1] == []  # (the plan line was read above)
+    assert hidden(tmp_path) == []
+
+
+# =========================================================================================
+# 9. Provenance in every summary.json, units of every CSV column
+# =========================================================================================
+
+
+def test_every_summary_has_provenance_and_every_csv_its_units(cluster, tmp_path):
+    import numba
+    import scipy
+
+    import ridecontrol
+
+    short = write(tmp_path, SHORT, "s.toml")
+    outs = []
+    for command in ("simulate", "optimize", "reproduce", "compare", "robustness"):
+        out = tmp_path / command
+        extra = ["--quiet"] if command in ("optimize", "reproduce") else []
+        assert main([command, "--config", str(short), "--out", str(out), *extra]) == 0
+        outs.append(out)
+    out = tmp_path / "sweep"
+    assert run_sweep_cli(write(tmp_path, SWEEP.format(T=0.2), "sw.toml"), out, cluster) == 0
+    outs.append(out)
+    for out in outs:
+        summary = summary_of(out)
+        p = summary["provenance"]
+        assert p["ridecontrol"] == ridecontrol.__version__ and p["numpy"] == np.__version__
+        assert p["scipy"] == scipy.__version__ and p["numba"] == numba.__version__
+        assert len(p["config_sha256"]) == 16 and p["created_utc"].endswith("+00:00")
+        csvs = sorted(out.glob("*.csv"))
+        assert csvs, out
+        for path in csvs:
+            units = json.loads(path.with_name(path.stem + ".units.json").read_text())
+            header = path.read_text().splitlines()[0].split(",")
+            assert list(units["columns"]) == header, path
+            assert "unknown" not in units["columns"].values(), (path, units)
+    same = [summary_of(o)["provenance"]["config_sha256"] for o in outs[:2]]
+    assert same[0] == same[1]  # simulate and optimize of one configuration
+    assert json.loads((tmp_path / "optimize" / "trajectory_controlled.units.json").read_text())["columns"]["x1"] == "m"
+    assert json.loads((tmp_path / "sweep" / "results.units.json").read_text())["columns"]["vehicle.m2"] == "kg"
+
+
+# =========================================================================================
+# 10. Smaller usability rules
+# =========================================================================================
+
+
+def test_iso_road_classes_are_case_insensitive():
+    for given, stored in (("c", "C"), ("h", "H"), ("A", "A"), (" b ", "B")):
+        assert Config.from_dict({"road": {"kind": "iso8608", "road_class": given}}).road.road_class == stored
+    for bad in ("z", "cc", "", 3):
+        with pytest.raises(ConfigError) as error:
+            Config.from_dict({"road": {"kind": "iso8608", "road_class": bad}})
+        assert error.value.key == "road.road_class"
+
+
+def test_an_unknown_key_lists_the_valid_keys():
+    from ridecontrol.sweep import parse_sweep
+
+    cases = [
+        (lambda: Config.from_dict({"vehicle": {"mass": 1.0}}), "vehicle.mass", "'m1', 'm2'"),
+        (lambda: Config.from_dict({"horizon": {"N": 1}}), "horizon.N", "'T', 'dt'"),
+        (lambda: Config.from_dict({"road": {"kind": "bump", "amplitude": 1.0}}), "road.amplitude", "'height'"),
+        (lambda: Config.from_dict({"model": {"kind": "quarter_car", "name": "x"}}), "model.name", '"kind"'),
+        (lambda: Config.from_dict({"chassis": {}}), "chassis", "'vehicle'"),
+        (lambda: parse_sweep({"axes": {"vehicle.m2": [1.0]}, "extra": 1}), "extra", "'axes'"),
+        (lambda: parse_sweep({"axes": {"vehicle.m2": [1.0]}, "plot": {"x": 1}}), "plot.x", '"metric"'),
+        (lambda: parse_sweep({"axes": {"vehicle.m2": [1.0]}, "work": {"kind": "optimize", "iters": 1}}),
+         "work.iters", "max_iter"),
+        (lambda: parse_sweep({"axes": {"vehicle.mass": [1.0]}}), 'axes."vehicle.mass"', "'m1'"),
+    ]
+    for build, key, listed in cases:
+        with pytest.raises(ConfigError) as error:
+            build()
+        assert error.value.key == key and listed in error.value.rule, (key, error.value.rule)
+
+
+def test_the_lbfgs_stop_messages_are_in_words():
+    from ridecontrol.params import Horizon
+    from ridecontrol.scipy_messages import lbfgs_message
+
+    problem = Config().replace(horizon=Horizon(T=0.3, dt=0.001)).problem()
+    for max_iter in (2, 500):
+        message = problem.solve("lbfgs", max_iter=max_iter).message
+        assert not any(word.isupper() and len(word) > 3 for word in message.replace(",", " ").split()), message
+    assert lbfgs_message("CONVERGENCE: RELATIVE REDUCTION OF F <= FACTR*EPSMCH").startswith("the relative decrease")
+    assert lbfgs_message(b"ABNORMAL_TERMINATION_IN_LNSRCH").startswith("the line search")
+    assert lbfgs_message("STOP: TOTAL NO. OF ITERATIONS REACHED LIMIT") == "the iteration limit max_iter was reached"
+
+
+def test_the_force_bound_fraction_counts_the_steps():
+    from ridecontrol.analysis import ride_metrics
+    from ridecontrol.params import Horizon
+
+    problem = Config().replace(horizon=Horizon(T=0.01, dt=0.001)).problem()  # 10 steps
+    for at_bound in (0, 1, 3, 10):
+        u = np.zeros(problem.control_shape)
+        u[problem.n_steps - at_bound:] = 100.0  # the last steps at the bound (u_grid would count t_N too)
+        fraction = ride_metrics(problem.simulate(u), u_max=100.0)["at_bound_fraction"]
+        assert fraction == at_bound / 10
+
+
+def test_gitignore_lists_no_tracked_file():
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    ignored = subprocess.run(["git", "ls-files", "--cached", "--ignored", "--exclude-standard"], cwd=ROOT,
+                             capture_output=True, text=True, check=True).stdout.split()
+    assert ignored == []

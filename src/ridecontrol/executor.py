@@ -138,12 +138,40 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ConfigError("--workers", f"must be >= 1, got {n}")
-    # no dashboard; the scheduler's small HTTP server (health, metrics) on loopback only
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                      worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster, timeout=timeout) as client:
+    # no dashboard; the scheduler's small HTTP server (health, metrics) on loopback only; the
+    # workers log only critical errors (a case that fails is in its record; an interrupted
+    # shutdown would print tracebacks of closed connections)
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                               worker_dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
+    except BaseException:  # e.g. Ctrl-C while the workers start: stop what started, quietly
+        _close_unfinished_clusters()
+        raise
+    with cluster, Client(cluster, timeout=timeout) as client:
         yield client
+
+
+def _close_unfinished_clusters() -> None:
+    """Shut down local clusters whose start was interrupted, so that nothing is left running and
+    Dask's exit handler finds nothing to close (it would print a traceback for them)."""
+    from distributed.core import Status
+    from distributed.deploy.spec import SpecCluster
+
+    for cluster in list(SpecCluster._instances):
+        if getattr(cluster, "status", Status.closed) == Status.closed:
+            continue
+        try:
+            cluster.close(timeout=10)
+        except BaseException:
+            for worker in list(getattr(cluster, "workers", {}).values()):
+                process = getattr(getattr(worker, "process", None), "process", None)
+                try:
+                    if process is not None and process.is_alive():
+                        process.terminate()
+                except BaseException:
+                    pass
+        cluster.status = Status.closed
 
 
 def timing_columns(sweep: Sweep) -> tuple[str, ...]:

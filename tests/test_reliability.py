@@ -832,3 +832,21 @@ def test_gitignore_lists_no_tracked_file():
     ignored = subprocess.run(["git", "ls-files", "--cached", "--ignored", "--exclude-standard"], cwd=ROOT,
                              capture_output=True, text=True, check=True).stdout.split()
     assert ignored == []
+
+
+@pytest.mark.parametrize("command", ["simulate", "optimize"])
+def test_a_full_disk_is_a_clear_error_and_leaves_nothing(command, tmp_path, short, monkeypatch, capsys):
+    import errno
+
+    import ridecontrol.io as rio
+
+    def full(path, *args):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(rio, "_atomic", full)
+    out = tmp_path / "new" / "out"
+    quiet = ["--quiet"] if command == "optimize" else []
+    assert main([command, "--config", str(short), "--out", str(out), *quiet]) == 1
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "Traceback" not in err
+    assert not (tmp_path / "new").exists() and hidden(tmp_path) == []

@@ -255,9 +255,9 @@ class OutputRun:
             if self.tmp is not None:
                 shutil.rmtree(self.tmp, ignore_errors=True)
                 self.tmp = None
-            self._remove_created()
         finally:
-            self.lock.release()
+            self.lock.release()  # the lock file first: it lives in the parent, which may go next
+            self._remove_created()
 
 
 def glob_escape(text: str) -> str:

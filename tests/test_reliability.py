@@ -226,8 +226,9 @@ def test_sweep_usability_rules(cluster, tmp_path, capsys):
     from ridecontrol.sweep import parse_sweep
 
     path = write(tmp_path, SWEEP.format(T=0.2), "s.toml")
-    out = tmp_path / "out"
+    out = tmp_path / "new" / "out"  # its parent is created
     assert run_sweep_cli(path, out, cluster) == 0
+    assert hidden(out.parent) == [] and hidden(out) == []
     capsys.readouterr()
     # a non-empty --out suggests both ways on
     assert run_sweep_cli(path, out, cluster) == 2
@@ -243,6 +244,11 @@ def test_sweep_usability_rules(cluster, tmp_path, capsys):
         with pytest.raises(ConfigError) as error:
             parse_sweep({"work": {"kind": kind, key: 5}, "axes": axes})
         assert error.value.key == f"work.{key}" and f"kind = '{other}'" in str(error.value)
+    # a half-car value on an axis of this quarter-car sweep: refused up front, not an internal KeyError
+    for value, index in (("half_car", 1), (3, 1)):
+        with pytest.raises(ConfigError) as error:
+            parse_sweep({"axes": {"model.kind": ["quarter_car", value]}})
+        assert error.value.key == f'axes."model.kind".values[{index}]' and "quarter_car" in error.value.rule
     # integers in [work] are integers
     for value in ("5", True, 5.0, 2.5):
         with pytest.raises(ConfigError) as error:
@@ -291,12 +297,12 @@ def test_a_scheduler_that_does_not_answer_fails_in_bounded_time(tmp_path, capsys
     import ridecontrol.executor as executor
 
     monkeypatch.setattr(executor, "CONNECT_TIMEOUT", 2.0)
-    path, out = write(tmp_path, SWEEP.format(T=0.2), "s.toml"), tmp_path / "out"
+    path, out = write(tmp_path, SWEEP.format(T=0.2), "s.toml"), tmp_path / "new" / "out"
     with fake_scheduler(reply) as address:
         assert main(["sweep", str(path), "--out", str(out), "--scheduler", address]) == 2
     err = capsys.readouterr().err
     assert words in err and "Traceback" not in err
-    assert not out.exists() and hidden(tmp_path) == []  # nothing written, no lock left
+    assert not (tmp_path / "new").exists() and hidden(tmp_path) == []  # nothing written, no lock left
 
 
 def test_the_default_connect_time_is_bounded_without_monkeypatching(tmp_path):

@@ -94,12 +94,38 @@ class OutputLock:
     lock of a killed process, so a stale lock file never blocks; it is removed on release.
     """
 
-    def __init__(self, path):
+    def __init__(self, path, create_parents: bool = False):
         self.path = Path(path)
         self.file = self.path.absolute().parent / (_stem(self.path) + ".lock")
         self.fd = None
+        self.create_parents = create_parents
+        self._created: list[Path] = []
 
     def acquire(self) -> "OutputLock":
+        if self.create_parents:  # folders made for the lock file go again on release, if still empty
+            parent = self.file.parent
+            try:
+                for folder in reversed([p for p in (parent, *parent.parents) if not p.exists()]):
+                    folder.mkdir()
+                    self._created.append(folder)
+            except OSError as error:
+                self._remove_created()
+                raise ConfigError("--out", f"cannot create {parent}: {error.strerror or error}") from None
+        try:
+            return self._acquire()
+        except BaseException:
+            self._remove_created()
+            raise
+
+    def _remove_created(self) -> None:
+        for folder in reversed(self._created):
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        self._created = []
+
+    def _acquire(self) -> "OutputLock":
         for _ in range(100):  # bounded: another process may remove the file between open and flock
             try:
                 fd = os.open(self.file, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
@@ -138,6 +164,7 @@ class OutputLock:
         finally:
             os.close(self.fd)
             self.fd = None
+            self._remove_created()
 
     def __enter__(self):
         return self.acquire()

@@ -475,6 +475,10 @@ def _axes(table: dict, full: dict) -> dict:
             if text in seen:
                 raise ConfigError(f"{where}.values[{i}]", f"repeats the value {v!r}: every case must be distinct")
             seen.add(text)
+        if key == "model.kind":  # the work types measure the quarter-car's x1, x2
+            for i, v in enumerate(values):
+                if v != "quarter_car":
+                    raise ConfigError(f"{where}.values[{i}]", f"sweeps are for the quarter_car, got {v!r}")
         axes[key] = values
     return axes
 
@@ -614,6 +618,8 @@ def run_case(case: Case, config: dict, run: Callable, options) -> dict:
         from .safeio import check_run_memory
 
         case_config = Config.from_dict(config)
+        if case_config.model_kind != "quarter_car":  # the work types measure x1, x2
+            raise ConfigError("model.kind", f"sweeps are for the quarter_car, got {case_config.model_kind!r}")
         check_run_memory(case_config)
         record["metrics"] = run(case_config, options)
     except CaseFailed as error:

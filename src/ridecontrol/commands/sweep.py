@@ -47,11 +47,9 @@ def run(args) -> int:
         raise ConfigError("--workers", "the cluster at --scheduler has its own workers; drop --workers")
     sweep = load_sweep(args.sweep)
     out = check_output_folder(args.out, resume=args.resume, force=args.force)
-    if not out.absolute().parent.is_dir():
-        raise ConfigError("--out", f"the folder {out.absolute().parent} does not exist; create it first")
     log = (lambda line: None if line.startswith("[") else _stderr(line)) if args.quiet else _stderr
     n = len(sweep.cases)
-    with OutputLock(out):  # a second sweep into this folder fails at once
+    with OutputLock(out, create_parents=True):  # a second sweep into this folder fails at once
         done = resumed_records(sweep, out, log) if args.resume and out.is_dir() else {}
         started = False
         try:

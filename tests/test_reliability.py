@@ -424,10 +424,8 @@ def test_a_second_run_into_the_same_folder_fails_at_once(tmp_path, capsys):
         for command in ("optimize", "simulate", "reproduce"):
             assert main([command, "--config", str(write(tmp_path, SHORT, "s.toml")), "--out", str(out)]) == 2
             assert "in use by another ridecontrol run" in capsys.readouterr().err
-        with OutputLock(out):
-            pass
-    except ConfigError:
-        pass  # the lock is held: expected
+        with pytest.raises(ConfigError, match="in use"):
+            OutputLock(out).acquire()
     finally:
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=60)
@@ -856,3 +854,47 @@ def test_a_full_disk_is_a_clear_error_and_leaves_nothing(command, tmp_path, shor
     err = capsys.readouterr().err
     assert "No space left on device" in err and "Traceback" not in err
     assert not (tmp_path / "new").exists() and hidden(tmp_path) == []
+
+
+def test_sigterm_stops_a_sweep_like_ctrl_c(cluster, tmp_path):
+    text = ('[config.horizon]\nT = 1.5\n[work]\nkind = "optimize"\n'
+            '[axes]\n"vehicle.m2" = { start = 250.0, stop = 350.0, num = 12 }\n')
+    path, out = write(tmp_path, text, "s.toml"), tmp_path / "out"
+    proc = start("sweep", path, "--out", out, "--scheduler", cluster)
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / "cases").glob("*.json")) if (out / "cases").is_dir() else True:
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and "--resume" in stderr and "Traceback" not in stderr, stderr
+    saved = list((out / "cases").glob("*.json"))
+    assert 1 <= len(saved) and not list((out / "cases").glob(".*")) and hidden(tmp_path) == []
+    assert len(rows(out)) == len(saved)  # the table of what finished
+
+
+def test_a_folder_that_cannot_move_gets_its_files_replaced(tmp_path, short, monkeypatch):
+    """--out a mount point (it cannot be renamed): the new run's files replace the old ones in it."""
+    import errno
+
+    import ridecontrol.io as rio
+
+    out = tmp_path / "mnt"
+    out.mkdir()
+    (out / "stale.txt").write_text("old")
+    real = os.replace
+
+    def replace(src, dst):
+        if Path(src) == out:
+            raise OSError(errno.EBUSY, "Device or resource busy", str(src))
+        return real(src, dst)
+
+    monkeypatch.setattr(rio.os, "replace", replace)
+    assert main(["simulate", "--config", str(short), "--out", str(out), "--force"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["response.png", "summary.json", "trajectory.csv",
+                                                      "trajectory.units.json"]
+    assert hidden(tmp_path) == []

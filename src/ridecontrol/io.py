@@ -255,9 +255,14 @@ class OutputRun:
             parent = self.path.absolute().parent
             if self.path.exists() or self.path.is_symlink():
                 old = Path(tempfile.mkdtemp(prefix=_stem(self.path) + ".old-", dir=parent))
-                os.replace(self.path, old / "previous")
-                os.replace(self.tmp, self.path)
-                shutil.rmtree(old, ignore_errors=True)
+                try:
+                    os.replace(self.path, old / "previous")
+                except OSError:  # the folder cannot move (a mount point, say): replace its files
+                    shutil.rmtree(old, ignore_errors=True)
+                    self._publish_in_place()
+                else:
+                    os.replace(self.tmp, self.path)
+                    shutil.rmtree(old, ignore_errors=True)
             else:
                 os.replace(self.tmp, self.path)
             self.tmp = None
@@ -265,6 +270,15 @@ class OutputRun:
         finally:
             self.lock.release()
         return self.path
+
+    def _publish_in_place(self) -> None:
+        """Replace the files of ``path`` by the run's (``path`` itself stays): its old files go first."""
+        for entry in self.path.iterdir():  # files only: a folder with subfolders was refused up front
+            if not entry.is_dir() or entry.is_symlink():
+                entry.unlink()
+        for entry in self.tmp.iterdir():
+            os.replace(entry, self.path / entry.name)
+        self.tmp.rmdir()
 
     def __enter__(self) -> Path:
         return self.tmp

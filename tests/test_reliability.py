@@ -639,7 +639,6 @@ def test_sizes_that_do_not_fit_are_refused(tmp_path, capsys, monkeypatch):
                       ({"vehicle.m2": {"start": 1.0, "stop": 2.0, "num": 10**9}}, 'axes."vehicle.m2".num'),
                       ({"vehicle.m2": {"random": "uniform", "low": 1.0, "high": 2.0, "num": 10**9, "seed": 1}},
                        'axes."vehicle.m2".num')):
-        started = time.process_time()
         with pytest.raises(ConfigError) as error:
             parse_sweep({"axes": axes})
         assert error.value.key == key
@@ -648,6 +647,12 @@ def test_sizes_that_do_not_fit_are_refused(tmp_path, capsys, monkeypatch):
                                               '"vehicle.k1" = {start = 1.0, stop = 2.0, num = 1000}\n',
                                     "big.toml")), "--out", str(tmp_path / "sw")]) == 2
     assert "1e+09 cases" in capsys.readouterr().err and not (tmp_path / "sw").exists()
+    # below the case limit, the memory budget decides
+    monkeypatch.setenv("RIDECONTROL_MEMORY_BUDGET_MB", "2")
+    with pytest.raises(ConfigError, match="needs about") as error:
+        parse_sweep({"config": {"horizon": {"T": 0.5}}, "axes": {"vehicle.m2": {"start": 1.0, "stop": 2.0,
+                                                                                 "num": 1000}}})
+    assert error.value.key == "axes"
 
 
 # =========================================================================================

@@ -516,7 +516,7 @@ def resumed_records(sweep: Sweep, out, log) -> dict:
     out = Path(out)
     definition = out / "sweep.json"
     if definition.exists() or definition.is_symlink():
-        stored = _read_json(definition)
+        stored = _read_json(definition, MAX_RECORD_BYTES + 1024 * len(sweep.cases))  # it lists every case
         if not isinstance(stored, dict):
             raise ConfigError("--resume", f"{definition} is not a sweep definition (a JSON object)")
         if stored.get("fingerprint") != sweep.fingerprint_hash:

@@ -240,7 +240,7 @@ register_work(Work(
 RESULTS_FORMAT = 2
 
 #: Largest number of cases of a sweep (besides the memory budget).
-MAX_CASES = 10_000_000
+MAX_CASES = 1_000_000
 #: Memory a sweep keeps per case on the client (the case, its record, its table row) [bytes], an estimate.
 BYTES_PER_CASE = 4096
 

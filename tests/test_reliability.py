@@ -903,3 +903,49 @@ def test_a_folder_that_cannot_move_gets_its_files_replaced(tmp_path, short, monk
     assert sorted(p.name for p in out.iterdir()) == ["response.png", "summary.json", "trajectory.csv",
                                                       "trajectory.units.json"]
     assert hidden(tmp_path) == []
+
+
+def test_a_scheduler_that_dies_mid_sweep_ends_it_in_bounded_time(tmp_path, monkeypatch, capsys):
+    """Killed mid-sweep: the cases not finished are lost (no file, resumable) or the heartbeat
+    fails; either way the sweep ends on its own, with what finished saved."""
+    import ridecontrol.executor as executor
+    from tests.test_sweep import dask_cluster
+
+    monkeypatch.setattr(executor, "HEARTBEAT_S", 1.0)
+    text = ('[config.horizon]\nT = 1.5\n[work]\nkind = "optimize"\n'
+            '[axes]\n"vehicle.m2" = { start = 250.0, stop = 350.0, num = 40 }\n')
+    path, out = write(tmp_path, text, "s.toml"), tmp_path / "out"
+    with dask_cluster(tmp_path, 1) as (address, workers):
+        def kill_the_scheduler_after_a_case():
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline and not list((out / "cases").glob("*.json")):
+                time.sleep(0.02)
+            for pid in child_pids("scheduler"):
+                os.kill(pid, signal.SIGKILL)
+
+        killer = threading.Thread(target=kill_the_scheduler_after_a_case, daemon=True)
+        killer.start()
+        status = main(["sweep", str(path), "--out", str(out), "--scheduler", address, "--quiet"])
+        killer.join(timeout=10)
+    saved = list((out / "cases").glob("*.json"))
+    assert status in (1, 2) and 1 <= len(saved) < 40
+    if status == 1:
+        lost = [f for f in sweep_summary(out)["failed"] if f["status"] == "lost"]
+        assert len(lost) == 40 - len(saved) and all("--resume runs it again" in f["error"] for f in lost)
+    else:
+        assert "answer" in capsys.readouterr().err
+
+
+def child_pids(word: str) -> list[int]:
+    """Child processes of this one whose command line has ``word`` and ``dask`` (from /proc)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                parent = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except (OSError, IndexError, ValueError):
+                continue
+            if parent == os.getpid() and word in cmdline and "dask" in cmdline:
+                pids.append(int(entry.name))
+    return pids

@@ -23,6 +23,7 @@ import logging
 import math
 import os
 import stat
+import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -276,7 +277,8 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
     finally:
         elapsed = time.perf_counter() - started
         pending = len(futures)
-        if futures:
+        gone = isinstance(sys.exc_info()[1], ConfigError)  # the scheduler stopped answering: cancel would wait
+        if futures and not gone:
             try:
                 client.cancel(list(futures))
             except Exception:  # the cluster is gone: nothing left to cancel
@@ -288,27 +290,31 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
     return run
 
 
-def _completed(client, futures):
+def _completed(client, futures, poll_s: float = 0.02):
     """The futures as they finish; every wait is bounded: a scheduler that stops answering is an error.
 
-    Cases may take long, so there is no limit on a case; every :data:`HEARTBEAT_S` seconds
-    without a result the scheduler must answer a request within that time.
+    Cases may take long, so there is no limit on a case; after :data:`HEARTBEAT_S` seconds
+    without a result the scheduler must answer a request within that time. Polls Dask's
+    ``as_completed`` without blocking (linear in the number of cases).
     """
-    from dask.distributed import wait
+    from dask.distributed import as_completed
 
-    pending = set(futures)
-    while pending:
-        try:
-            finished, pending = wait(pending, timeout=HEARTBEAT_S, return_when="FIRST_COMPLETED")
-        except TimeoutError:
-            finished = {f for f in pending if f.done()}
-            pending -= finished
-        if not finished:
+    finished = as_completed(futures)
+    quiet_since = time.monotonic()
+    while not finished.is_empty():
+        batch = finished.next_batch(block=False)
+        if batch:
+            quiet_since = time.monotonic()
+            yield from batch
+            continue
+        if time.monotonic() - quiet_since > HEARTBEAT_S:
             _ping(client)
-        yield from finished
+            quiet_since = time.monotonic()
+        time.sleep(poll_s)
 
 
-def _ping(client, timeout: float = HEARTBEAT_S) -> None:
+def _ping(client, timeout: float | None = None) -> None:
+    timeout = HEARTBEAT_S if timeout is None else timeout
     try:
         client.nthreads(callback_timeout=timeout)
     except Exception as error:

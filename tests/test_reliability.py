@@ -380,7 +380,7 @@ def test_a_run_that_fails_midway_leaves_the_old_folder_whole(command, tmp_path, 
     assert summary_of(out)["config"]["horizon"]["T"] == 0.2  # the new run replaced the old one whole
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGUSR1])
 def test_a_signal_during_the_solve_keeps_a_complete_result_marked_not_converged(sig, tmp_path):
     out = tmp_path / "out"
     assert main(["optimize", "--config", str(write(tmp_path, SHORT, "s.toml")), "--out", str(out), "--quiet"]) == 0

@@ -3,7 +3,7 @@
 Each subcommand lives in :mod:`ridecontrol.commands` as a module with ``register(subparsers)``.
 Exit status: 0 success, 1 a run that failed (diverged, not converged where required, a file
 that could not be written), 2 bad input (configuration, arguments, an output folder that
-needs ``--force`` or is in use), 130 interrupted (Ctrl-C or SIGTERM).
+needs ``--force`` or is in use), 130 interrupted (Ctrl-C, SIGTERM, SIGHUP, ...).
 
 Only the standard library is imported before :func:`main` runs, so an interrupt at any time
 (while numpy, numba or Dask load, or a cluster starts) ends with one line and status 130.
@@ -36,22 +36,30 @@ def build_parser():
 
 
 def _terminate(signum, frame):
-    """SIGTERM does what SIGINT does at this moment (the optimisers defer it to a clean stop)."""
+    """SIGTERM (and the like) does what SIGINT does at this moment (the optimisers defer it to a clean stop)."""
     handler = signal.getsignal(signal.SIGINT)
     if callable(handler) and handler is not _terminate:
         return handler(signal.SIGINT, frame)
     raise KeyboardInterrupt
 
 
+#: Signals that would end the process without cleaning up: handled as SIGINT instead, so that an
+#: interrupted run removes its temporary files (only SIGKILL, which cannot be caught, leaves them).
+TERMINATING = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2",
+                                                         "SIGALRM", "SIGXCPU") if hasattr(signal, name))
+
+
 def main(argv=None) -> int:
     command = "ridecontrol"
     args = None
-    previous = None
+    previous = {}
     try:
         try:
-            previous = signal.signal(signal.SIGTERM, _terminate)
+            for sig in TERMINATING:
+                if signal.getsignal(sig) is not signal.SIG_IGN:  # e.g. SIGHUP under nohup stays ignored
+                    previous[sig] = signal.signal(sig, _terminate)
         except ValueError:  # not the main thread: no signal handling
-            previous = None
+            pass
         try:
             args = build_parser().parse_args(argv)
             command = f"ridecontrol {args.command}"
@@ -60,8 +68,8 @@ def main(argv=None) -> int:
             print(f"{command}: interrupted", file=sys.stderr)
             return 130
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _run(args, command: str) -> int:

@@ -16,7 +16,6 @@ import json
 import math
 import os
 import shutil
-import stat
 import tempfile
 from pathlib import Path
 

@@ -260,7 +260,11 @@ class OutputRun:
                     shutil.rmtree(old, ignore_errors=True)
                     self._publish_in_place()
                 else:
-                    os.replace(self.tmp, self.path)
+                    try:
+                        os.replace(self.tmp, self.path)
+                    except BaseException:
+                        os.replace(old / "previous", self.path)  # the old run back in place
+                        raise
                     shutil.rmtree(old, ignore_errors=True)
             else:
                 os.replace(self.tmp, self.path)

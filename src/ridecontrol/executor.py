@@ -12,6 +12,13 @@ Output folder of a sweep::
 Case records are written by the client, not by the workers, so a remote cluster needs no
 shared file system, and a worker that dies mid-case leaves no file: Dask runs that case
 again on another worker.
+
+``sweep.json`` and every record carry the sweep's fingerprint (:attr:`Sweep.fingerprint_hash`:
+base configuration, work, results format); ``--resume`` uses only records with this
+sweep's fingerprint and names the others. The folder is locked while a sweep runs, nothing
+is written before the cluster has a working worker, and every wait on the cluster is
+bounded (:data:`CONNECT_TIMEOUT`, :data:`WORKER_TIMEOUT`, :data:`WARM_UP_TIMEOUT`,
+:data:`HEARTBEAT_S`).
 """
 
 from __future__ import annotations

@@ -24,7 +24,9 @@ and, at the top, ``combine = "grid"`` (every combination, the default) or ``comb
 
 A key ``section.name.I`` sets entry ``I`` of a list-valued key (``road.amplitudes.0`` is H1).
 Each case is the base configuration with one value per axis; its id is a hash of those
-values (:func:`case_id`), so the same case keeps its id when axes are extended. A case whose
+values (:func:`case_id`), so the same case keeps its id when axes are extended; its record
+is bound to the rest (base configuration, work, results format) by the sweep's fingerprint
+(:attr:`Sweep.fingerprint_hash`). A case whose
 configuration is invalid, whose simulation diverges or whose optimisation does not converge
 is a failed case with a message, never a crash of the sweep.
 

@@ -2,11 +2,12 @@
 
 Each subcommand lives in :mod:`ridecontrol.commands` as a module with ``register(subparsers)``;
 only the module of the command being run is imported, so ``--version`` and ``--help`` start
-without loading the numerical kernels.
+without loading the numerical kernels, and an interrupt at any time (while numpy, numba or
+Dask load, or a cluster starts) ends with one line and status 130.
 
-Exit status: 0 success, 1 a run that failed (diverged, not converged where required),
-2 bad input (configuration, arguments, an output folder that needs ``--force``),
-130 interrupted.
+Exit status: 0 success, 1 a run that failed (diverged, not converged where required, a file
+that could not be written), 2 bad input (configuration, arguments, an output folder that
+needs ``--force`` or is in use), 130 interrupted (Ctrl-C, SIGTERM, SIGHUP, ...).
 
 This is the one place where the library's typed errors become messages and exit codes.
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 
 from . import __version__
@@ -43,23 +45,64 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    """SIGTERM (and the like) does what SIGINT does at this moment (the optimisers defer it to a clean stop)."""
+    handler = signal.getsignal(signal.SIGINT)
+    if callable(handler) and handler is not _terminate:
+        return handler(signal.SIGINT, frame)
+    raise KeyboardInterrupt
+
+
+#: Signals that would end the process without cleaning up: handled as SIGINT instead, so that an
+#: interrupted run removes its temporary files (only SIGKILL, which cannot be caught, leaves them).
+TERMINATING = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2",
+                                                         "SIGALRM", "SIGXCPU") if hasattr(signal, name))
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(argv).parse_args(argv)
+    command = "ridecontrol"
+    previous = {}
+    try:
+        try:
+            for sig in TERMINATING:
+                if signal.getsignal(sig) is not signal.SIG_IGN:  # e.g. SIGHUP under nohup stays ignored
+                    previous[sig] = signal.signal(sig, _terminate)
+        except ValueError:  # not the main thread: no signal handling
+            pass
+        try:
+            args = build_parser(argv).parse_args(argv)
+            command = f"ridecontrol {args.command}"
+            return _run(args, command)
+        except KeyboardInterrupt:
+            print(f"{command}: interrupted", file=sys.stderr)
+            return 130
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _run(args, command: str) -> int:
+    from .commands.common import finish_output
     from .params import ConfigError
     from .results import SimulationDiverged
 
     try:
-        return args.run(args) or 0
+        status = args.run(args) or 0
+        finish_output(args, True)
+        return status
     except ConfigError as error:
-        print(f"ridecontrol {args.command}: error: {error}", file=sys.stderr)
+        print(f"{command}: error: {error}", file=sys.stderr)
         return 2
     except SimulationDiverged as error:
-        print(f"ridecontrol {args.command}: error: {error}", file=sys.stderr)
+        print(f"{command}: error: {error}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"ridecontrol {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except OSError as error:  # e.g. a full disk while writing results
+        where = f" ({error.filename})" if getattr(error, "filename", None) else ""
+        print(f"{command}: error: {error.strerror or error}{where}; nothing was published", file=sys.stderr)
+        return 1
+    finally:
+        finish_output(args, False)  # the command raised: its unfinished folder goes
 
 
 if __name__ == "__main__":

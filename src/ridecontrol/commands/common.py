@@ -6,9 +6,11 @@ import argparse
 
 from ..analysis import modes
 from ..config import load_config
-from ..io import prepare_output_dir, write_csv
+from ..io import OutputRun, write_csv
+from ..params import ConfigError
+from ..safeio import check_run_memory
 
-__all__ = ["add_config", "add_output", "load", "output_dir", "modes_table", "modes_json", "write_trajectory"]
+__all__ = ["add_config", "add_output", "load", "output_dir", "finish_output", "out_name", "name_list", "modes_table", "modes_json", "write_trajectory"]
 
 
 def add_config(parser: argparse.ArgumentParser) -> None:
@@ -18,16 +20,65 @@ def add_config(parser: argparse.ArgumentParser) -> None:
 
 def add_output(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument("--out", metavar="DIR", default=default, help=f"output folder (default: {default})")
-    parser.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    parser.add_argument("--force", action="store_true",
+                        help="replace a non-empty output folder (when the new run is complete)")
 
 
 def load(args):
-    """The configuration of ``--config``."""
-    return load_config(args.config)
+    """The configuration of ``--config``, refused if its run would not fit in memory."""
+    config = load_config(args.config)
+    if args.command not in ("config", "modal"):  # these two print; the others simulate
+        check_run_memory(config)
+    return config
+
+
+def name_list(text: str, option: str, available) -> list[str]:
+    """Comma-separated names of ``option``: each one of ``available``, none twice, at least one."""
+    from ..safeio import excerpt
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ConfigError(option, f"names no controller; choose from {','.join(available)}")
+    for name in names:
+        if name not in available:
+            raise ConfigError(option, f"unknown name {excerpt(name)}; choose from {','.join(available)}")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ConfigError(option, f"names {', '.join(repeated)} more than once; give each name once")
+    return names
 
 
 def output_dir(args):
-    return prepare_output_dir(args.out, args.force)
+    """The folder to write this run's files into: a fresh temporary sibling of ``--out``.
+
+    :func:`ridecontrol.cli.main` publishes it as ``--out`` when the command returns (whatever
+    its exit status: an interrupted optimisation is a complete result marked not converged)
+    and removes it when the command raises. ``--out`` is locked meanwhile.
+    """
+    run = OutputRun(args.out, args.force)
+    args.output_run = run
+    return run.tmp
+
+
+def finish_output(args, ok: bool) -> None:
+    """Publish (``ok``) or discard the folder of :func:`output_dir`, if the command opened one."""
+    run = getattr(args, "output_run", None)
+    if run is None:
+        return
+    args.output_run = None
+    if not ok:
+        run.abort()
+        return
+    try:
+        run.publish()
+    except BaseException:
+        run.abort()
+        raise
+
+
+def out_name(args) -> str:
+    """``--out`` as the user gave it, for messages."""
+    return str(args.out)
 
 
 def modes_json(model) -> list[dict]:
@@ -42,5 +93,6 @@ def modes_table(model) -> str:
 
 def write_trajectory(path, trajectory) -> None:
     header, data = trajectory.table()
-    write_csv(path, header, data)
+    model = trajectory.model
+    write_csv(path, header, data, {n: model.unit(n) for n in header if model.unit(n) != "-"})
 

@@ -7,9 +7,9 @@ from ..comparison import COLUMNS, REQUIRES, compare
 from ..models.base import require
 from ..controllers import CONTROLLERS, build_controllers
 from ..params import ConfigError
-from ..io import save_figure, write_json, write_text
+from ..io import save_figure, write_summary, write_text
 from ..plotting import comparison_figure
-from .common import add_config, add_output, load, output_dir, write_trajectory
+from .common import add_config, add_output, load, name_list, output_dir, write_trajectory
 
 #: Short column headings of the printed table (unit in brackets).
 SHORT = {
@@ -30,18 +30,8 @@ def chosen_controllers(args, config, model):
     """The controllers of ``--controllers`` (or ``[controllers] names``), each checked to support ``model``."""
     names = None
     if args.controllers is not None:
-        names = [n.strip() for n in args.controllers.split(",") if n.strip()]
-        if not names:
-            raise ConfigError("--controllers", f"names no controller; choose from {','.join(CONTROLLERS)}")
-        if len(set(names)) != len(names):
-            twice = next(n for n in names if names.count(n) > 1)
-            raise ConfigError("--controllers", f"names {twice!r} twice; list each controller once")
-    try:
-        return build_controllers(config.sections["controllers"], names, model=model)
-    except ConfigError as error:
-        if names is None or error.key != "controllers.names":
-            raise
-        raise ConfigError("--controllers", error.rule) from None
+        names = name_list(args.controllers, "--controllers", CONTROLLERS)
+    return build_controllers(config.sections["controllers"], names, model=model)
 
 
 def register(sub) -> None:
@@ -103,10 +93,10 @@ def run(args) -> int:
         "road": config.road.describe(),
         "config": config.to_dict(),
     }
-    write_json(out / "summary.json", summary)
+    write_summary(out / "summary.json", summary)
     print()
     print(table)
-    print(f"\nwrote {out}/comparison.csv, comparison.png, summary.json, trajectory_<controller>.csv")
+    print(f"\nwrote {args.out}/comparison.csv, comparison.png, summary.json, trajectory_<controller>.csv")
     not_converged = [e.name for e in evaluations if e.policy.info.get("converged") is False]
     if not_converged:
         print(f"warning: the optimiser did not converge for {', '.join(not_converged)}; raise "

@@ -8,11 +8,10 @@ import numpy as np
 
 from . import SUMMARIES
 from ..analysis import ride_metrics
-from ..io import read_csv, save_figure, write_csv, write_json
-from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS, SolverOptions,
+from ..io import read_csv, save_figure, write_csv, write_summary
+from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS, SolverOptions, Status,
                           resolve_method)
 from ..params import ConfigError, validated
-from ..optimizers import Status
 from ..plotting import optimum_figures
 from .common import add_config, add_output, load, output_dir, write_trajectory
 
@@ -77,10 +76,7 @@ def solver_options(args, problem) -> SolverOptions:
 
 def read_control(path, problem):
     """A control written by ``optimize`` (``control.csv``: ``t`` and one column per input)."""
-    try:
-        table = read_csv(path)
-    except (OSError, ValueError) as error:
-        raise ConfigError("--warm-start", f"cannot read {path}: {error}") from None
+    table = read_csv(path, key="--warm-start")  # a regular UTF-8 CSV of numbers, else a ConfigError
     names = problem.model.input_names
     missing = [n for n in ("t", *names) if n not in table]
     if missing:
@@ -148,9 +144,9 @@ def run(args) -> int:
         "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max),
         "config": config.to_dict(),
     }
-    write_json(out / "summary.json", summary)
+    write_summary(out / "summary.json", summary)
     print(result.message)
-    print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {out}")
+    print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {args.out}")
     return exit_status(result)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from . import SUMMARIES
 from ..analysis import amplitude_keys, amplitudes
-from ..io import write_json
+from ..io import write_summary
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
 from .optimize import (add_solver_options, exit_status, result_summary, run_solver, solver_options, write_figures,
                        write_result)
@@ -66,8 +66,8 @@ def run(args) -> int:
     write_result(out, result)
     write_trajectory(out / "trajectory_uncontrolled.csv", uncontrolled)
     write_figures(out, result, uncontrolled, t_ss)
-    write_json(out / "summary.json", summary)
+    write_summary(out / "summary.json", summary)
     print()
     print(summary_table(summary, model))
-    print(f"\n{result.message}\nwrote {out}")
+    print(f"\n{result.message}\nwrote {args.out}")
     return exit_status(result)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from . import SUMMARIES
 from ..analysis import ride_metrics
-from ..io import save_figure, write_json
+from ..io import save_figure, write_summary
 from ..plotting import response_figure
+from ..safeio import finite_cost
 from .common import add_config, add_output, load, output_dir, write_trajectory
 
 
@@ -34,16 +35,16 @@ def run(args) -> int:
         "t_ss": t_ss,
         "peak": {n: trajectory.peak(n) for n in names},
         "steady_state_amplitude": {n: trajectory.peak(n, t_ss) for n in names},
-        "cost": problem.cost(trajectory.u),
+        "cost": finite_cost(problem.cost(trajectory.u)),
         "ride": ride_metrics(trajectory, config.u_max),
         "road": config.road.describe(),
         "config": config.to_dict(),
     }
-    write_json(out / "summary.json", summary)
+    write_summary(out / "summary.json", summary)
     save_figure(response_figure(trajectory, "Uncontrolled response (u = 0)"), out / "response.png")
     for n in names:
         unit = model.unit(n)
         print(f"{n}: peak {summary['peak'][n]:.6g} {unit}, steady-state amplitude (t >= {t_ss:g} s) "
               f"{summary['steady_state_amplitude'][n]:.6g} {unit}")
-    print(f"wrote {out}/trajectory.csv, summary.json, response.png")
+    print(f"wrote {args.out}/trajectory.csv, summary.json, response.png")
     return 0

@@ -5,13 +5,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
+from ..scipy_messages import lbfgs_message
 from .base import Optimizer, Status, register_method
 
 __all__ = ["LBFGS"]
-
-
-class _Converged(StopIteration):
-    """The gradient test met inside scipy's callback."""
 
 
 @register_method
@@ -53,21 +50,10 @@ class LBFGS(Optimizer):
                                 "gtol": 0.0, "maxcor": self.memory})
         if "done" in outcome:
             return outcome["done"]
-        message = str(out.message)
+        message = lbfgs_message(out.message)  # scipy's capitals in words
         if out.status == 0:
-            return Status.CONVERGED, f"converged: {_in_words(message)}"
+            return Status.CONVERGED, f"converged: {message}"
         if out.status == 1:
-            return Status.MAX_ITER, (f"stopped at a limit ({_in_words(message)}); raise max_iter or warm-start "
-                                     "from this control")
-        return Status.NO_DECREASE, f"L-BFGS-B stopped: {_in_words(message)}. The result is the best control found"
+            return Status.MAX_ITER, f"stopped at a limit ({message}); raise max_iter or warm-start from this control"
+        return Status.NO_DECREASE, f"L-BFGS-B stopped: {message}. The result is the best control found"
 
-
-#: scipy's L-BFGS-B stop codes (older versions spell them with underscores), in words
-_WORDS = {"RELATIVE REDUCTION OF F <= FACTR*EPSMCH": "the relative decrease of J fell to tol",
-          "NORM OF PROJECTED GRADIENT <= PGTOL": "the projected gradient vanished"}
-
-
-def _in_words(message: str) -> str:
-    text = message.replace("_", " ").upper().removeprefix("CONVERGENCE: ")
-    text = text.replace("REL REDUCTION", "RELATIVE REDUCTION")
-    return _WORDS.get(text, message.lower() if message.isupper() else message)

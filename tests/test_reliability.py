@@ -92,7 +92,7 @@ kind = "simulate"
 @pytest.fixture(scope="module")
 def cluster():
     """The address of a local Dask cluster with one worker, shared by the sweep tests."""
-    from ridecontrol.executor import dask_client
+    from ridecontrol.sweeps import dask_client
 
     with dask_client(1) as client:
         yield client.scheduler.address
@@ -223,7 +223,7 @@ def test_nothing_is_written_through_a_symlink_it_did_not_create(cluster, tmp_pat
 
 
 def test_sweep_usability_rules(cluster, tmp_path, capsys):
-    from ridecontrol.sweep import parse_sweep
+    from ridecontrol.sweeps import parse_sweep
 
     path = write(tmp_path, SWEEP.format(T=0.2), "s.toml")
     out = tmp_path / "new" / "out"  # its parent is created
@@ -294,7 +294,7 @@ def fake_scheduler(reply: bytes = b""):
                                           (b"SSH-2.0-OpenSSH_9.6\r\n", "not as a Dask scheduler"),
                                           (b"HTTP/1.1 400 Bad Request\r\n\r\n", "not as a Dask scheduler")])
 def test_a_scheduler_that_does_not_answer_fails_in_bounded_time(tmp_path, capsys, monkeypatch, reply, words):
-    import ridecontrol.executor as executor
+    import ridecontrol.sweeps.cluster as executor
 
     monkeypatch.setattr(executor, "CONNECT_TIMEOUT", 2.0)
     path, out = write(tmp_path, SWEEP.format(T=0.2), "s.toml"), tmp_path / "new" / "out"
@@ -318,7 +318,7 @@ def test_the_default_connect_time_is_bounded_without_monkeypatching(tmp_path):
 
 
 def test_a_cluster_without_workers_writes_nothing(tmp_path, capsys, monkeypatch):
-    import ridecontrol.executor as executor
+    import ridecontrol.sweeps.cluster as executor
 
     monkeypatch.setattr(executor, "WORKER_TIMEOUT", 1.0)
     path, out = write(tmp_path, SWEEP.format(T=0.2), "s.toml"), tmp_path / "out"
@@ -561,7 +561,7 @@ def test_bad_input_files_are_exit_2_errors_naming_the_file(tmp_path, capsys):
 
 
 def test_the_loaders_raise_only_config_errors_for_bad_files(tmp_path):
-    from ridecontrol.sweep import load_sweep
+    from ridecontrol.sweeps import load_sweep
 
     for what, path in bad_inputs(tmp_path / "in").items():
         for load in (load_config, load_sweep, lambda p: read_csv(p, "file")):
@@ -599,7 +599,7 @@ def test_a_non_finite_cost_is_an_error_naming_the_weights(weights, tmp_path, cap
 
 
 def test_a_sweep_case_with_a_non_finite_cost_fails_alone():
-    from ridecontrol.sweep import parse_sweep, run_case
+    from ridecontrol.sweeps import parse_sweep, run_case
 
     sweep = parse_sweep({"config": {"horizon": {"T": 0.2}}, "axes": {"weights.Qz": [1.0e4, 1.0e307]}})
     ok, overflow = (run_case(c, sweep.case_config(c), sweep.work.run, sweep.options) for c in sweep.cases)
@@ -612,7 +612,7 @@ def test_a_sweep_case_with_a_non_finite_cost_fails_alone():
 
 
 def test_sizes_that_do_not_fit_are_refused(tmp_path, capsys, monkeypatch):
-    from ridecontrol.sweep import parse_sweep
+    from ridecontrol.sweeps import parse_sweep
 
     cases = {
         "[horizon]\nT = 100000.0\ndt = 0.001\n": ("horizon.dt", {}),
@@ -685,7 +685,7 @@ def test_keys_that_are_not_identifiers_are_shown_as_written(text, shown, tmp_pat
 
 
 def test_sweep_keys_that_are_not_identifiers_are_shown_as_written():
-    from ridecontrol.sweep import parse_sweep
+    from ridecontrol.sweeps import parse_sweep
 
     for data, key in (({"axes": {"vehicle.m2": [1.0]}, "my axes": 1}, '"my axes"'),
                       ({"axes": {"vehicle.m2": [1.0]}, "work": {"kind": "optimize", "max iter": 3}},
@@ -790,7 +790,7 @@ def test_iso_road_classes_are_case_insensitive():
 
 
 def test_an_unknown_key_lists_the_valid_keys():
-    from ridecontrol.sweep import parse_sweep
+    from ridecontrol.sweeps import parse_sweep
 
     cases = [
         (lambda: Config.from_dict({"vehicle": {"mass": 1.0}}), "vehicle.mass", "'m1', 'm2'"),
@@ -908,7 +908,7 @@ def test_a_folder_that_cannot_move_gets_its_files_replaced(tmp_path, short, monk
 def test_a_scheduler_that_dies_mid_sweep_ends_it_in_bounded_time(tmp_path, monkeypatch, capsys):
     """Killed mid-sweep: the cases not finished are lost (no file, resumable) or the heartbeat
     fails; either way the sweep ends on its own, with what finished saved."""
-    import ridecontrol.executor as executor
+    import ridecontrol.sweeps.cluster as executor
     from tests.test_sweep import dask_cluster
 
     monkeypatch.setattr(executor, "HEARTBEAT_S", 1.0)

@@ -16,7 +16,7 @@ import pytest
 
 from ridecontrol.cli import main
 from ridecontrol.params import ConfigError
-from ridecontrol.sweep import (WORKS, CaseFailed, Work, case_id, load_sweep, parse_sweep, register_work,
+from ridecontrol.sweeps import (WORKS, CaseFailed, Work, case_id, load_sweep, parse_sweep, register_work,
                                run_case)
 
 pytest.importorskip("dask.distributed")
@@ -93,9 +93,9 @@ def test_ranges_random_samples_and_zip():
 def test_the_documented_sweep_file_is_valid(tmp_path):
     import textwrap
 
-    import ridecontrol.sweep
+    import ridecontrol.sweeps.grammar
 
-    doc = ridecontrol.sweep.__doc__
+    doc = ridecontrol.sweeps.grammar.__doc__
     example = textwrap.dedent(doc[doc.index("::") + 2:doc.index("\nand, at the top")])
     write(tmp_path, "", "car.toml")
     sweep = load_sweep(write(tmp_path, example))
@@ -448,7 +448,8 @@ def kernel_loads():
 
 
 def test_workers_load_the_kernels_from_disk_once_not_per_case(tmp_path):
-    from ridecontrol.executor import _warm_up, dask_client, run_sweep
+    from ridecontrol.sweeps import dask_client, run_sweep
+    from ridecontrol.sweeps.cluster import _warm_up
 
     _warm_up()  # make sure the on-disk cache exists, as after any earlier run
     sweep = parse_sweep({"config": {"horizon": {"T": 0.3}}, "work": {"kind": "optimize"},

@@ -7,7 +7,7 @@ import numpy as np
 from . import SUMMARIES
 from ..analysis.frequency import transmissibility
 from ..controllers import AffinePolicy
-from ..io import save_figure, write_csv, write_json
+from ..io import save_figure, write_csv, write_summary
 from ..params import ConfigError
 from ..plotting import transmissibility_figure
 from .common import add_config, add_output, load, modes_json, modes_table, output_dir
@@ -58,15 +58,15 @@ def run(args) -> int:
     results = {name: transmissibility(model, f, K) for name, K in gains.items()}  # checks the model first
     out = output_dir(args)
     outputs = list(next(iter(results.values())).responses)
+    units = next(iter(results.values())).units
     header = ["frequency_hz", *(f"{name}.{o}" for name in results for o in outputs)]
-    write_csv(out / "transmissibility.csv", header,
-              [f, *(r.magnitude(o) for r in results.values() for o in outputs)])
+    write_csv(out / "transmissibility.csv", header, [f, *(r.magnitude(o) for r in results.values() for o in outputs)],
+              units={"frequency_hz": "Hz", **{f"{name}.{o}": units[o] for name in results for o in outputs}})
     save_figure(transmissibility_figure(results, model, f"Transmissibility of the linearised {model.name}"),
                 out / "transmissibility.png")
-    units = next(iter(results.values())).units
     peaks = {name: {o: {"frequency_hz": r.peak_frequency(o), "magnitude": float(r.magnitude(o).max())}
                     for o in outputs} for name, r in results.items()}
-    write_json(out / "summary.json", {"modes": modes_json(model), "units": units, "peaks": peaks,
+    write_summary(out / "summary.json", {"modes": modes_json(model), "units": units, "peaks": peaks,
                                       "config": config.to_dict()})
     print(modes_table(model))
     print()
@@ -75,5 +75,5 @@ def run(args) -> int:
     for o in outputs:
         cells = [f"{p[o]['magnitude']:10.4g} at {p[o]['frequency_hz']:6.3f} Hz" for p in peaks.values()]
         print(f"{o:<{width}}  " + "  ".join(f"{c:>24}" for c in cells) + f"  [{units[o]}]")
-    print(f"\nwrote {out}/transmissibility.csv, transmissibility.png, summary.json")
+    print(f"\nwrote {args.out}/transmissibility.csv, transmissibility.png, summary.json")
     return 0

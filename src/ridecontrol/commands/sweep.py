@@ -36,9 +36,9 @@ def _stderr(line: str) -> None:
 
 
 def run(args) -> int:
-    from ..executor import check_output_folder, dask_client, default_workers, resumed_records, run_sweep
+    from ..sweeps import check_output_folder, dask_client, default_workers, resumed_records, run_sweep
     from ..io import OutputLock
-    from ..sweep import load_sweep
+    from ..sweeps import load_sweep
 
     if args.resume and args.force:
         raise ConfigError("--resume", "cannot be combined with --force (which starts afresh)")

@@ -43,207 +43,19 @@ import hashlib
 import itertools
 import json
 import math
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Any, Callable
+from typing import Any
 
 import numpy as np
-from pydantic import Field, Strict, model_validator
-from pydantic.dataclasses import dataclass as pydantic_dataclass
 
-from .config import COMMON_SECTIONS, Config, _table, read_toml, resolve_paths
-from .models import MODELS
-from .optimizers.base import SolverOptions, resolve_method
-from .params import STRICT, ConfigError, NonNegative, validated
-from .results import SimulationDiverged
-from .safeio import key_text
-
-__all__ = ["Sweep", "Case", "Work", "WORKS", "register_work", "CaseFailed", "load_sweep", "parse_sweep",
-           "case_id", "run_case"]
-
-
-# --- work types ------------------------------------------------------------------------
-
-
-class CaseFailed(Exception):
-    """A case ran but its result is not usable (e.g. not converged); ``metrics`` what it got."""
-
-    def __init__(self, message: str, metrics: dict | None = None):
-        super().__init__(message)
-        self.metrics = metrics or {}
-
-
-@dataclass(frozen=True)
-class Work:
-    """A kind of work done for every case of a sweep.
-
-    Attributes
-    ----------
-    name : str
-        ``[work] kind`` in sweep files.
-    options : type
-        Frozen (pydantic) dataclass of the other ``[work]`` keys, validated strictly.
-    run : callable
-        ``run(config: Config, options) -> dict`` of metrics (numbers or bools); raises
-        :class:`CaseFailed`, :class:`ConfigError` or :class:`SimulationDiverged` for a failed
-        case. Must be a module-level function so that Dask workers can import it.
-    metrics : tuple of str, or callable
-        Table columns, in order; or ``metrics(model_cls) -> tuple`` where they depend on the
-        model (e.g. one amplitude per response signal).
-    main_metric : str, or callable
-        Plotted in the summary figure unless ``[plot] metric`` says otherwise (or
-        ``main_metric(model_cls)``).
-    timing : tuple of str
-        Metrics that measure time: they vary between runs, so determinism checks skip them.
-    units : dict
-        Metric -> unit, for axis labels.
-    """
-
-    name: str
-    options: type
-    run: Callable[[Config, Any], dict]
-    metrics: tuple[str, ...] | Callable[[type], tuple[str, ...]]
-    main_metric: str | Callable[[type], str]
-    timing: tuple[str, ...] = ()
-    units: dict | Callable[[type], dict] = field(default_factory=dict)
-
-    def columns(self, model_cls) -> tuple[str, ...]:
-        """The table columns for cases of ``model_cls``."""
-        return self.metrics(model_cls) if callable(self.metrics) else self.metrics
-
-    def main_for(self, model_cls) -> str:
-        return self.main_metric(model_cls) if callable(self.main_metric) else self.main_metric
-
-    def units_for(self, model_cls) -> dict:
-        return self.units(model_cls) if callable(self.units) else self.units
-
-
-#: ``[work] kind`` -> :class:`Work`.
-WORKS: dict[str, Work] = {}
-
-
-def register_work(work: Work) -> Work:
-    """Add a work type to :data:`WORKS` (replacing one of the same name)."""
-    if not callable(work.metrics) and (callable(work.main_metric) or work.main_metric not in work.metrics
-                                       or not set(work.timing) <= set(work.metrics)):
-        raise ValueError(f"work {work.name!r}: main_metric and timing must be among its metrics")
-    WORKS[work.name] = work
-    return work
-
-
-@pydantic_dataclass(frozen=True, config=STRICT)
-class SimulateOptions:
-    """``[work] kind = "simulate"``: the uncontrolled response; no options."""
-
-
-def _amplitude_names(model_cls) -> tuple[str, ...]:
-    """The signals whose steady-state amplitudes a case reports: the model's response signals."""
-    return tuple(name for name, _ in model_cls.response_panels)
-
-
-def simulate_case(config: Config, options: SimulateOptions) -> dict:
-    """Steady-state amplitude (``t >= t_ss``) of each response signal (``X1``, ``X2`` for the
-    quarter-car) and the cost ``J(0)``."""
-    from .safeio import finite_cost
-
-    problem = config.problem()
-    trajectory = problem.simulate()
-    amplitudes = {name.upper(): trajectory.peak(name, config.t_ss) for name in _amplitude_names(type(problem.model))}
-    return {**amplitudes, "cost": finite_cost(problem.cost(trajectory.u))}
-
-
-OptimizeOptions = SolverOptions
-"""``[work] kind = "optimize"``: the optimal open-loop control of each case, with :class:`SolverOptions`."""
-
-
-def optimize_case(config: Config, options: OptimizeOptions) -> dict:
-    """Costs, steady-state amplitudes and their reductions, work counters of the optimum."""
-    from .analysis import amplitudes
-
-    problem = config.problem()
-    uncontrolled = problem.simulate()
-    cost_uncontrolled = problem.cost(uncontrolled.u)
-    result = problem.solve(options=options)
-    metrics = {"cost_uncontrolled": cost_uncontrolled, "cost_optimal": result.cost}
-    if math.isfinite(result.cost):
-        metrics |= amplitudes(problem.model, uncontrolled, result.trajectory, config.t_ss)
-        metrics |= {"u_max_abs": float(np.abs(result.u).max())}
-    metrics |= {"iterations": result.iterations, "converged": bool(result.success),
-                "solve_time_s": result.solve_time_s}
-    if not result.success:
-        raise CaseFailed(result.message, metrics)
-    return metrics
-
-
-def _amplitude_columns(model_cls) -> dict:
-    """Per response signal: its uncontrolled and controlled amplitude and the reduction, with units."""
-    from .analysis import amplitude_keys
-
-    units = dict(zip(model_cls.state_names, model_cls.state_units))
-    columns = {}
-    for name in _amplitude_names(model_cls):
-        before, after, reduction = amplitude_keys(name)
-        columns |= {before: units.get(name, "-"), after: units.get(name, "-"), reduction: "%"}
-    return columns
-
-
-def _main_amplitude(model_cls) -> str:
-    """The plotted metric by default: the last response signal (the quarter-car's body)."""
-    return _amplitude_names(model_cls)[-1]
-
-
-register_work(Work(
-    name="simulate", options=SimulateOptions, run=simulate_case,
-    metrics=lambda m: (*(n.upper() for n in _amplitude_names(m)), "cost"), main_metric=lambda m: _main_amplitude(m).upper(),
-    units=lambda m: {n.upper(): u for n, u in _amplitude_columns(m).items() if n.endswith("_uncontrolled")}
-    | {"cost": "-"},
-))
-register_work(Work(
-    name="optimize", options=OptimizeOptions, run=optimize_case,
-    metrics=lambda m: ("cost_uncontrolled", "cost_optimal", *_amplitude_columns(m), "u_max_abs", "iterations",
-                       "converged", "solve_time_s"),
-    main_metric=lambda m: _amplitude_columns(m).popitem()[0], timing=("solve_time_s",),
-    units=lambda m: {"cost_uncontrolled": "-", "cost_optimal": "-", **_amplitude_columns(m), "u_max_abs": "N",
-                     "iterations": "-", "solve_time_s": "s"},
-))
-
-#: Per controller, the columns of a ``compare`` case (see :data:`ridecontrol.comparison.COLUMNS`).
-COMPARE_METRICS = ("J", "wk_rms_body_acceleration", "max_suspension_travel", "rms_tyre_load_ratio", "rms_force")
-_COMPARE_UNITS = {"J": "-", "wk_rms_body_acceleration": "m/s^2", "max_suspension_travel": "m",
-                  "rms_tyre_load_ratio": "-", "rms_force": "N"}
-
-
-def _all_controllers():
-    from .controllers import CONTROLLERS
-
-    return tuple(CONTROLLERS)
-
-
-@pydantic_dataclass(frozen=True, config=STRICT)
-class CompareOptions:
-    """``[work] kind = "compare"``: every comparison controller on each case (settings: ``[controllers]``)."""
-
-
-def compare_case(config: Config, options: CompareOptions) -> dict:
-    """``<controller>.<metric>`` for every controller and :data:`COMPARE_METRICS`."""
-    from .comparison import compare
-    from .controllers import build_controllers
-
-    evaluations = compare(config.problem(), build_controllers(config.sections["controllers"], _all_controllers()))
-    return {f"{e.name}.{m}": e.row()[m] for e in evaluations for m in COMPARE_METRICS}
-
-
-register_work(Work(
-    name="compare", options=CompareOptions, run=compare_case,
-    metrics=tuple(f"{c}.{m}" for c in _all_controllers() for m in COMPARE_METRICS),
-    main_metric="tracking.wk_rms_body_acceleration",
-    units={f"{c}.{m}": u for c in _all_controllers() for m, u in _COMPARE_UNITS.items()},
-))
-
-
-# --- the sweep description -------------------------------------------------------------
+from ..config import COMMON_SECTIONS, Config, _table, read_toml, resolve_paths
+from ..models import MODELS
+from ..optimizers.base import SolverOptions, resolve_method
+from ..params import ConfigError, validated
+from ..safeio import key_text
+from .works import Work, WORKS
 
 
 #: Version of the case records and ``sweep.json``: records of another version are not resumed.
@@ -334,7 +146,7 @@ class Sweep:
                 "format": RESULTS_FORMAT}
         road = self.config.road
         if getattr(road, "kind", None) == "measured":
-            from .safeio import read_input_bytes
+            from ..safeio import read_input_bytes
 
             data["road_file_sha256"] = hashlib.sha256(read_input_bytes(road.file, "road.file")).hexdigest()
         return data
@@ -391,7 +203,7 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
         config = Config.from_dict(base)
     except ConfigError as error:
         raise ConfigError(error.key, f"{error.rule} (in the base configuration of the sweep)") from None
-    from .safeio import check_run_memory
+    from ..safeio import check_run_memory
 
     check_run_memory(config)
     work_table = dict(_table(data.get("work", {}), "work"))
@@ -450,7 +262,7 @@ def _known_options(kind: str, work: Work, table: dict) -> None:
 
 def _check_size(axes: dict, combine: str) -> None:
     """Refuse at once a sweep whose cases do not fit (before any case is built)."""
-    from .safeio import check_memory
+    from ..safeio import check_memory
 
     lengths = [len(v) for v in axes.values()]
     n = math.prod(lengths) if combine == "grid" else (lengths[0] if lengths else 0)
@@ -615,42 +427,3 @@ def _resolve(value, base_value, where: str):
     if isinstance(base_value, float) and _is_number(value):
         return float(value)
     return value
-
-
-# --- one case, as a Dask task ----------------------------------------------------------
-
-
-def run_case(case: Case, config: dict, run: Callable, options) -> dict:
-    """Run one case; the record that :mod:`ridecontrol.commands.sweep` writes as JSON.
-
-    Module-level so that a worker imports it once: the compiled kernels load from numba's
-    on-disk cache on first use in each worker process and stay loaded for every later case.
-    Never raises for a failed case: the error is in the record.
-    """
-    record = {"index": case.index, "id": case.id, "overrides": case.overrides, "status": "ok", "error": None,
-              "metrics": {}}
-    started = time.perf_counter()
-    try:
-        from .safeio import check_run_memory
-
-        case_config = Config.from_dict(config)
-        check_run_memory(case_config)
-        record["metrics"] = run(case_config, options)
-    except CaseFailed as error:
-        record |= {"status": "failed", "error": str(error), "metrics": error.metrics}
-    except (ConfigError, SimulationDiverged) as error:
-        record |= {"status": "failed", "error": str(error)}
-    except Exception as error:  # a bug or an unforeseen failure: still only this case fails
-        record |= {"status": "failed", "error": f"{type(error).__name__}: {error}"}
-    record["metrics"] = {k: _finite_or_none(v) for k, v in record["metrics"].items()}
-    record["wall_time_s"] = time.perf_counter() - started
-    return record
-
-
-def _finite_or_none(v):
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    v = float(v)
-    return v if math.isfinite(v) else None

@@ -1,15 +1,6 @@
 """Running a sweep: cases submitted to the cluster, one record file per case as it finishes, resume.
 
-Output folder of a sweep::
-
-    sweep.json        the sweep: base configuration, work, axes, every case's id and values
-    cases/<id>.json   one record per finished case, written atomically as soon as it finishes
-    results.csv       every case in case order: index, case_id, the axes, status, error, metrics
-    results.parquet   the same table, when pyarrow is installed
-    summary.json      counts, failed cases with their messages, timing
-    summary.png       the plotted metric against the first one or two axes
-
-Case records are written by the client, not by the workers, so a remote cluster needs no
+The output folder is described in :mod:`ridecontrol.sweeps`. Case records are written by the client, not by the workers, so a remote cluster needs no
 shared file system, and a worker that dies mid-case leaves no file: Dask runs that case
 again on another worker.
 
@@ -17,8 +8,7 @@ again on another worker.
 base configuration, work, results format); ``--resume`` uses only records with this
 sweep's fingerprint and names the others. The folder is locked while a sweep runs, nothing
 is written before the cluster has a working worker, and every wait on the cluster is
-bounded (:data:`CONNECT_TIMEOUT`, :data:`WORKER_TIMEOUT`, :data:`WARM_UP_TIMEOUT`,
-:data:`HEARTBEAT_S`).
+bounded (:mod:`ridecontrol.sweeps.cluster`).
 """
 
 from __future__ import annotations

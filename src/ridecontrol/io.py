@@ -345,6 +345,35 @@ def write_text(path, text: str, units: dict | None = None) -> Path:
     return path
 
 
+def table_cell(v) -> str:
+    """A table cell: floats in full precision, lists and dicts as JSON, ``None`` empty."""
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, dict)):
+        return json.dumps(v)
+    return str(v)
+
+
+def write_table(path, columns, rows, units: dict | None = None) -> Path:
+    """A CSV table of mixed cells (names, numbers, lists) and its units sidecar.
+
+    ``rows`` are dicts (read by ``columns``) or sequences in ``columns`` order. The one writer of
+    the tables of ``compare``, ``robustness`` and sweeps.
+    """
+    import csv
+    import io as text_io
+
+    text = text_io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        values = [row.get(c) for c in columns] if isinstance(row, dict) else row
+        writer.writerow([table_cell(v) for v in values])
+    return write_text(path, text.getvalue(), units=units)
+
+
 def write_bytes(path, data: bytes) -> Path:
     return _atomic(path, lambda f: f.write(data), "wb")
 

@@ -6,8 +6,7 @@ from . import SUMMARIES
 from ..comparison import COLUMNS, REQUIRES, compare
 from ..models.base import require
 from ..controllers import CONTROLLERS, build_controllers
-from ..params import ConfigError
-from ..io import save_figure, write_summary, write_text
+from ..io import save_figure, write_summary, write_table
 from ..plotting import comparison_figure
 from .common import add_config, add_output, load, name_list, output_dir, write_trajectory
 
@@ -63,13 +62,6 @@ def format_table(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
                      for line in lines)
 
 
-def table_csv(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
-    keys = list(COLUMNS)
-    lines = [",".join([first_heading, *keys])]
-    lines += [",".join([name, *(repr(float(r[k])) for k in keys)]) for name, r in rows.items()]
-    return "\n".join(lines) + "\n"
-
-
 def run(args) -> int:
     config = load(args)
     problem = config.problem()
@@ -79,7 +71,9 @@ def run(args) -> int:
     evaluations = compare(problem, controllers, progress=lambda c: print(f"designing {c.label} ...", flush=True))
     rows = {e.name: e.row() for e in evaluations}
     table = format_table("controller", rows)
-    write_text(out / "comparison.csv", table_csv("controller", rows))
+    write_table(out / "comparison.csv", ["controller", *COLUMNS],
+                [{"controller": name, **{k: float(r[k]) for k in COLUMNS}} for name, r in rows.items()],
+                units={k: unit for k, (unit, _) in COLUMNS.items()})
     for e in evaluations:
         write_trajectory(out / f"trajectory_{e.name}.csv", e.trajectory)
     for name in set(CONTROLLERS) - set(rows):  # with --force: no trajectory left from an earlier run

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from . import SUMMARIES
-from ..io import save_figure, write_summary, write_text
+from ..io import save_figure, write_summary, write_table
 from ..plotting import retained_figure
-from ..robustness import check_supported, retained_matrix, robustness_study
+from ..robustness import RobustnessRow, check_supported, retained_matrix, robustness_study
 from .common import add_config, add_output, load, output_dir
 from .compare import add_controllers_option, chosen_controllers
 
@@ -43,9 +45,8 @@ def run(args) -> int:
     out = output_dir(args)
     rows, plants = robustness_study(config, controllers, config.sections["robustness"],
                                     progress=lambda c: print(f"designing {c.label} ...", flush=True))
-    fields = list(rows[0].as_dict()) if rows else []
-    csv = [",".join(fields)] + [",".join(str(v) for v in r.as_dict().values()) for r in rows]
-    write_text(out / "robustness.csv", "\n".join(csv) + "\n")
+    columns = [f.name for f in dataclasses.fields(RobustnessRow)]
+    write_table(out / "robustness.csv", columns, [r.as_dict() for r in rows])
     labels = {p.name: p.label for p in plants}
     panels = {}
     for key, what in (("retained_cost", "cost J"), ("retained_wk", "Wk-weighted RMS body acceleration")):

@@ -4,14 +4,11 @@ One row per case in case order, the same whatever the number of workers."""
 
 from __future__ import annotations
 
-import csv
-import io as _stringio
-import json
 from importlib.util import find_spec
 
 from typing import TYPE_CHECKING
 
-from ..io import save_figure, write_bytes, write_summary, write_text
+from ..io import save_figure, table_cell, write_bytes, write_summary, write_table
 from .grammar import Sweep
 
 if TYPE_CHECKING:  # the runner imports this module
@@ -40,25 +37,11 @@ def table_rows(run: SweepRun) -> list[dict]:
     return rows
 
 
-def _csv_cell(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, (list, dict)):
-        return json.dumps(v)
-    return str(v)
-
-
 def write_outputs(run: SweepRun) -> None:
     """``results.csv`` (and ``.parquet``), ``summary.json``, ``summary.png``."""
     columns = table_columns(run.sweep)
     rows = table_rows(run)
-    text = _stringio.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(columns)
-    writer.writerows([_csv_cell(row[c]) for c in columns] for row in rows)
-    write_text(run.out / "results.csv", text.getvalue(), units=column_units(run.sweep))
+    write_table(run.out / "results.csv", columns, rows, units=column_units(run.sweep))
     if find_spec("pyarrow") is not None:
         write_bytes(run.out / "results.parquet", parquet_bytes(columns, rows))
     write_summary(run.out / "summary.json", summary(run), config=run.sweep.fingerprint())
@@ -92,7 +75,7 @@ def parquet_bytes(columns: list[str], rows: list[dict]) -> bytes:
             if pa.types.is_struct(array.type) or pa.types.is_union(array.type):
                 raise pa.ArrowInvalid("nested")
         except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError, OverflowError):
-            array = pa.array([None if v is None else _csv_cell(v) for v in values], pa.string())
+            array = pa.array([None if v is None else table_cell(v) for v in values], pa.string())
         if pa.types.is_null(array.type):  # no case gave a value: still a typed column
             array = array.cast(pa.string() if name in ("case_id", "status", "error") else pa.float64())
         arrays.append(array)

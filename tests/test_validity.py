@@ -54,3 +54,35 @@ def test_run_warnings_on_contact_and_travel():
     assert run_warnings(metrics, travel_limit=1.0, linear_tyre=False) == []  # a unilateral tyre may lift
     gentle = Config(road=HarmonicRoad(amplitudes=(0.01,), frequencies=(1.0,))).problem()
     assert run_warnings(ride_metrics(gentle.simulate())) == []
+
+
+@pytest.mark.parametrize("toml, key, words", [
+    ("[horizon]\nT = 0.5\ndt = 0.01\n", "horizon.dt", "steps per period"),
+    ("[horizon]\nT = 0.5\n[actuator]\nu_max = 3.0\n", "actuator.u_max", "not kilonewtons"),
+    ("[horizon]\nT = 0.5\n[road]\namplitudes = [0.8]\nfrequencies = [1.0]\n", "road", "beyond any road"),
+    ("[horizon]\nT = 1.0\n", "road", "pulls on the road"),
+    ("[horizon]\nT = 1.0\n[analysis]\ntravel_limit = 0.05\n", "analysis.travel_limit", "beyond the limit of 0.05 m"),
+])
+def test_each_warning_from_the_command_line(tmp_path, capsys, toml, key, words):
+    from ridecontrol.cli import main
+    import json
+
+    path = tmp_path / "case.toml"
+    path.write_text(toml)
+    assert main(["simulate", "--config", str(path), "--out", str(tmp_path / "out")]) == 0  # never fatal
+    err = capsys.readouterr().err
+    assert f"warning: {key}: " in err and words in err
+    stored = json.loads((tmp_path / "out" / "summary.json").read_text())["warnings"]
+    assert any(w["key"] == key and words in w["message"] and isinstance(w["value"], float) for w in stored)
+
+
+def test_a_sound_case_warns_about_nothing(tmp_path, capsys):
+    from ridecontrol.cli import main
+
+    path = tmp_path / "case.toml"
+    path.write_text("[horizon]\nT = 1.0\n[road]\namplitudes = [0.01, 0.002]\nfrequencies = [1.0, 10.0]\n")
+    assert main(["simulate", "--config", str(path), "--out", str(tmp_path / "out")]) == 0
+    assert "warning" not in capsys.readouterr().err
+    path.write_text("[horizon]\nT = 1.0\n[vehicle]\ntyre = \"unilateral\"\n[analysis]\ntravel_limit = 1.0\n")
+    assert main(["simulate", "--config", str(path), "--out", str(tmp_path / "out2")]) == 0
+    assert "warning" not in capsys.readouterr().err  # a unilateral tyre may leave the road

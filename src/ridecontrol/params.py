@@ -204,6 +204,8 @@ class Analysis:
 
     t_ss: NonNegative | None = None
     """Start of the steady state for amplitudes [s]; T/2 when omitted."""
+    travel_limit: Positive = 0.1
+    """Suspension travel beyond which a run is warned about (a passenger car's bump stops) [m]."""
 
 
 @dataclass(frozen=True, config=STRICT)

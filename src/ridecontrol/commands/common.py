@@ -10,7 +10,7 @@ from ..io import OutputRun, write_csv
 from ..params import ConfigError
 from ..safeio import check_run_memory
 
-__all__ = ["add_config", "add_output", "load", "output_dir", "finish_output", "out_name", "name_list", "modes_table", "modes_json", "write_trajectory"]
+__all__ = ["add_config", "add_output", "load", "output_dir", "finish_output", "out_name", "name_list", "validity_warnings", "modes_table", "modes_json", "write_trajectory"]
 
 
 def add_config(parser: argparse.ArgumentParser) -> None:
@@ -96,3 +96,21 @@ def write_trajectory(path, trajectory) -> None:
     model = trajectory.model
     write_csv(path, header, data, {n: model.unit(n) for n in header if model.unit(n) != "-"})
 
+
+
+def validity_warnings(config, problem, runs: dict) -> list[dict]:
+    """The physical-validity warnings of a case and its runs (``label -> ride metrics``),
+    printed on stderr and returned for ``summary.json`` (:mod:`ridecontrol.analysis.validity`)."""
+    import sys
+
+    from ..analysis.validity import case_warnings, run_warnings
+
+    vehicle = config.model_params.get("vehicle")
+    linear_tyre = getattr(vehicle, "tyre", "linear") == "linear"
+    travel_limit = config.sections["analysis"].travel_limit
+    found = case_warnings(problem)
+    for label, metrics in runs.items():
+        found += run_warnings(metrics, travel_limit, label, linear_tyre)
+    for warning in found:
+        print(warning, file=sys.stderr)
+    return [w.as_dict() for w in found]

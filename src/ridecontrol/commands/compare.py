@@ -8,7 +8,7 @@ from ..models.base import require
 from ..controllers import CONTROLLERS, build_controllers
 from ..io import save_figure, write_summary, write_table
 from ..plotting import comparison_figure
-from .common import add_config, add_output, load, name_list, output_dir, write_trajectory
+from .common import add_config, add_output, load, name_list, output_dir, validity_warnings, write_trajectory
 
 #: Short column headings of the printed table (unit in brackets).
 SHORT = {
@@ -87,6 +87,7 @@ def run(args) -> int:
         "road": config.road.describe(),
         "config": config.to_dict(),
     }
+    summary["warnings"] = validity_warnings(config, problem, {e.name: e.metrics for e in evaluations})
     write_summary(out / "summary.json", summary)
     print()
     print(table)

@@ -13,7 +13,7 @@ from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METH
                           resolve_method)
 from ..params import ConfigError, validated
 from ..plotting import optimum_figures
-from .common import add_config, add_output, load, output_dir, write_trajectory
+from .common import add_config, add_output, load, output_dir, validity_warnings, write_trajectory
 
 
 def add_solver_options(parser, max_iter: int = DEFAULT_MAX_ITER) -> None:
@@ -144,6 +144,8 @@ def run(args) -> int:
         "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max),
         "config": config.to_dict(),
     }
+    summary["warnings"] = validity_warnings(config, problem, {"passive": summary["ride_uncontrolled"],
+                                                              "optimal": summary["ride"]})
     write_summary(out / "summary.json", summary)
     print(result.message)
     print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {args.out}")

@@ -7,7 +7,7 @@ from ..analysis import ride_metrics
 from ..io import save_figure, write_summary
 from ..plotting import response_figure
 from ..safeio import finite_cost
-from .common import add_config, add_output, load, output_dir, write_trajectory
+from .common import add_config, add_output, load, output_dir, validity_warnings, write_trajectory
 
 
 def register(sub) -> None:
@@ -40,6 +40,7 @@ def run(args) -> int:
         "road": config.road.describe(),
         "config": config.to_dict(),
     }
+    summary["warnings"] = validity_warnings(config, problem, {"passive": summary["ride"]})
     write_summary(out / "summary.json", summary)
     save_figure(response_figure(trajectory, "Uncontrolled response (u = 0)"), out / "response.png")
     for n in names:

@@ -93,7 +93,7 @@ def test_optimize_writes_a_loadable_result(tmp_path, short_config, capsys):
     out = tmp_path / "opt"
     assert main(["optimize", "--config", str(short_config), "--out", str(out), "--method", "cg"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].split() == ["iter", "cost", "J", "|grad", "J|", "step"]
+    assert lines[0].split() == ["iter", "cost", "J", "|dJ/du|_L2", "|du|_L2"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["converged"] and summary["cost_optimal"] < summary["cost_uncontrolled"]
     history = read_csv(out / "cost_history.csv")

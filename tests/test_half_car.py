@@ -15,7 +15,7 @@ from ridecontrol.models import MODELS, HalfCar, HalfCarParams, QuarterCar
 from ridecontrol.params import BoucWenParams, Horizon, QuarterCarParams
 from ridecontrol.plotting import response_figure
 from ridecontrol.problem import OptimalControlProblem
-from ridecontrol.roads import HarmonicRoad
+from ridecontrol.roads import DelayedRoad, HarmonicRoad
 
 from .conftest import SMOOTH_BOUC_WEN
 
@@ -86,8 +86,11 @@ def test_rear_road_is_the_front_road_one_wheelbase_later():
     tau = 2.6 / 13.0
     np.testing.assert_array_equal(w[:, 0], road.h(t))
     np.testing.assert_array_equal(w[:, 1], road.hdot(t))
-    np.testing.assert_allclose(w[:, 2], road.h(t - tau), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(w[:, 3], road.hdot(t - tau), rtol=0, atol=1e-13)
+    after = t >= tau
+    np.testing.assert_allclose(w[after, 2], road.h(t[after] - tau), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(w[after, 3], road.hdot(t[after] - tau), rtol=0, atol=1e-13)
+    # before the rear wheel reaches the road's start it rolls on flat road at the start's height
+    assert np.all(w[~after, 2] == road.h(0.0)) and np.all(w[~after, 3] == 0.0) and (~after).sum() == 20
 
 
 def test_jacobian_matches_finite_differences_of_rhs():
@@ -148,13 +151,23 @@ def corner_states(z, lever, c):
     return np.column_stack([z[:, c], z[:, 2] + lever * z[:, 3], z[:, 4 + c], z[:, 6] + lever * z[:, 7], z[:, 8 + c]])
 
 
+class RearRoad(DelayedRoad):
+    """The front road ``delay`` later, flat at its starting height before the rear wheel reaches the start."""
+
+    def h(self, t):
+        t = np.asarray(t, dtype=float) - self.delay
+        return self.road.h(np.maximum(t, 0.0))
+
+    def hdot(self, t):
+        t = np.asarray(t, dtype=float) - self.delay
+        return np.where(t < 0.0, 0.0, self.road.hdot(np.maximum(t, 0.0)))
+
+
 @pytest.mark.parametrize("bouc_wen", [None, BoucWenParams(alpha=0.3, a=1.2, beta=300.0, gamma=50.0, p=1.5)])
 def test_decoupled_half_car_is_two_quarter_cars(bouc_wen):
     v = DECOUPLED
     road = HarmonicRoad(amplitudes=(0.05, 0.01), frequencies=(1.3, 8.0), phases=(0.2, -1.0))
-    # h(t - tau) of a sum of sines is the same sum with phases shifted by -2 pi f tau
-    rear_road = replace(road, phases=tuple(ph - 2 * np.pi * f * v.delay
-                                           for ph, f in zip(road.phases, road.frequencies)))
+    rear_road = RearRoad(road, v.delay)
     horizon = Horizon(T=1.0, dt=0.001)
     rng = np.random.default_rng(11)
     u = 800.0 * rng.standard_normal((horizon.n_steps, 2))

@@ -710,7 +710,8 @@ def test_ctrl_c_during_start_up(delay, tmp_path):
     if proc.returncode == 0:  # it finished before the signal: nothing to check
         return
     one_line_exit_130(proc, stderr)
-    assert len(stderr.strip().splitlines()) == 1
+    # one line about the interrupt (the physical-validity warnings of the case may come before it)
+    assert len([line for line in stderr.strip().splitlines() if not line.startswith("warning: ")]) == 1
 
 
 @pytest.mark.parametrize("delay", [0.2, 1.0, 2.0])

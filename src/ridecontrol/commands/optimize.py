@@ -36,8 +36,9 @@ def register(sub) -> None:
                     "adjoint gradient, for any model. Writes control.csv, trajectory_controlled.csv, "
                     "cost_history.csv, summary.json and the figures cost_history.png, control.png, "
                     "displacements.png (controlled against uncontrolled) and hysteresis.png (one loop "
-                    "per corner). One progress line per iteration; Ctrl-C stops and writes the best "
-                    "control found so far, marked not converged.")
+                    "per corner). One progress line per iteration (the cost J, the L2 norm of its "
+                    "projected gradient dJ/du, the L2 norm of the step in u); Ctrl-C stops and writes "
+                    "the best control found so far, marked not converged.")
     add_config(parser)
     add_output(parser, "out/optimize")
     add_solver_options(parser)
@@ -45,8 +46,10 @@ def register(sub) -> None:
 
 
 def progress_printer(stream=None):
+    """One line per iteration: the cost, the L2 norm of the (projected) gradient dJ/du, and the
+    L2 norm of the step in u (both as sqrt(dt) times the Euclidean norm over the steps)."""
     stream = stream or sys.stdout
-    print(f"{'iter':>6}  {'cost J':>16}  {'|grad J|':>11}  {'step':>10}", file=stream, flush=True)
+    print(f"{'iter':>6}  {'cost J':>16}  {'|dJ/du|_L2':>11}  {'|du|_L2':>10}", file=stream, flush=True)
 
     def show(info) -> bool:
         print(f"{info.iteration:>6}  {info.cost:>16.10g}  {info.grad_norm:>11.4e}  {info.step:>10.3e}",

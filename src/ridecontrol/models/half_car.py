@@ -279,10 +279,18 @@ class HalfCar(Model):
         return np.vstack([np.ones_like(s), s, delay, s * delay])
 
     def road_inputs(self, road, t):
-        """``(hf, hfdot, hr, hrdot)`` at ``t``: the rear sees the front road ``(a + b)/V`` later."""
+        """``(hf, hfdot, hr, hrdot)`` at ``t``: the rear sees the front road ``(a + b)/V`` later.
+
+        The road starts where the front wheel stands at ``t = 0``: until the rear wheel reaches
+        that point, at ``t = (a + b)/V``, it rolls on flat road at the height ``h(0)``, so both
+        wheels start on their road (behind the start the road is not known).
+        """
         t = np.asarray(t, dtype=float)
         t_rear = t - self.vehicle.delay
-        return np.column_stack([road.h(t), road.hdot(t), road.h(t_rear), road.hdot(t_rear)])
+        before = t_rear < 0.0
+        hr = road.h(np.where(before, 0.0, t_rear))
+        hrdot = np.where(before, 0.0, road.hdot(np.where(before, 0.0, t_rear)))
+        return np.column_stack([road.h(t), road.hdot(t), hr, hrdot])
 
     @property
     def static_tyre_loads(self) -> tuple[float, float]:

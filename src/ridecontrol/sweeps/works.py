@@ -98,13 +98,23 @@ def _amplitude_names(model_cls) -> tuple[str, ...]:
 
 def simulate_case(config: Config, options: SimulateOptions) -> dict:
     """Steady-state amplitude (``t >= t_ss``) of each response signal (``X1``, ``X2`` for the
-    quarter-car) and the cost ``J(0)``."""
+    quarter-car), the cost ``J(0)`` and the ride metrics of ``ridecontrol simulate``."""
+    from ..analysis import ride_metrics
     from ..safeio import finite_cost
 
     problem = config.problem()
     trajectory = problem.simulate()
     amplitudes = {name.upper(): trajectory.peak(name, config.t_ss) for name in _amplitude_names(type(problem.model))}
-    return {**amplitudes, "cost": finite_cost(problem.cost(trajectory.u))}
+    return {**amplitudes, "cost": finite_cost(problem.cost(trajectory.u)), **ride_metrics(trajectory, config.u_max)}
+
+
+def _simulate_columns(model_cls) -> dict:
+    """Column -> unit of a simulate case: the amplitudes, the cost and the ride metrics."""
+    from ..analysis import METRICS
+
+    units = dict(zip(model_cls.state_names, model_cls.state_units))
+    return ({name.upper(): units.get(name, "-") for name in _amplitude_names(model_cls)} | {"cost": "-"}
+            | {name: unit for name, (unit, _) in METRICS.items()})
 
 
 OptimizeOptions = SolverOptions
@@ -149,9 +159,8 @@ def _main_amplitude(model_cls) -> str:
 
 register_work(Work(
     name="simulate", options=SimulateOptions, run=simulate_case,
-    metrics=lambda m: (*(n.upper() for n in _amplitude_names(m)), "cost"), main_metric=lambda m: _main_amplitude(m).upper(),
-    units=lambda m: {n.upper(): u for n, u in _amplitude_columns(m).items() if n.endswith("_uncontrolled")}
-    | {"cost": "-"},
+    metrics=lambda m: tuple(_simulate_columns(m)), main_metric=lambda m: _main_amplitude(m).upper(),
+    units=_simulate_columns,
 ))
 register_work(Work(
     name="optimize", options=OptimizeOptions, run=optimize_case,

@@ -82,6 +82,11 @@ def main(argv=None) -> int:
             signal.signal(sig, handler)
 
 
+#: Keys of the library's errors that a command-line option sets -> that option, for messages.
+FLAGS = {"out": "--out", "config_file": "--config", "resume": "--resume", "scheduler": "--scheduler",
+         "workers": "--workers"}
+
+
 def _run(args, command: str) -> int:
     from .commands.common import finish_output
     from .params import ConfigError
@@ -92,7 +97,8 @@ def _run(args, command: str) -> int:
         finish_output(args, True)
         return status
     except ConfigError as error:
-        print(f"{command}: error: {error}", file=sys.stderr)
+        key = FLAGS.get(error.key, error.key)
+        print(f"{command}: error: {key}: {error.rule}" if key else f"{command}: error: {error}", file=sys.stderr)
         return 2
     except SimulationDiverged as error:
         print(f"{command}: error: {error}", file=sys.stderr)

@@ -243,7 +243,7 @@ def _depth(value, limit: int) -> int:
     return deepest
 
 
-def read_toml(path: str | Path, key: str = "--config") -> dict:
+def read_toml(path: str | Path, key: str = "config_file") -> dict:
     """Parse a TOML file; an unreadable or invalid file is a :class:`ConfigError` under ``key``.
 
     Only a regular UTF-8 file of at most :data:`ridecontrol.safeio.MAX_INPUT_BYTES` is read

@@ -46,10 +46,10 @@ def check_names(path: Path) -> None:
         name_max, path_max = 255, 4096
     for part in absolute.parts:
         if len(os.fsencode(part)) > name_max - 24:  # room for the hidden sibling's suffix
-            raise ConfigError("--out", f"the name {excerpt(part)} has {len(os.fsencode(part))} bytes; the file "
+            raise ConfigError("out", f"the name {excerpt(part)} has {len(os.fsencode(part))} bytes; the file "
                                        f"system allows {name_max} (ridecontrol needs {name_max - 24} at most)")
     if len(os.fsencode(str(absolute))) > path_max - 64:
-        raise ConfigError("--out", f"the path has {len(os.fsencode(str(absolute)))} bytes; at most "
+        raise ConfigError("out", f"the path has {len(os.fsencode(str(absolute)))} bytes; at most "
                                    f"{path_max - 64} are allowed")
 
 
@@ -63,20 +63,20 @@ def prepare_output_dir(path, force: bool = False) -> Path:
     path = Path(path)
     check_names(path)
     if path.is_symlink() and not path.exists():
-        raise ConfigError("--out", f"{path} is a symlink to {excerpt(os.readlink(path), 80)}, which does not "
+        raise ConfigError("out", f"{path} is a symlink to {excerpt(os.readlink(path), 80)}, which does not "
                                    "exist; remove the link or give another folder")
     if path.exists() and not path.is_dir():
-        raise ConfigError("--out", f"{path} exists and is not a folder")
+        raise ConfigError("out", f"{path} exists and is not a folder")
     if path.is_dir():
         if any(path.iterdir()) and not force:
-            raise ConfigError("--out", f"{path} is not empty; pass --force to replace it with the new results")
+            raise ConfigError("out", f"{path} is not empty; pass --force to replace it with the new results")
         existing = path
     else:
         existing = next(parent for parent in path.absolute().parents if parent.exists())
         if not existing.is_dir():
-            raise ConfigError("--out", f"cannot create {path}: {existing} is not a folder")
+            raise ConfigError("out", f"cannot create {path}: {existing} is not a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
-        raise ConfigError("--out", f"cannot write into {existing}: permission denied")
+        raise ConfigError("out", f"cannot write into {existing}: permission denied")
     return path
 
 
@@ -109,7 +109,7 @@ class OutputLock:
                     self._created.append(folder)
             except OSError as error:
                 self._remove_created()
-                raise ConfigError("--out", f"cannot create {parent}: {error.strerror or error}") from None
+                raise ConfigError("out", f"cannot create {parent}: {error.strerror or error}") from None
         try:
             return self._acquire()
         except BaseException:
@@ -129,7 +129,7 @@ class OutputLock:
             try:
                 fd = os.open(self.file, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
             except OSError as error:
-                raise ConfigError("--out", f"cannot lock {self.path}: {error.strerror or error}") from None
+                raise ConfigError("out", f"cannot lock {self.path}: {error.strerror or error}") from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError as error:
@@ -140,9 +140,9 @@ class OutputLock:
                 os.close(fd)
                 if error.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
                     who = f" (process {holder})" if holder.isdigit() else ""
-                    raise ConfigError("--out", f"{self.path} is in use by another ridecontrol run{who}; wait "
+                    raise ConfigError("out", f"{self.path} is in use by another ridecontrol run{who}; wait "
                                                "for it to finish or choose another --out") from None
-                raise ConfigError("--out", f"cannot lock {self.path}: {error.strerror or error}") from None
+                raise ConfigError("out", f"cannot lock {self.path}: {error.strerror or error}") from None
             try:
                 same = os.stat(self.file).st_ino == os.fstat(fd).st_ino
             except FileNotFoundError:
@@ -153,7 +153,7 @@ class OutputLock:
                 self.fd = fd
                 return self
             os.close(fd)
-        raise ConfigError("--out", f"cannot lock {self.path}: the lock file keeps changing")
+        raise ConfigError("out", f"cannot lock {self.path}: the lock file keeps changing")
 
     def release(self) -> None:
         if self.fd is None:
@@ -207,7 +207,7 @@ class OutputRun:
                 self._created.append(folder)
         except OSError as error:
             self._remove_created()
-            raise ConfigError("--out", f"cannot create {self.path}: {error.strerror or error}") from None
+            raise ConfigError("out", f"cannot create {self.path}: {error.strerror or error}") from None
         self.lock = OutputLock(self.path)
         try:
             self.lock.acquire()
@@ -218,17 +218,17 @@ class OutputRun:
             self.lock.release()
             self._remove_created()
             if isinstance(error, OSError):
-                raise ConfigError("--out", f"cannot create {self.path}: {error.strerror or error}") from None
+                raise ConfigError("out", f"cannot create {self.path}: {error.strerror or error}") from None
             raise
 
     def _check_replaceable(self) -> None:
         here = Path.cwd().resolve()
         target = self.path.resolve()
         if target == here or target in here.parents:
-            raise ConfigError("--out", f"{self.path} is the working folder or one of its parents; "
+            raise ConfigError("out", f"{self.path} is the working folder or one of its parents; "
                                        "give a folder of its own")
         if any(p.is_dir() and not p.is_symlink() for p in self.path.iterdir()):
-            raise ConfigError("--out", f"{self.path} holds subfolders, so it is not a result folder of this "
+            raise ConfigError("out", f"{self.path} holds subfolders, so it is not a result folder of this "
                                        "command; --force replaces only such folders. Choose another --out")
 
     def _clean_leftovers(self) -> None:

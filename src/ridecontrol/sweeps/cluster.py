@@ -49,7 +49,7 @@ def probe_scheduler(address: str, timeout: float | None = None) -> None:
         if not host or not 0 < port < 65536:
             raise ValueError
     except ValueError:
-        raise ConfigError("--scheduler", f"{excerpt(address, 80)} is not an address like tcp://HOST:PORT") from None
+        raise ConfigError("scheduler", f"{excerpt(address, 80)} is not an address like tcp://HOST:PORT") from None
     deadline = time.monotonic() + timeout
     data = b""
     try:
@@ -67,12 +67,12 @@ def probe_scheduler(address: str, timeout: float | None = None) -> None:
                 data += chunk
     except socket.timeout:
         if not data:
-            raise ConfigError("--scheduler", f"{address} accepted the connection but did not answer within "
+            raise ConfigError("scheduler", f"{address} accepted the connection but did not answer within "
                                              f"{timeout:g} s; is a Dask scheduler listening there?") from None
     except OSError as error:
-        raise ConfigError("--scheduler", f"cannot connect to {address}: {error.strerror or error}") from None
+        raise ConfigError("scheduler", f"cannot connect to {address}: {error.strerror or error}") from None
     if b"compression" not in data:
-        raise ConfigError("--scheduler", f"{address} answered, but not as a Dask scheduler "
+        raise ConfigError("scheduler", f"{address} answered, but not as a Dask scheduler "
                                          f"(it sent {len(data)} bytes: {excerpt(data)})")
 
 
@@ -92,14 +92,14 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
     timeout = CONNECT_TIMEOUT if timeout is None else timeout
     if scheduler is not None:
         if workers is not None:
-            raise ConfigError("--workers", "the cluster at --scheduler has its own workers; drop --workers")
+            raise ConfigError("workers", "the cluster at --scheduler has its own workers; drop --workers")
         probe_scheduler(scheduler, timeout)
         try:
             client = Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as error:
-            raise ConfigError("--scheduler", f"cannot connect to {scheduler}: {error}") from None
+            raise ConfigError("scheduler", f"cannot connect to {scheduler}: {error}") from None
         except Exception as error:  # e.g. a server that speaks another protocol
-            raise ConfigError("--scheduler", f"cannot connect to {scheduler}: {type(error).__name__}: "
+            raise ConfigError("scheduler", f"cannot connect to {scheduler}: {type(error).__name__}: "
                                              f"{str(error)[:200]}") from None
         try:
             yield client
@@ -108,7 +108,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
         return
     n = default_workers() if workers is None else workers
     if n < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {n}")
+        raise ConfigError("workers", f"must be >= 1, got {n}")
     # no dashboard; the scheduler's small HTTP server (health, metrics) on loopback only; the
     # workers log only critical errors (a case that fails is in its record; an interrupted
     # shutdown would print tracebacks of closed connections)
@@ -150,7 +150,7 @@ def _ping(client, timeout: float | None = None) -> None:
     try:
         client.nthreads(callback_timeout=timeout)
     except Exception as error:
-        raise ConfigError("--scheduler", f"the scheduler did not answer within {timeout:g} s "
+        raise ConfigError("scheduler", f"the scheduler did not answer within {timeout:g} s "
                                          f"({type(error).__name__}); the cluster is gone or stuck") from None
 
 
@@ -168,11 +168,11 @@ def _check_workers(client, log, timeout: float | None = None, warm_up_timeout: f
     try:
         client.wait_for_workers(1, timeout=timeout)
     except (TimeoutError, OSError):
-        raise ConfigError("--scheduler", f"no worker joined the cluster within {timeout:g} s") from None
+        raise ConfigError("scheduler", f"no worker joined the cluster within {timeout:g} s") from None
     try:
         addresses = list(client.nthreads(callback_timeout=timeout))
     except Exception as error:
-        raise ConfigError("--scheduler", f"the scheduler did not list its workers within {timeout:g} s "
+        raise ConfigError("scheduler", f"the scheduler did not list its workers within {timeout:g} s "
                                          f"({type(error).__name__})") from None
     tasks = {client.submit(_warm_up, workers=[a], allow_other_workers=False, pure=False): a for a in addresses}
     try:
@@ -180,7 +180,7 @@ def _check_workers(client, log, timeout: float | None = None, warm_up_timeout: f
         versions = {a: t.result(timeout=1) for t, a in tasks.items()}
     except TimeoutError:
         client.cancel(list(tasks))
-        raise ConfigError("--scheduler", f"the workers did not load the kernels within {warm_up_timeout:g} s") \
+        raise ConfigError("scheduler", f"the workers did not load the kernels within {warm_up_timeout:g} s") \
             from None
     mine = _version()
     other = {addr: v for addr, v in versions.items() if v != mine}
@@ -189,7 +189,7 @@ def _check_workers(client, log, timeout: float | None = None, warm_up_timeout: f
     try:
         return sum(client.nthreads(callback_timeout=timeout).values())
     except Exception as error:
-        raise ConfigError("--scheduler", f"the scheduler stopped answering ({type(error).__name__})") from None
+        raise ConfigError("scheduler", f"the scheduler stopped answering ({type(error).__name__})") from None
 
 
 def _warm_up() -> str:

@@ -214,18 +214,18 @@ def check_output_folder(out, *, resume: bool = False, force: bool = False) -> Pa
     out = Path(out)
     check_names(out)
     if out.is_dir() and any(out.iterdir()) and not (resume or force):
-        raise ConfigError("--out", f"{out} is not empty; pass --resume to keep its finished cases and run the "
+        raise ConfigError("out", f"{out} is not empty; pass --resume to keep its finished cases and run the "
                                    "others, or --force to start afresh (its old results are removed)")
     out = prepare_output_dir(out, force=True)
     if out.is_dir():
         cases = out / "cases"
         if cases.is_symlink() or (cases.exists() and not cases.is_dir()):
-            raise ConfigError("--out", f"{cases} is {'a symlink' if cases.is_symlink() else 'not a folder'}; "
+            raise ConfigError("out", f"{cases} is {'a symlink' if cases.is_symlink() else 'not a folder'}; "
                                        "ridecontrol writes case records only into a folder it created. Remove it")
         if force:
             strange = [p.name for p in out.iterdir() if p.name not in SWEEP_FILES and not p.name.startswith(".")]
             if strange:
-                raise ConfigError("--out", f"{out} holds {excerpt(strange[0])}, which a sweep does not write; "
+                raise ConfigError("out", f"{out} holds {excerpt(strange[0])}, which a sweep does not write; "
                                            "--force empties only a sweep's folder. Choose another --out")
     return out
 
@@ -251,7 +251,7 @@ def _prepare_folder(out: Path, fresh: bool) -> Path:
         pass
     info = os.lstat(cases)
     if not stat.S_ISDIR(info.st_mode):
-        raise ConfigError("--out", f"{cases} is not a folder ridecontrol created (a symlink?); remove it")
+        raise ConfigError("out", f"{cases} is not a folder ridecontrol created (a symlink?); remove it")
     for path in cases.glob(".*.tmp"):  # temporary files of a killed run
         path.unlink(missing_ok=True)
     return cases
@@ -267,14 +267,14 @@ def _read_json(path: Path, limit: int = MAX_RECORD_BYTES):
     from ..safeio import read_input_text
 
     if path.is_symlink():
-        raise ConfigError("--resume", f"{path} is a symlink; ridecontrol reads back only files it wrote")
+        raise ConfigError("resume", f"{path} is a symlink; ridecontrol reads back only files it wrote")
     text = read_input_text(path, "--resume", limit)
     try:
         return json.loads(text)
     except RecursionError:
-        raise ConfigError("--resume", f"{path} nests too deeply to be a ridecontrol file") from None
+        raise ConfigError("resume", f"{path} nests too deeply to be a ridecontrol file") from None
     except ValueError as error:
-        raise ConfigError("--resume", f"{path} is not valid JSON ({error.msg}, line {error.lineno})") from None
+        raise ConfigError("resume", f"{path} is not valid JSON ({error.msg}, line {error.lineno})") from None
 
 
 def _record_problem(record, case: Case, fingerprint: str, metrics: tuple) -> str | None:
@@ -312,7 +312,7 @@ def resumed_records(sweep: Sweep, out, log) -> dict:
     if definition.exists() or definition.is_symlink():
         stored = _read_json(definition, MAX_RECORD_BYTES + 1024 * len(sweep.cases))  # it lists every case
         if not isinstance(stored, dict):
-            raise ConfigError("--resume", f"{definition} is not a sweep definition (a JSON object)")
+            raise ConfigError("resume", f"{definition} is not a sweep definition (a JSON object)")
         if stored.get("fingerprint") != sweep.fingerprint_hash:
             mine = json.loads(json.dumps(sweep.fingerprint()))
             parts = [part for part in ("config", "work", "format", "road_file_sha256")
@@ -320,10 +320,10 @@ def resumed_records(sweep: Sweep, out, log) -> dict:
             what = ("another " + " and ".join({"config": "base configuration", "work": "work",
                                                "format": "results format", "road_file_sha256": "road file"}[p]
                                               for p in parts)) if parts else "another fingerprint"
-            raise ConfigError("--resume", f"{out} holds a sweep with {what}; its results do not apply. "
+            raise ConfigError("resume", f"{out} holds a sweep with {what}; its results do not apply. "
                                           "Use another --out, or --force to start afresh")
     elif (out / "cases").is_dir() and any((out / "cases").glob("*.json")):
-        raise ConfigError("--resume", f"{out} has case records but no sweep.json, so they cannot be checked; "
+        raise ConfigError("resume", f"{out} has case records but no sweep.json, so they cannot be checked; "
                                       "use --force to start afresh")
     done = {}
     fingerprint = sweep.fingerprint_hash

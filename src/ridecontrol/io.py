@@ -86,6 +86,16 @@ def _stem(path: Path) -> str:
     return f".{name[:40]}.{hashlib.sha256(os.fsencode(name)).hexdigest()[:8]}"
 
 
+def remove_created(folders: list[Path]) -> list[Path]:
+    """Remove the folders a run created (innermost first) while they are empty; returns ``[]``."""
+    for folder in reversed(folders):
+        try:
+            folder.rmdir()
+        except OSError:
+            break
+    return []
+
+
 class OutputLock:
     """An exclusive lock on output folder ``path``: a lock file next to it, held with ``flock``.
 
@@ -117,12 +127,7 @@ class OutputLock:
             raise
 
     def _remove_created(self) -> None:
-        for folder in reversed(self._created):
-            try:
-                folder.rmdir()
-            except OSError:
-                break
-        self._created = []
+        self._created = remove_created(self._created)
 
     def _acquire(self) -> "OutputLock":
         for _ in range(100):  # bounded: another process may remove the file between open and flock
@@ -241,12 +246,7 @@ class OutputRun:
             shutil.rmtree(leftover, ignore_errors=True)
 
     def _remove_created(self) -> None:
-        for folder in reversed(self._created):
-            try:
-                folder.rmdir()
-            except OSError:
-                break
-        self._created = []
+        self._created = remove_created(self._created)
 
     def publish(self) -> Path:
         """Make the run's folder ``path`` (replacing the old one, if any), release the lock."""

@@ -59,6 +59,26 @@ TERMINATING = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP", "SIG
                                                          "SIGALRM", "SIGXCPU") if hasattr(signal, name))
 
 
+def _forget_the_interrupt() -> None:
+    """Exit with 130 after a handled interrupt, as the handler decided.
+
+    CPython remembers a KeyboardInterrupt raised inside code that a C extension runs through
+    ``PyRun_*`` while it is imported, even when the exception is handled, and at exit then kills
+    the process with SIGINT (status -2). Running an empty statement through the same C API
+    clears that flag; later interrupts are ignored, the process is ending.
+    """
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        import ctypes
+
+        ctypes.pythonapi.PyRun_SimpleString(b"")
+    except (ImportError, AttributeError):  # another Python implementation: nothing to clear
+        pass
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = "ridecontrol"
@@ -75,6 +95,7 @@ def main(argv=None) -> int:
             command = f"ridecontrol {args.command}"
             return _run(args, command)
         except KeyboardInterrupt:
+            _forget_the_interrupt()
             print(f"{command}: interrupted", file=sys.stderr)
             return 130
     finally:

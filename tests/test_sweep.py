@@ -413,7 +413,7 @@ T = 1.5
 [work]
 kind = "optimize"
 [axes]
-"vehicle.m2" = { start = 250.0, stop = 350.0, num = 12 }
+"vehicle.m2" = { start = 250.0, stop = 350.0, num = 80 }
 """
     path, out = write(tmp_path, text), tmp_path / "out"
     sweep = subprocess.Popen([sys.executable, "-m", "ridecontrol.cli", "sweep", str(path), "--out", str(out),
@@ -432,11 +432,11 @@ kind = "optimize"
     assert sweep.returncode == 130, stderr
     assert "--resume" in stderr
     saved = {p.stem: json.loads(p.read_text()) for p in (out / "cases").glob("*.json")}
-    assert 1 <= len(saved) < 12
+    assert 1 <= len(saved) < 80  # enough cases that the interrupt comes before the last
     assert {r["case_id"] for r in table(out)} == set(saved)  # the table of what finished
     assert main(["sweep", str(path), "--out", str(out), "--scheduler", scheduler, "--resume", "--quiet"]) == 0
-    assert summary(out)["resumed"] == len(saved) and summary(out)["computed"] == 12 - len(saved)
-    assert len(table(out)) == 12
+    assert summary(out)["resumed"] == len(saved) and summary(out)["computed"] == 80 - len(saved)
+    assert len(table(out)) == 80
 
 
 def kernel_loads():

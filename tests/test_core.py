@@ -404,3 +404,20 @@ def test_version_and_help_load_no_kernels():
             "print(sorted(m for m in ('numba', 'scipy', 'pydantic', 'matplotlib') if m in sys.modules))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_an_interrupted_command_leaves_the_callers_signal_handlers_as_they_were(monkeypatch, capsys):
+    """main() may run inside another program (a test runner, a notebook): after an interrupt it
+    returns 130 and leaves SIGINT and SIGTERM handled as before."""
+    import signal
+
+    import ridecontrol.commands.simulate as simulate
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr(simulate, "run", interrupted)
+    assert main(["simulate"]) == 130
+    assert capsys.readouterr().err.strip() == "ridecontrol simulate: interrupted"
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

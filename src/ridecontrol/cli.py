@@ -65,12 +65,8 @@ def _forget_the_interrupt() -> None:
     CPython remembers a KeyboardInterrupt raised inside code that a C extension runs through
     ``PyRun_*`` while it is imported, even when the exception is handled, and at exit then kills
     the process with SIGINT (status -2). Running an empty statement through the same C API
-    clears that flag; later interrupts are ignored, the process is ending.
+    clears that flag (and changes nothing else: ``main`` may run inside another program).
     """
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread
-        pass
     try:
         import ctypes
 

@@ -142,7 +142,7 @@ def run(args) -> int:
     uncontrolled = problem.simulate()
     write_figures(out, result, uncontrolled, config.t_ss)
     summary = result_summary(result) | {
-        "cost_uncontrolled": problem.cost(None),
+        "cost_uncontrolled": problem.trajectory_cost(uncontrolled),
         "ride": ride_metrics(result.trajectory, config.u_max),
         "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max),
         "config": config.to_dict(),

@@ -57,7 +57,7 @@ def run(args) -> int:
     controlled = result.trajectory
     t_ss = config.t_ss
     summary = result_summary(result) | {
-        "cost_uncontrolled": problem.cost(None),
+        "cost_uncontrolled": problem.trajectory_cost(uncontrolled),
         "t_ss": t_ss,
         **amplitudes(model, uncontrolled, controlled, t_ss),
         "modes": modes_json(model),

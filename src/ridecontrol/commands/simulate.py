@@ -35,7 +35,7 @@ def run(args) -> int:
         "t_ss": t_ss,
         "peak": {n: trajectory.peak(n) for n in names},
         "steady_state_amplitude": {n: trajectory.peak(n, t_ss) for n in names},
-        "cost": finite_cost(problem.cost(trajectory.u)),
+        "cost": finite_cost(problem.trajectory_cost(trajectory)),
         "ride": ride_metrics(trajectory, config.u_max),
         "road": config.road.describe(),
         "config": config.to_dict(),

@@ -105,7 +105,7 @@ def simulate_case(config: Config, options: SimulateOptions) -> dict:
     problem = config.problem()
     trajectory = problem.simulate()
     amplitudes = {name.upper(): trajectory.peak(name, config.t_ss) for name in _amplitude_names(type(problem.model))}
-    return {**amplitudes, "cost": finite_cost(problem.cost(trajectory.u)), **ride_metrics(trajectory, config.u_max)}
+    return {**amplitudes, "cost": finite_cost(problem.trajectory_cost(trajectory)), **ride_metrics(trajectory, config.u_max)}
 
 
 def _simulate_columns(model_cls) -> dict:
@@ -127,7 +127,7 @@ def optimize_case(config: Config, options: OptimizeOptions) -> dict:
 
     problem = config.problem()
     uncontrolled = problem.simulate()
-    cost_uncontrolled = problem.cost(uncontrolled.u)
+    cost_uncontrolled = problem.trajectory_cost(uncontrolled)
     result = problem.solve(options=options)
     metrics = {"cost_uncontrolled": cost_uncontrolled, "cost_optimal": result.cost}
     if math.isfinite(result.cost):

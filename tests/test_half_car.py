@@ -237,7 +237,9 @@ def test_response_figure_draws_the_models_signals():
     axes = fig.axes
     assert len(axes) == len(HalfCar.plot_signals) == 4
     assert [line.get_label() for line in axes[0].get_lines()] == [HalfCar.signal_labels[n] for n in ("hf", "hr")]
-    assert axes[3].get_ylabel() == f"{HalfCar.signal_labels['theta']} [rad]"
+    # pitch is drawn in degrees
+    assert axes[3].get_ylabel() == f"{HalfCar.signal_labels['theta']} [deg]"
+    assert axes[3].get_lines()[0].get_ydata() == pytest.approx(np.degrees(traj["theta"]), rel=1e-12)
 
 
 def test_cli_modal_simulate_optimize(tmp_path, capsys):

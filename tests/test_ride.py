@@ -42,7 +42,35 @@ def test_power_and_bound(passive):
     assert m["peak_force"] == 250.0
     # counted over the N steps (250 of 500 at the bound), not the N + 1 grid samples
     assert m["at_bound_fraction"] == 0.5 == np.mean(traj.u[:, 0] == 250.0)
-    assert m["mean_power"] == pytest.approx(np.mean(traj.u_grid[:, 0] * (traj["v2"] - traj["v1"])))
+
+
+def work_rate_on_a_fine_grid(config, u, substeps: int) -> float:
+    """Mean of ``u(t) * ddot(t)`` over the horizon: the held force ``u`` simulated with ``substeps``
+    RK4 steps per step and integrated by the trapezoidal rule on that grid (an independent quadrature)."""
+    horizon = config.horizon
+    fine = config.replace(horizon=Horizon(T=horizon.T, dt=horizon.dt / substeps)).problem()
+    trajectory = fine.simulate(np.repeat(u, substeps, axis=0))
+    rate = trajectory["deflection_rate"]
+    held = trajectory.u[:, 0]  # constant over each fine step, so the trapezoid applies to ddot only
+    return float(np.sum(held * 0.5 * (rate[:-1] + rate[1:])) * fine.dt / horizon.T)
+
+
+def test_mean_power_is_the_work_of_the_held_force_per_time():
+    """On the paper's optimum, against a quadrature on a grid 20 times finer; the sample mean of
+    ``u_k * ddot(t_k)`` (the rate at the start of each hold) is several percent off."""
+    config = Config()
+    problem = config.problem()
+    result = problem.solve()
+    power = ride_metrics(result.trajectory)["mean_power"]
+    reference = work_rate_on_a_fine_grid(config, result.u, 20)
+    assert power == pytest.approx(reference, rel=1e-5)
+    start_of_hold = np.mean(result.u[:, 0] * result.trajectory["deflection_rate"][:-1])
+    assert abs(start_of_hold / reference - 1) > 0.03
+    # over a window: the work of the steps from t = 2.5 s on, per their time
+    late = ride_metrics(result.trajectory, t_from=2.5)["mean_power"]
+    k = 2500
+    d = result.trajectory["deflection"]
+    assert late == pytest.approx(np.dot(result.u[k:, 0], d[k + 1:] - d[k:-1]) / 2.5, rel=1e-12)
 
 
 def test_metrics_of_a_two_corner_model():

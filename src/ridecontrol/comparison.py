@@ -42,15 +42,17 @@ class Evaluation:
         return {"J": self.cost, **self.metrics}
 
 
-def evaluate(problem, policy: Policy, label: str | None = None) -> Evaluation:
-    """Run ``policy`` on ``problem`` (the plant) and measure it."""
+def evaluate(problem, policy: Policy, label: str | None = None, t_from: float = 0.0) -> Evaluation:
+    """Run ``policy`` on ``problem`` (the plant) and measure it, the ride metrics over ``t >= t_from``
+    (``J`` is the cost of the whole horizon)."""
     trajectory = policy.run(problem)
     return Evaluation(policy.name, label or policy.name, policy, trajectory, problem.trajectory_cost(trajectory),
-                      ride_metrics(trajectory, problem.u_max))
+                      ride_metrics(trajectory, problem.u_max, t_from))
 
 
-def compare(problem, controllers: list[Controller], progress=None) -> list[Evaluation]:
-    """Design each controller on ``problem`` and run it there; ``progress(controller)`` before each design."""
+def compare(problem, controllers: list[Controller], progress=None, t_from: float = 0.0) -> list[Evaluation]:
+    """Design each controller on ``problem`` and run it there; ``progress(controller)`` before each design.
+    Ride metrics over ``t >= t_from``."""
     require(problem.model, REQUIRES, "a comparison")
     policies = design_all(controllers, problem, progress)
-    return [evaluate(problem, policy, c.label) for c, policy in zip(controllers, policies)]
+    return [evaluate(problem, policy, c.label, t_from) for c, policy in zip(controllers, policies)]

@@ -61,6 +61,8 @@ class Config:
         object.__setattr__(self, "sections", common)
         if self.t_ss >= self.horizon.T:
             raise ConfigError("analysis.t_ss", f"must be < T = {self.horizon.T} s, got {self.t_ss}")
+        if self.metrics_from >= self.horizon.T:
+            raise ConfigError("analysis.metrics_from", f"must be < T = {self.horizon.T} s, got {self.metrics_from}")
         resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method")
         # weights are checked against the model's sizes here, at load time
         self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))
@@ -78,6 +80,11 @@ class Config:
         """Start of the steady state [s] (``T/2`` unless configured)."""
         t_ss = self.sections["analysis"].t_ss
         return 0.5 * self.horizon.T if t_ss is None else t_ss
+
+    @property
+    def metrics_from(self) -> float:
+        """Start of the window of the ride metrics and figures [s]."""
+        return self.sections["analysis"].metrics_from
 
     @property
     def u_max(self) -> float | None:

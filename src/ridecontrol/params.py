@@ -206,6 +206,8 @@ class Analysis:
     """Start of the steady state for amplitudes [s]; T/2 when omitted."""
     travel_limit: Positive = 0.1
     """Suspension travel beyond which a run is warned about (a passenger car's bump stops) [m]."""
+    metrics_from: NonNegative = 0.0
+    """Ride metrics and figures are taken over t >= metrics_from, to leave start-up transients out (CLI --from) [s]; < T."""
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -1,16 +1,26 @@
 """Figures. Each function draws on the ``ax`` it is given (or a new figure) and returns it.
 
 Only ``matplotlib.figure.Figure`` is used, never pyplot, so nothing depends on a display.
+Conventions every figure keeps: labels in words with SI units (angles in degrees); time
+histories show ``t >= t_from`` (``[analysis] metrics_from``) and, when that window is longer
+than ``2 * ZOOM_SECONDS``, a zoom column with its last :data:`ZOOM_SECONDS`, where content
+at 10 Hz is readable (over 5 s it is a blur); hysteresis loops show the steady state only.
 """
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 __all__ = ["new_axes", "plot_signals", "plot_comparison", "plot_cost_history", "plot_hysteresis", "optimum_figures",
-           "response_figure", "plot_runs", "comparison_figure", "retained_figure", "plot_sweep", "transmissibility_figure"]
+           "response_figure", "plot_runs", "comparison_figure", "plot_metric_bars", "retained_figure", "plot_sweep",
+           "transmissibility_figure", "convergence_figure", "zoom_window", "ZOOM_SECONDS"]
 
+#: Length of the zoom column of the time histories [s]: ten periods of 10 Hz content.
+ZOOM_SECONDS = 1.0
 
 
 def new_axes(nrows: int = 1, ncols: int = 1, size=(7.0, 3.0), **kwargs):
@@ -19,9 +29,68 @@ def new_axes(nrows: int = 1, ncols: int = 1, size=(7.0, 3.0), **kwargs):
     return fig, axes.ravel() if axes.size > 1 else axes[0, 0]
 
 
+def _display(name, trajectory, keep=slice(None)):
+    """A signal's values (at ``keep``) and unit as figures show them: angles in degrees, the rest in SI."""
+    unit = trajectory.model.unit(name)
+    values = np.asarray(trajectory[name])[keep]
+    if unit.startswith("rad"):
+        return np.degrees(values), "deg" + unit[3:]
+    return values, unit
+
+
 def _unit(name, trajectory) -> str:
-    """A signal's unit as the trajectory's model declares it, in mathtext."""
-    return trajectory.model.unit(name).replace("^2", "$^2$")
+    """A signal's unit as figures show it (see :func:`_display`), in mathtext."""
+    return _display(name, trajectory, slice(0))[1].replace("^2", "$^2$")
+
+
+def _window(t, t_from: float = 0.0, t_to: float | None = None):
+    """The samples with ``t_from <= t <= t_to`` (a tolerance of a microsecond keeps grid points)."""
+    keep = t >= t_from - 1e-9
+    return keep if t_to is None else keep & (t <= t_to + 1e-9)
+
+
+def zoom_window(t, t_from: float = 0.0):
+    """``(t0, t1)`` of the zoom column, the last :data:`ZOOM_SECONDS` of the record; ``None`` when
+    the window ``t >= t_from`` is at most twice that long and readable as it is."""
+    t_end = float(t[-1])
+    return (t_end - ZOOM_SECONDS, t_end) if t_end - t_from > 2 * ZOOM_SECONDS else None
+
+
+def time_axes(n_rows: int, zoom, fig=None, width: float = 8.0, row_height: float = 2.2):
+    """Rows of time-history axes sharing the time axis, beside a zoom column a quarter as wide when
+    ``zoom`` (from :func:`zoom_window`) is given, sharing each row's ordinate.
+
+    Returns ``(fig, mains, zooms)``; ``zooms`` holds ``None`` per row without a zoom. ``fig`` may be
+    a subfigure to draw into.
+    """
+    fig = fig or Figure(figsize=(width, row_height * n_rows), layout="constrained")
+    if zoom is None:
+        return fig, list(fig.subplots(n_rows, 1, squeeze=False, sharex=True)[:, 0]), [None] * n_rows
+    axes = fig.subplots(n_rows, 2, squeeze=False, sharex="col", sharey="row", width_ratios=[3, 1])
+    return fig, list(axes[:, 0]), list(axes[:, 1])
+
+
+def draw_with_zoom(mains, zooms, zoom, t_from: float, draw) -> None:
+    """``draw(ax, i, t_from, t_to)`` for row ``i`` on its main axes over ``t >= t_from`` and on its
+    zoom axes over ``zoom``; the zoomed span is shaded on the main axes. Time labels go to the
+    bottom row, the zoom column keeps no legend and no ordinate label."""
+    for i, (ax, small) in enumerate(zip(mains, zooms)):
+        draw(ax, i, t_from, None)
+        ax.set_xlabel("")
+        if small is None:
+            continue
+        draw(small, i, *zoom)
+        ax.axvspan(*zoom, color="0.92", zorder=0)
+        small.set_xlim(*zoom)
+        small.set_xlabel("")
+        small.set_ylabel("")
+        small.set_title("")
+        if small.get_legend() is not None:
+            small.get_legend().remove()
+    mains[-1].set_xlabel("time $t$ [s]")
+    if zooms[0] is not None:
+        zooms[-1].set_xlabel("time $t$ [s]")
+        zooms[0].set_title(f"zoom: last {ZOOM_SECONDS:g} s (shaded)", fontsize="medium")
 
 
 def _words(name, trajectory) -> str:
@@ -38,12 +107,13 @@ def _label(name, trajectory, wrap: int | None = None):
     return text[:cut] + "\n" + text[cut + 1:]
 
 
-def plot_signals(trajectory, names, ax=None, **style):
-    """Signals of one trajectory against time."""
+def plot_signals(trajectory, names, ax=None, t_from: float = 0.0, t_to: float | None = None, **style):
+    """Signals of one trajectory against time, over ``t_from <= t <= t_to``."""
     if ax is None:
         _, ax = new_axes()
+    keep = _window(trajectory.t, t_from, t_to)
     for name in names:
-        ax.plot(trajectory.t, trajectory[name], label=_words(name, trajectory), **style)
+        ax.plot(trajectory.t[keep], _display(name, trajectory, keep)[0], label=_words(name, trajectory), **style)
     ax.set_xlabel("time $t$ [s]")
     unit = {_unit(n, trajectory) for n in names}
     ax.set_ylabel(_label(names[0], trajectory) if len(names) == 1 else f"[{unit.pop()}]" if len(unit) == 1 else "")
@@ -53,13 +123,16 @@ def plot_signals(trajectory, names, ax=None, **style):
     return ax
 
 
-def plot_comparison(runs: dict, name: str, ax=None, t_ss: float | None = None):
-    """One signal of several trajectories (e.g. uncontrolled and controlled) overlaid."""
+def plot_comparison(runs: dict, name: str, ax=None, t_ss: float | None = None, t_from: float = 0.0,
+                    t_to: float | None = None):
+    """One signal of several trajectories (e.g. uncontrolled and controlled) overlaid, over
+    ``t_from <= t <= t_to``."""
     if ax is None:
         _, ax = new_axes()
     for (label, trajectory), width in zip(runs.items(), (1.0, 1.4, 1.2, 1.2, 1.2)):
-        ax.plot(trajectory.t, trajectory[name], label=label, lw=width)
-    if t_ss is not None:
+        keep = _window(trajectory.t, t_from, t_to)
+        ax.plot(trajectory.t[keep], _display(name, trajectory, keep)[0], label=label, lw=width)
+    if t_ss is not None and t_ss > t_from:
         ax.axvline(t_ss, color="0.5", ls=":", lw=1, label=f"steady state from {t_ss:g} s")
     ax.set_xlabel("time $t$ [s]")
     ax.set_ylabel(_label(name, next(iter(runs.values()), None)))
@@ -68,25 +141,27 @@ def plot_comparison(runs: dict, name: str, ax=None, t_ss: float | None = None):
     return ax
 
 
-def plot_cost_history(costs, ax=None, label=None):
-    """Cost ``J`` against iteration number (log scale)."""
+def plot_cost_history(costs, ax=None, label=None, ylabel: str = "cost $J$ [-]", iterations=None, **style):
+    """Cost ``J`` (or another per-iteration quantity) against iteration number (log scale)."""
     if ax is None:
         _, ax = new_axes()
-    ax.semilogy(np.arange(len(costs)), costs, marker="." if len(costs) < 60 else None, label=label)
+    x = np.arange(len(costs)) if iterations is None else iterations
+    ax.semilogy(x, costs, marker="." if len(costs) < 60 else None, label=label, **style)
     ax.set_xlabel("iteration")
-    ax.set_ylabel("cost $J$ [-]")
+    ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
     return ax
 
 
 def plot_hysteresis(runs: dict, ax=None, t_from: float = 0.0, corner: str = ""):
-    """Restoring force against suspension deflection of one corner (suffix): the hysteresis loop."""
+    """Restoring force against suspension deflection of one corner (suffix) over ``t >= t_from``
+    (the steady state: the loop a periodic road traces again and again)."""
     if ax is None:
         _, ax = new_axes(size=(5.0, 4.0))
     x, y = f"deflection{corner}", f"restoring_force{corner}"
     for label, trajectory in runs.items():
-        keep = trajectory.t >= t_from
-        ax.plot(trajectory[x][keep], trajectory[y][keep], label=label, lw=1)
+        keep = _window(trajectory.t, t_from)
+        ax.plot(_display(x, trajectory, keep)[0], _display(y, trajectory, keep)[0], label=label, lw=1)
     first = next(iter(runs.values()))
     ax.set_xlabel(_label(x, first))
     ax.set_ylabel(_label(y, first))
@@ -95,61 +170,131 @@ def plot_hysteresis(runs: dict, ax=None, t_from: float = 0.0, corner: str = ""):
     return ax
 
 
-def response_figure(trajectory, title: str = ""):
-    """The model's ``plot_signals`` (quarter-car: road, wheel, body), one panel each."""
+def response_figure(trajectory, title: str = "", t_from: float = 0.0):
+    """The model's ``plot_signals`` (quarter-car: road, wheel, body), one row each, over ``t >= t_from``
+    with a zoom column (:func:`zoom_window`)."""
     panels = [[p] if isinstance(p, str) else list(p) for p in trajectory.model.plot_signals]
-    fig, axes = new_axes(len(panels), 1, size=(8.0, 2.2), sharex=True)
-    axes = [axes] if len(panels) == 1 else axes
-    for ax, names in zip(axes, panels):
-        plot_signals(trajectory, names, ax=ax)
-        ax.set_xlabel("")
-    axes[-1].set_xlabel("time $t$ [s]")
+    zoom = zoom_window(trajectory.t, t_from)
+    fig, mains, zooms = time_axes(len(panels), zoom, width=10.0 if zoom else 8.0)
+    draw_with_zoom(mains, zooms, zoom, t_from,
+                   lambda ax, i, t0, t1: plot_signals(trajectory, panels[i], ax=ax, t_from=t0, t_to=t1))
     if title:
         fig.suptitle(title)
     return fig
 
 
-def plot_runs(runs: dict, name: str, ax=None, wrap: int | None = None):
-    """One signal of any number of trajectories overlaid, line styles cycling so that
-    coinciding curves (e.g. tracking on the nominal plant and the optimum) stay visible."""
+def plot_runs(runs: dict, name: str, ax=None, wrap: int | None = None, t_from: float = 0.0,
+              t_to: float | None = None):
+    """One signal of any number of trajectories overlaid over ``t_from <= t <= t_to``, line styles
+    cycling so that coinciding curves (e.g. tracking on the nominal plant and the optimum) stay visible."""
     if ax is None:
         _, ax = new_axes()
     for i, (label, trajectory) in enumerate(runs.items()):
+        keep = _window(trajectory.t, t_from, t_to)
         # earlier curves wider and later ones dashed, so coinciding curves leave both visible
-        ax.plot(trajectory.t, trajectory[name], label=label, lw=max(2.2 - 0.4 * i, 0.8),
-                ls="-" if i < 4 else (0, (4, 2)))
+        ax.plot(trajectory.t[keep], _display(name, trajectory, keep)[0], label=label, lw=max(2.2 - 0.4 * i, 0.8),
+                ls="-" if i < 4 else (0, (4, 2)), color=f"C{i}")
     ax.set_xlabel("time $t$ [s]")
     ax.set_ylabel(_label(name, next(iter(runs.values())), wrap))
     ax.grid(True, alpha=0.3)
     return ax
 
 
+def identical_groups(runs: dict, names) -> list[list[str]]:
+    """The labels of ``runs`` grouped so that the runs of a group have all signals ``names`` equal."""
+    groups: list[list[str]] = []
+    for label, trajectory in runs.items():
+        twin = next((g for g in groups if all(np.array_equal(runs[g[0]][n], trajectory[n]) for n in names)), None)
+        if twin is None:
+            groups.append([label])
+        else:
+            twin.append(label)
+    return groups
+
+
 def merge_identical(runs: dict, names) -> dict:
     """Runs whose signals ``names`` are all equal to an earlier run's become one legend entry."""
-    merged: dict = {}
-    for label, trajectory in runs.items():
-        twin = next((k for k, t in merged.items()
-                     if all(np.array_equal(t[n], trajectory[n]) for n in names)), None)
-        if twin is None:
-            merged[label] = trajectory
-        else:
-            merged[f"{twin} = {label}"] = merged.pop(twin)
-    return merged
+    return {" = ".join(g): runs[g[0]] for g in identical_groups(runs, names)}
 
 
-def comparison_figure(runs: dict, title: str = ""):
-    """Body acceleration, suspension travel per corner and force per actuator of several controllers."""
+#: Words for the metrics of :data:`ridecontrol.comparison.COLUMNS` in figure titles.
+METRIC_WORDS = {
+    "J": "cost $J$", "rms_body_acceleration": "RMS body acceleration",
+    "peak_body_acceleration": "peak body acceleration", "wk_rms_body_acceleration": "Wk-weighted RMS body acceleration $a_w$",
+    "rms_suspension_travel": "RMS suspension travel", "max_suspension_travel": "max suspension travel",
+    "rms_tyre_load_ratio": "RMS dynamic / static tyre load", "contact_loss_fraction": "time without tyre contact",
+    "rms_force": "RMS actuator force", "peak_force": "peak actuator force", "mean_power": "mean actuator power",
+    "at_bound_fraction": "time at the force bound",
+}
+
+
+def plot_metric_bars(rows: dict, columns: dict, colors: dict, fig=None, ncols: int = 3):
+    """One small horizontal bar chart per metric, a bar per controller (the table of ``compare``).
+
+    ``rows`` maps a controller label to its metrics, ``columns`` a metric to ``(unit, description)``,
+    ``colors`` a label to its colour. Fractions are shown in percent. Metrics that are NaN, or zero
+    for every controller, get no panel; a note under the panels names them.
+    """
+    fig = fig or Figure(figsize=(8.0, 6.0), layout="constrained")
+    labels = list(rows)
+    shown, left_out = [], []
+    for key in columns:
+        values = np.array([rows[c][key] for c in labels], dtype=float)
+        (shown if np.all(np.isfinite(values)) and np.any(values != 0) else left_out).append(key)
+    nrows = max(-(-len(shown) // ncols), 1)
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    y = np.arange(len(labels))[::-1]
+    for ax, key in zip(axes, shown):
+        unit = columns[key][0]
+        scale, unit = (100.0, "%") if unit == "-" and key.endswith("fraction") else (1.0, unit)
+        values = scale * np.array([rows[c][key] for c in labels], dtype=float)
+        ax.barh(y, values, color=[colors[c] for c in labels], height=0.7)
+        for yi, v in zip(y, values):
+            ax.annotate(f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.3g}", (v, yi), xytext=(2 if v >= 0 else -2, 0), textcoords="offset points",
+                        ha="left" if v >= 0 else "right", va="center", fontsize="x-small")
+        ax.axvline(0, color="k", lw=0.6)
+        ax.margins(x=0.35)
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=3))
+        ax.set_yticks(y, labels if ax in axes[::ncols] else [""] * len(labels), fontsize="x-small")
+        ax.tick_params(axis="x", labelsize="x-small")
+        title = f"{METRIC_WORDS.get(key, key.replace('_', ' '))} [{unit.replace('^2', '$^2$')}]"
+        ax.set_title(textwrap.fill(title, 28), fontsize="small")
+        ax.grid(True, axis="x", alpha=0.3)
+    for ax in axes[len(shown):]:
+        ax.set_visible(False)
+    if left_out:
+        words = ", ".join(METRIC_WORDS.get(k, k) for k in left_out)
+        fig.supxlabel(f"zero or undefined for every controller: {words}", fontsize="x-small")
+    return fig
+
+
+def comparison_figure(runs: dict, title: str = "", metrics: dict | None = None, columns: dict | None = None,
+                      t_from: float = 0.0):
+    """Body acceleration, suspension travel per corner and force per actuator of several controllers
+    over ``t >= t_from``, with a zoom column (:func:`zoom_window`); with ``metrics`` (label -> the row of
+    ``compare``) and ``columns`` (:data:`ridecontrol.comparison.COLUMNS`) their bar charts beside them."""
     model = next(iter(runs.values())).model
     names = ("body_acceleration", *(f"deflection{c}" for c in model.corners), *model.input_names)
-    runs = merge_identical(runs, names)  # a curve hidden under its twin would look missing
+    groups = identical_groups(runs, names)  # a curve hidden under its twin would look missing
+    merged = {" = ".join(g): runs[g[0]] for g in groups}
+    colors = {label: f"C{i}" for i, g in enumerate(groups) for label in g}
     many = len(names) > 3
-    fig, axes = new_axes(len(names), 1, size=(9.0, 2.2 if many else 2.6), sharex=True)
-    for ax, name in zip(axes, names):
-        plot_runs(runs, name, ax=ax, wrap=22 if many else None)
-        ax.set_xlabel("")
-    axes[-1].set_xlabel("time $t$ [s]")
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small",
-               ncol=min(len(runs), 5))
+    row_height = 2.0 if many else 2.6
+    t = next(iter(runs.values())).t
+    zoom = zoom_window(t, t_from)
+    width = 10.0 if zoom else 8.0
+    if metrics:
+        fig = Figure(figsize=(width + 7.0, max(row_height * len(names), 7.0) + 0.8), layout="constrained")
+        histories, bars = fig.subfigures(1, 2, width_ratios=[width, 7.0])
+        plot_metric_bars(metrics, columns, colors, fig=bars)
+        bars.suptitle(f"Metrics over {t_from:g} s <= t <= {t[-1]:g} s", fontsize="medium")
+    else:
+        fig = histories = Figure(figsize=(width, row_height * len(names) + 0.6), layout="constrained")
+    _, mains, zooms = time_axes(len(names), zoom, fig=histories)
+    draw_with_zoom(mains, zooms, zoom, t_from, lambda ax, i, t0, t1: plot_runs(
+        merged, names[i], ax=ax, wrap=22 if many else None, t_from=t0, t_to=t1))
+    fig.legend(*mains[0].get_legend_handles_labels(), loc="outside lower center", fontsize="small",
+               ncol=min(len(merged), 5))
     if title:
         fig.suptitle(title)
     return fig
@@ -234,59 +379,77 @@ def _capitalised(text: str) -> str:
     return text[:1].upper() + text[1:]
 
 
-def optimum_figures(result, uncontrolled, t_ss: float | None = None) -> dict:
-    """The figures of an optimisation, by file name, for any model.
+def optimum_figures(result, uncontrolled, t_ss: float | None = None, t_from: float = 0.0) -> dict:
+    """The figures of an optimisation, by name (without extension), for any model.
 
-    ``cost_history.png`` (cost and distance to the final cost against iteration),
-    ``control.png`` (force per actuator), ``displacements.png`` (the model's
-    ``response_panels``, uncontrolled against controlled, with the road beneath),
-    ``hysteresis.png`` (the loop of each corner's spring, if the model has corners).
+    ``cost_history`` (the cost, its distance to the final cost and the norm of the projected
+    gradient against iteration), ``control`` (force per actuator), ``displacements`` (the model's
+    ``response_panels``, uncontrolled against controlled, with the road beneath), ``hysteresis``
+    (the loop of each corner's spring in the steady state ``t >= max(t_ss, t_from)``, if the model
+    has corners). Time histories show ``t >= t_from`` with a zoom column (:func:`zoom_window`).
     """
     controlled = result.trajectory
     model = controlled.model
-    figures = {}
-    fig, (ax, gap) = new_axes(1, 2, size=(5.0, 3.2))
-    plot_cost_history(result.cost_history, ax=ax)
-    ax.set_title(f"Cost against iteration ({result.method})")
-    excess = result.cost_history[:-1] - result.cost
-    plot_cost_history(excess[excess > 0], ax=gap)
-    gap.set_ylabel("$J - J_{final}$ [-]")
-    gap.set_title(f"Distance to the final cost $J_{{final}}$ = {result.cost:.10g}")
-    figures["cost_history.png"] = fig
+    figures = {"cost_history": convergence_figure(result)}
 
-    fig, ax = new_axes()
-    plot_signals(controlled, list(model.input_names), ax=ax)
-    ax.set_title("Optimal actuator force" + ("s" if model.n_inputs > 1 else ""))
-    figures["control.png"] = fig
+    zoom = zoom_window(controlled.t, t_from)
+    width = 10.0 if zoom else 8.0
+    fig, mains, zooms = time_axes(1, zoom, width=width, row_height=3.0)
+    draw_with_zoom(mains, zooms, zoom, t_from, lambda ax, i, t0, t1: plot_signals(
+        controlled, list(model.input_names), ax=ax, t_from=t0, t_to=t1))
+    fig.suptitle("Optimal actuator force" + ("s" if model.n_inputs > 1 else ""))
+    figures["control"] = fig
 
     runs = {"uncontrolled (u = 0)": uncontrolled, "controlled (optimal u)": controlled}
     panels = model.response_panels
     if panels:
-        fig, axes = new_axes(len(panels), 1, size=(8.0, 3.0 if len(panels) <= 2 else 2.2), sharex=True)
-        axes = np.atleast_1d(axes)
-        for ax, (name, road) in zip(axes, panels):
+        fig, mains, zooms = time_axes(len(panels), zoom, width=width, row_height=3.0 if len(panels) <= 2 else 2.2)
+
+        def draw(ax, i, t0, t1):
+            name, road = panels[i]
             if road is not None:
-                ax.plot(uncontrolled.t, uncontrolled[road], color="0.6", lw=0.8, label=model.label(road))
-            plot_comparison(runs, name, ax=ax, t_ss=t_ss)
+                keep = _window(uncontrolled.t, t0, t1)
+                ax.plot(uncontrolled.t[keep], _display(road, uncontrolled, keep)[0], color="0.6", lw=0.8,
+                        label=model.label(road))
+            plot_comparison(runs, name, ax=ax, t_ss=t_ss, t_from=t0, t_to=t1)
             ax.set_title(_capitalised(model.label(name)))
             ax.get_legend().remove()
-            ax.set_xlabel("")
-        axes[-1].set_xlabel("time $t$ [s]")
-        handles = dict(zip(*reversed(axes[0].get_legend_handles_labels())))
-        for ax in axes[1:]:  # a road drawn only in a later panel still gets its entry
+
+        draw_with_zoom(mains, zooms, zoom, t_from, draw)
+        handles = {}
+        for ax in mains:  # a road drawn only in a later panel still gets its entry
             handles |= {k: v for k, v in zip(*reversed(ax.get_legend_handles_labels())) if k not in handles}
         fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=4, fontsize="small")
-        figures["displacements.png"] = fig
+        figures["displacements"] = fig
 
     if model.offers("corners"):
         corners = model.corners
+        steady = max(t_ss or 0.0, t_from)
         fig, axes = new_axes(1, len(corners), size=(6.0, 4.5))
         for ax, corner in zip(np.atleast_1d(axes), corners):
-            plot_hysteresis(runs, ax=ax, corner=corner)
+            plot_hysteresis(runs, ax=ax, corner=corner, t_from=steady)
             where = f" ({corner.strip('_')})" if corner else ""
-            ax.set_title(f"Hysteresis loop of the suspension spring{where}")
-        figures["hysteresis.png"] = fig
+            ax.set_title(f"Hysteresis loop of the suspension spring{where}\nsteady state, t >= {steady:g} s",
+                         fontsize="medium")
+        figures["hysteresis"] = fig
     return figures
+
+
+def convergence_figure(result):
+    """The cost, its distance to the final cost and the norm of the projected gradient against iteration."""
+    fig, (ax, gap, grad) = new_axes(1, 3, size=(4.6, 3.4))
+    plot_cost_history(result.cost_history, ax=ax)
+    ax.set_title(f"Cost against iteration ({result.method})", fontsize="medium")
+    excess = result.cost_history[:-1] - result.cost
+    positive = excess > 0
+    plot_cost_history(excess[positive], ax=gap, iterations=np.flatnonzero(positive), ylabel="$J - J_{final}$ [-]")
+    gap.set_title(f"Distance to the final cost\n$J_{{final}}$ = {result.cost:.10g}", fontsize="medium")
+    norms = np.asarray(result.grad_norm_history, dtype=float)
+    shown = np.isfinite(norms) & (norms > 0)
+    plot_cost_history(norms[shown], ax=grad, iterations=np.flatnonzero(shown), color="C2",
+                      ylabel=r"$\|dJ/du\|_{L^2}$ [1/(N s$^{1/2}$)]")
+    grad.set_title("Norm of the projected gradient", fontsize="medium")
+    return fig
 
 
 def transmissibility_figure(results: dict, model, title: str = ""):

@@ -125,7 +125,8 @@ def _retained(benefit, nominal) -> float:
 
 
 def robustness_study(config, controllers, params: RobustnessParams | None = None, progress=None):
-    """Design ``controllers`` on the nominal plant of ``config``, run them on every plant.
+    """Design ``controllers`` on the nominal plant of ``config``, run them on every plant
+    (the Wk-weighted acceleration over ``t >= [analysis] metrics_from``).
 
     Returns
     -------
@@ -135,16 +136,17 @@ def robustness_study(config, controllers, params: RobustnessParams | None = None
     """
     plants = perturbed_plants(config, params)
     nominal = plants[0].problem
+    t_from = config.metrics_from
     policies = design_all(controllers, nominal, progress)
     passive = Passive().design(nominal)
     rows, benefit0 = [], {}
     for plant in plants:
-        base = evaluate(plant.problem, passive)
+        base = evaluate(plant.problem, passive, t_from=t_from)
         j0, wk0 = base.cost, base.metrics["wk_rms_body_acceleration"]
         for policy in policies:
             if policy.name == "passive":
                 continue
-            e = evaluate(plant.problem, policy)
+            e = evaluate(plant.problem, policy, t_from=t_from)
             wk = e.metrics["wk_rms_body_acceleration"]
             benefit = (j0 - e.cost, wk0 - wk)
             benefit0.setdefault(policy.name, benefit)  # the nominal plant comes first

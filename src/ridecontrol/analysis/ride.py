@@ -1,8 +1,10 @@
 """Ride metrics of a trajectory: comfort, suspension travel, road holding, actuator effort.
 
 All averages are over the grid samples with ``t >= t_from`` (the whole horizon by
-default); forces use the control held on each step (:attr:`Trajectory.u_grid`), and the
-fraction of time at the force bound counts the N steps (each holds one value of ``u``).
+default); forces use the control held on each step (:attr:`Trajectory.u_grid`). The
+fraction of time at the force bound and the mean power count the steps that start in the
+window (each holds one value of ``u``): the power is the work the held force does over each
+step, ``u_k (d_{k+1} - d_k)``, exact for a force held on ``[t_k, t_k+1)``, divided by the time.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ METRICS: dict[str, tuple[str, str]] = {
     "contact_loss_fraction": ("-", "fraction of time with total tyre load <= 0"),
     "rms_force": ("N", "RMS actuator force"),
     "peak_force": ("N", "peak |actuator force|"),
-    "mean_power": ("W", "mean actuator power u (v2 - v1); > 0 the actuator supplies energy"),
+    "mean_power": ("W", "mean actuator power: work of the held force u_k (d_k+1 - d_k) per time, d the "
+                        "suspension deflection (x2 - x1); > 0 the actuator supplies energy"),
     "at_bound_fraction": ("-", "fraction of time with |u| at the force bound u_max"),
 }
 
@@ -50,7 +53,7 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
     ----------
     trajectory : Trajectory
         Of a model whose ``outputs`` give ``body_acceleration`` and, per corner (suffixes
-        ``model.corners``, one per input), ``deflection``, ``deflection_rate`` and
+        ``model.corners``, one per input), ``deflection`` and
         ``tyre_load`` (dynamic, [N]), and which has ``static_tyre_loads`` [N].
     u_max : float, optional
         Actuator force limit [N], for ``at_bound_fraction``.
@@ -70,8 +73,9 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
     model = trajectory.model
     acc = trajectory["body_acceleration"]
     u = trajectory.u_grid[keep]
-    travel = [trajectory[f"deflection{c}"][keep] for c in model.corners]
-    rate = [trajectory[f"deflection_rate{c}"][keep] for c in model.corners]
+    deflection = [trajectory[f"deflection{c}"] for c in model.corners]
+    travel = [d[keep] for d in deflection]
+    steps = keep[:-1]  # the steps k whose held force u_k acts in the window
     static = model.static_tyre_loads
     if static is None:  # a model without tyres: no road-holding metrics
         tyre, static = [np.full(keep.sum(), np.nan) for _ in model.corners], [np.nan] * len(model.corners)
@@ -88,7 +92,8 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
         if model.static_tyre_loads is not None else float("nan"),
         "rms_force": max(_rms(ui) for ui in u.T),
         "peak_force": float(np.max(np.abs(u))),
-        "mean_power": float(sum(np.mean(ui * di) for ui, di in zip(u.T, rate))),
+        "mean_power": float(sum(np.sum(ui[steps] * np.diff(d)[steps]) for ui, d in zip(trajectory.u.T, deflection))
+                            / (steps.sum() * dt)),
         # over the N steps: u has one value per step (u_grid repeats the last one at t_N)
-        "at_bound_fraction": at_bound_fraction(trajectory.u[keep[:-1]], u_max),
+        "at_bound_fraction": at_bound_fraction(trajectory.u[steps], u_max),
     }

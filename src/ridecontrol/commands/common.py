@@ -10,7 +10,9 @@ from ..io import OutputRun, write_csv
 from ..params import ConfigError
 from ..safeio import check_run_memory
 
-__all__ = ["add_config", "add_output", "load", "output_dir", "finish_output", "out_name", "name_list", "validity_warnings", "modes_table", "modes_json", "write_trajectory"]
+__all__ = ["add_config", "add_output", "add_window", "add_format", "check_format", "figure_name", "load",
+           "metrics_window", "output_dir", "finish_output", "out_name", "name_list", "validity_warnings", "modes_table",
+           "modes_json", "write_trajectory"]
 
 
 def add_config(parser: argparse.ArgumentParser) -> None:
@@ -24,9 +26,45 @@ def add_output(parser: argparse.ArgumentParser, default: str) -> None:
                         help="replace a non-empty output folder (when the new run is complete)")
 
 
+def add_window(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--from", dest="metrics_from", type=float, metavar="SECONDS",
+                        help="take the ride metrics and figures over t >= SECONDS, leaving the start-up "
+                             "transient out (default: [analysis] metrics_from, 0)")
+
+
+#: File formats of the figures (``--format``).
+FIGURE_FORMATS = ("png", "pdf", "svg")
+
+
+def add_format(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--format", dest="figure_format", default="png", metavar="FORMAT",
+                        help=f"file format of the figures: {', '.join(FIGURE_FORMATS)} (default: png)")
+
+
+def check_format(args) -> None:
+    """Refuse a ``--format`` that is none of :data:`FIGURE_FORMATS` (case-insensitive)."""
+    fmt = args.figure_format = str(getattr(args, "figure_format", "png")).lower()
+    if fmt not in FIGURE_FORMATS:
+        from ..safeio import excerpt
+
+        raise ConfigError("--format", f"must be one of {', '.join(FIGURE_FORMATS)}, got {excerpt(fmt)}")
+
+
+def figure_name(args, stem: str) -> str:
+    """``stem`` with the extension of ``--format`` (checked by :func:`load`)."""
+    return f"{stem}.{getattr(args, 'figure_format', 'png')}"
+
+
 def load(args):
-    """The configuration of ``--config``, refused if its run would not fit in memory."""
+    """The configuration of ``--config`` with ``--from`` applied, refused if its run would not fit
+    in memory; ``--format`` is checked here too, before anything runs."""
+    check_format(args)
     config = load_config(args.config)
+    if getattr(args, "metrics_from", None) is not None:
+        try:
+            config = config.with_values({"analysis.metrics_from": args.metrics_from})
+        except ConfigError as error:
+            raise ConfigError("--from", error.rule) from None
     if args.command not in ("config", "modal"):  # these two print; the others simulate
         check_run_memory(config)
     return config
@@ -79,6 +117,11 @@ def finish_output(args, ok: bool) -> None:
 def out_name(args) -> str:
     """``--out`` as the user gave it, for messages."""
     return str(args.out)
+
+
+def metrics_window(config) -> dict:
+    """The window of the ride metrics, for ``summary.json``: ``t_from <= t <= t_to`` [s]."""
+    return {"t_from": config.metrics_from, "t_to": config.horizon.T, "unit": "s"}
 
 
 def modes_json(model) -> list[dict]:

@@ -8,7 +8,8 @@ from ..models.base import require
 from ..controllers import CONTROLLERS, build_controllers
 from ..io import save_figure, write_summary, write_table
 from ..plotting import comparison_figure
-from .common import add_config, add_output, load, name_list, output_dir, validity_warnings, write_trajectory
+from .common import (add_config, add_format, add_output, add_window, figure_name, load, metrics_window, name_list,
+                     output_dir, validity_warnings, write_trajectory)
 
 #: Short column headings of the printed table (unit in brackets).
 SHORT = {
@@ -38,11 +39,14 @@ def register(sub) -> None:
         "compare", help=SUMMARIES["compare"],
         description="Design the chosen controllers on the configured vehicle and road, "
                     "run each through the same closed-loop simulation (with the actuator "
-                    "limit of [actuator]), and write comparison.csv, comparison.png, "
-                    "summary.json and one trajectory per controller.")
+                    "limit of [actuator]), and write comparison.csv, comparison.png (time histories "
+                    "and the table as bar charts), summary.json and one trajectory per controller. "
+                    "The ride metrics and figures are taken over t >= --from; J over the whole horizon.")
     add_config(parser)
     add_controllers_option(parser)
+    add_window(parser)
     add_output(parser, "out/compare")
+    add_format(parser)
     parser.set_defaults(run=run)
 
 
@@ -68,7 +72,8 @@ def run(args) -> int:
     require(problem.model, REQUIRES, "`ridecontrol compare`")
     controllers = chosen_controllers(args, config, problem.model)
     out = output_dir(args)
-    evaluations = compare(problem, controllers, progress=lambda c: print(f"designing {c.label} ...", flush=True))
+    evaluations = compare(problem, controllers, progress=lambda c: print(f"designing {c.label} ...", flush=True),
+                          t_from=config.metrics_from)
     rows = {e.name: e.row() for e in evaluations}
     table = format_table("controller", rows)
     write_table(out / "comparison.csv", ["controller", *COLUMNS],
@@ -80,8 +85,11 @@ def run(args) -> int:
         (out / f"trajectory_{name}.csv").unlink(missing_ok=True)
     u_max = config.u_max
     title = f"{config.road.title}, " + (f"|u| <= {u_max:g} N" if u_max else "unbounded actuator")
-    save_figure(comparison_figure({e.label: e.trajectory for e in evaluations}, title), out / "comparison.png")
+    figure = figure_name(args, "comparison")
+    save_figure(comparison_figure({e.label: e.trajectory for e in evaluations}, title,
+                                  {e.label: e.row() for e in evaluations}, COLUMNS, config.metrics_from), out / figure)
     summary = {
+        "metrics_window": metrics_window(config),
         "columns": {k: {"unit": u, "description": d} for k, (u, d) in COLUMNS.items()},
         "controllers": {e.name: {"label": e.label, "design": e.policy.info, **e.row()} for e in evaluations},
         "road": config.road.describe(),
@@ -91,7 +99,8 @@ def run(args) -> int:
     write_summary(out / "summary.json", summary)
     print()
     print(table)
-    print(f"\nwrote {args.out}/comparison.csv, comparison.png, summary.json, trajectory_<controller>.csv")
+    window = f" (ride metrics over t >= {config.metrics_from:g} s)" if config.metrics_from else ""
+    print(f"\nwrote {args.out}/comparison.csv, {figure}, summary.json, trajectory_<controller>.csv{window}")
     not_converged = [e.name for e in evaluations if e.policy.info.get("converged") is False]
     if not_converged:
         print(f"warning: the optimiser did not converge for {', '.join(not_converged)}; raise "

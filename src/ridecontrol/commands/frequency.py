@@ -10,7 +10,7 @@ from ..controllers import AffinePolicy
 from ..io import save_figure, write_csv, write_summary
 from ..params import ConfigError
 from ..plotting import transmissibility_figure
-from .common import add_config, add_output, load, modes_json, modes_table, output_dir
+from .common import add_config, add_format, add_output, figure_name, load, modes_json, modes_table, output_dir
 from .compare import add_controllers_option, chosen_controllers
 
 
@@ -29,6 +29,7 @@ def register(sub) -> None:
     parser.add_argument("--points", type=int, default=600, metavar="N",
                         help="frequencies, spaced geometrically (default 600)")
     add_output(parser, "out/frequency")
+    add_format(parser)
     parser.set_defaults(run=run)
 
 
@@ -62,8 +63,9 @@ def run(args) -> int:
     header = ["frequency_hz", *(f"{name}.{o}" for name in results for o in outputs)]
     write_csv(out / "transmissibility.csv", header, [f, *(r.magnitude(o) for r in results.values() for o in outputs)],
               units={"frequency_hz": "Hz", **{f"{name}.{o}": units[o] for name in results for o in outputs}})
-    save_figure(transmissibility_figure(results, model, f"Transmissibility of the linearised {model.name}"),
-                out / "transmissibility.png")
+    figure = figure_name(args, "transmissibility")
+    save_figure(transmissibility_figure(results, model, f"Transmissibility of the linearised {model.name.replace('_', '-')}"),
+                out / figure)
     peaks = {name: {o: {"frequency_hz": r.peak_frequency(o), "magnitude": float(r.magnitude(o).max())}
                     for o in outputs} for name, r in results.items()}
     write_summary(out / "summary.json", {"modes": modes_json(model), "units": units, "peaks": peaks,
@@ -75,5 +77,5 @@ def run(args) -> int:
     for o in outputs:
         cells = [f"{p[o]['magnitude']:10.4g} at {p[o]['frequency_hz']:6.3f} Hz" for p in peaks.values()]
         print(f"{o:<{width}}  " + "  ".join(f"{c:>24}" for c in cells) + f"  [{units[o]}]")
-    print(f"\nwrote {args.out}/transmissibility.csv, transmissibility.png, summary.json")
+    print(f"\nwrote {args.out}/transmissibility.csv, {figure}, summary.json")
     return 0

@@ -13,7 +13,8 @@ from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METH
                           resolve_method)
 from ..params import ConfigError, validated
 from ..plotting import optimum_figures
-from .common import add_config, add_output, load, output_dir, validity_warnings, write_trajectory
+from .common import (add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir,
+                     validity_warnings, write_trajectory)
 
 
 def add_solver_options(parser, max_iter: int = DEFAULT_MAX_ITER) -> None:
@@ -36,11 +37,14 @@ def register(sub) -> None:
                     "adjoint gradient, for any model. Writes control.csv, trajectory_controlled.csv, "
                     "cost_history.csv, summary.json and the figures cost_history.png, control.png, "
                     "displacements.png (controlled against uncontrolled) and hysteresis.png (one loop "
-                    "per corner). One progress line per iteration (the cost J, the L2 norm of its "
-                    "projected gradient dJ/du, the L2 norm of the step in u); Ctrl-C stops and writes "
-                    "the best control found so far, marked not converged.")
+                    "per corner, in the steady state). The ride metrics in summary.json and the time "
+                    "histories are taken over t >= --from. One progress line per iteration (the cost J, "
+                    "the L2 norm of its projected gradient dJ/du, the L2 norm of the step in u); Ctrl-C "
+                    "stops and writes the best control found so far, marked not converged.")
     add_config(parser)
+    add_window(parser)
     add_output(parser, "out/optimize")
+    add_format(parser)
     add_solver_options(parser)
     parser.set_defaults(run=run)
 
@@ -127,9 +131,10 @@ def write_result(out, result) -> None:
               [range(n), result.cost_history, result.grad_norm_history])
 
 
-def write_figures(out, result, uncontrolled, t_ss=None) -> None:
-    for name, figure in optimum_figures(result, uncontrolled, t_ss).items():
-        save_figure(figure, out / name)
+def write_figures(args, out, result, uncontrolled, config) -> None:
+    """The figures of :func:`ridecontrol.plotting.optimum_figures`, in the format of ``--format``."""
+    for name, figure in optimum_figures(result, uncontrolled, config.t_ss, config.metrics_from).items():
+        save_figure(figure, out / figure_name(args, name))
 
 
 def run(args) -> int:
@@ -140,11 +145,12 @@ def run(args) -> int:
     result = run_solver(args, problem, options)
     write_result(out, result)
     uncontrolled = problem.simulate()
-    write_figures(out, result, uncontrolled, config.t_ss)
+    write_figures(args, out, result, uncontrolled, config)
     summary = result_summary(result) | {
         "cost_uncontrolled": problem.trajectory_cost(uncontrolled),
-        "ride": ride_metrics(result.trajectory, config.u_max),
-        "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max),
+        "metrics_window": metrics_window(config),
+        "ride": ride_metrics(result.trajectory, config.u_max, config.metrics_from),
+        "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max, config.metrics_from),
         "config": config.to_dict(),
     }
     summary["warnings"] = validity_warnings(config, problem, {"passive": summary["ride_uncontrolled"],

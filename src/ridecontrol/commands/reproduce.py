@@ -5,7 +5,8 @@ from __future__ import annotations
 from . import SUMMARIES
 from ..analysis import amplitude_keys, amplitudes
 from ..io import write_summary
-from .common import add_config, add_output, load, modes_json, modes_table, output_dir, write_trajectory
+from .common import (add_config, add_format, add_output, add_window, load, metrics_window, modes_json, modes_table,
+                     output_dir, write_trajectory)
 from .optimize import (add_solver_options, exit_status, result_summary, run_solver, solver_options, write_figures,
                        write_result)
 
@@ -15,9 +16,11 @@ def register(sub) -> None:
         "reproduce", help=SUMMARIES["reproduce"],
         description="The paper's case end to end: modal table, optimal control, "
                     "uncontrolled and controlled responses, amplitude reductions, and "
-                    "the figures, written into --out.")
+                    "the figures (time histories over t >= --from), written into --out.")
     add_config(parser)
+    add_window(parser)
     add_output(parser, "out/reproduce")
+    add_format(parser)
     add_solver_options(parser)
     parser.set_defaults(run=run)
 
@@ -59,13 +62,14 @@ def run(args) -> int:
     summary = result_summary(result) | {
         "cost_uncontrolled": problem.trajectory_cost(uncontrolled),
         "t_ss": t_ss,
+        "metrics_window": metrics_window(config),
         **amplitudes(model, uncontrolled, controlled, t_ss),
         "modes": modes_json(model),
         "config": config.to_dict(),
     }
     write_result(out, result)
     write_trajectory(out / "trajectory_uncontrolled.csv", uncontrolled)
-    write_figures(out, result, uncontrolled, t_ss)
+    write_figures(args, out, result, uncontrolled, config)
     write_summary(out / "summary.json", summary)
     print()
     print(summary_table(summary, model))

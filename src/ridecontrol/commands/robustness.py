@@ -10,7 +10,7 @@ from . import SUMMARIES
 from ..io import save_figure, write_summary, write_table
 from ..plotting import retained_figure
 from ..robustness import RobustnessRow, check_supported, retained_matrix, robustness_study
-from .common import add_config, add_output, load, output_dir
+from .common import add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir
 from .compare import add_controllers_option, chosen_controllers
 
 
@@ -22,10 +22,13 @@ def register(sub) -> None:
                     "the road delayed and roughened ([robustness] section). Benefit = "
                     "reduction of J (and of the Wk-weighted RMS body acceleration) "
                     "relative to passive on the same plant; retained = perturbed / nominal "
-                    "benefit. Writes robustness.csv, robustness.png and summary.json.")
+                    "benefit; a_w over t >= --from. Writes robustness.csv, robustness.png and "
+                    "summary.json.")
     add_config(parser)
     add_controllers_option(parser)
+    add_window(parser)
     add_output(parser, "out/robustness")
+    add_format(parser)
     parser.set_defaults(run=run)
 
 
@@ -56,11 +59,13 @@ def run(args) -> int:
         print(_matrix_table("plant", plant_names, names, values))
     fig = retained_figure([labels[p] for p in plant_names], names, panels,
                           "Controllers designed on the nominal model, run on perturbed plants")
-    save_figure(fig, out / "robustness.png")
+    figure = figure_name(args, "robustness")
+    save_figure(fig, out / figure)
     write_summary(out / "summary.json", {
+        "metrics_window": metrics_window(config),
         "plants": [{"name": p.name, "label": p.label, "road": p.problem.road.describe()} for p in plants],
         "rows": [r.as_dict() for r in rows],
         "config": config.to_dict(),
     })
-    print(f"\nwrote {args.out}/robustness.csv, robustness.png, summary.json")
+    print(f"\nwrote {args.out}/robustness.csv, {figure}, summary.json")
     return 0

@@ -6,6 +6,7 @@ import sys
 
 from . import SUMMARIES
 from ..params import ConfigError
+from .common import add_format, check_format
 
 
 def register(sub) -> None:
@@ -28,6 +29,7 @@ def register(sub) -> None:
     parser.add_argument("--force", action="store_true",
                         help="start afresh in a non-empty DIR: its earlier results are removed")
     parser.add_argument("--quiet", action="store_true", help="no line per finished case")
+    add_format(parser)
     parser.set_defaults(run=run)
 
 
@@ -40,6 +42,7 @@ def run(args) -> int:
     from ..io import OutputLock
     from ..sweeps import load_sweep
 
+    check_format(args)
     if args.resume and args.force:
         raise ConfigError("--resume", "cannot be combined with --force (which starts afresh)")
     if args.workers is not None and args.workers < 1:
@@ -56,13 +59,15 @@ def run(args) -> int:
         try:
             if len(done) == n:  # nothing left to run: no cluster
                 _stderr(f"sweep: all {n} {sweep.work.name} cases are done; writing the table")
-                result = run_sweep(sweep, out, None, resume=True, log=log, done=done)
+                result = run_sweep(sweep, out, None, resume=True, log=log, done=done,
+                                   figure_format=args.figure_format)
             else:
                 where = args.scheduler or f"a local cluster of {args.workers or default_workers()} worker processes"
                 _stderr(f"sweep: {n - len(done)} of {n} {sweep.work.name} cases to run on {where}")
                 with dask_client(args.workers, args.scheduler) as client:
                     started = True
-                    result = run_sweep(sweep, out, client, resume=args.resume, log=log, done=done)
+                    result = run_sweep(sweep, out, client, resume=args.resume, log=log, done=done,
+                                       figure_format=args.figure_format)
         except KeyboardInterrupt:
             cases = out / "cases"
             if started and cases.is_dir():
@@ -78,6 +83,7 @@ def run(args) -> int:
     for record in failed:
         print(f"  case {record['index']} ({record['id']}, {record['overrides']}): {record['error']}")
     files = ["results.csv", *(["results.parquet"] if (out / "results.parquet").exists() else []),
-             "summary.json", *(["summary.png"] if (out / "summary.png").exists() else []), "cases/"]
+             "summary.json", *([figure] if (out / (figure := f"summary.{args.figure_format}")).exists() else []),
+             "cases/"]
     print(f"wrote {args.out}/{', '.join(files)}")
     return 1 if failed else 0

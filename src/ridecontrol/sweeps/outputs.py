@@ -38,20 +38,21 @@ def table_rows(run: SweepRun) -> list[dict]:
 
 
 def write_outputs(run: SweepRun) -> None:
-    """``results.csv`` (and ``.parquet``), ``summary.json``, ``summary.png``."""
+    """``results.csv`` (and ``.parquet``), ``summary.json``, ``summary.png`` (or ``.pdf``, ``.svg``)."""
     columns = table_columns(run.sweep)
     rows = table_rows(run)
     write_table(run.out / "results.csv", columns, rows, units=column_units(run.sweep))
     if find_spec("pyarrow") is not None:
         write_bytes(run.out / "results.parquet", parquet_bytes(columns, rows))
     write_summary(run.out / "summary.json", summary(run), config=run.sweep.fingerprint())
+    for stale in ("png", "pdf", "svg"):  # a resumed sweep keeps one summary figure, of this run's format
+        (run.out / f"summary.{stale}").unlink(missing_ok=True)
     try:
         figure = summary_figure(run)
     except (TypeError, ValueError):  # axis values that cannot be plotted (mixed types): no figure
         figure = None
-        (run.out / "summary.png").unlink(missing_ok=True)
     if figure is not None:
-        save_figure(figure, run.out / "summary.png")
+        save_figure(figure, run.out / f"summary.{run.figure_format}")
 
 
 def column_units(sweep: Sweep) -> dict:

@@ -54,6 +54,7 @@ class SweepRun:
     workers: int
     lost: list[dict] = field(default_factory=list)
     pending: int = 0
+    figure_format: str = "png"
 
     @property
     def failed(self) -> list[dict]:
@@ -65,7 +66,7 @@ class SweepRun:
 
 
 def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[[str], None] | None = None,
-              done: dict | None = None) -> SweepRun:
+              done: dict | None = None, figure_format: str = "png") -> SweepRun:
     """Run every case of ``sweep`` on the Dask ``client``, writing results into ``out``.
 
     Parameters
@@ -83,6 +84,8 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
         Receives one line per finished case and a few notices.
     done : dict, optional
         The resumed records, as :func:`resumed_records` returned them (read again otherwise).
+    figure_format : {"png", "pdf", "svg"}
+        File format of the summary figure.
 
     Returns
     -------
@@ -137,7 +140,7 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
                 pass
         run = SweepRun(sweep=sweep, out=out, records=sorted(records.values(), key=lambda r: r["index"]),
                        computed=n - len(done), skipped=len(done), elapsed_s=elapsed, workers=workers,
-                       lost=lost, pending=pending)
+                       lost=lost, pending=pending, figure_format=figure_format)
         write_outputs(run)
     return run
 
@@ -198,7 +201,7 @@ def _write_definition(sweep: Sweep, out: Path, cases: list[Case]) -> None:
 
 #: What a sweep writes into its folder (and may remove again with ``--force``).
 SWEEP_FILES = ("sweep.json", "cases", "results.csv", "results.units.json", "results.parquet", "summary.json",
-               "summary.png")
+               "summary.png", "summary.pdf", "summary.svg")
 
 
 def check_output_folder(out, *, resume: bool = False, force: bool = False) -> Path:

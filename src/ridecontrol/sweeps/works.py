@@ -98,14 +98,16 @@ def _amplitude_names(model_cls) -> tuple[str, ...]:
 
 def simulate_case(config: Config, options: SimulateOptions) -> dict:
     """Steady-state amplitude (``t >= t_ss``) of each response signal (``X1``, ``X2`` for the
-    quarter-car), the cost ``J(0)`` and the ride metrics of ``ridecontrol simulate``."""
+    quarter-car), the cost ``J(0)`` and the ride metrics of ``ridecontrol simulate`` (over
+    ``t >= [analysis] metrics_from``)."""
     from ..analysis import ride_metrics
     from ..safeio import finite_cost
 
     problem = config.problem()
     trajectory = problem.simulate()
     amplitudes = {name.upper(): trajectory.peak(name, config.t_ss) for name in _amplitude_names(type(problem.model))}
-    return {**amplitudes, "cost": finite_cost(problem.trajectory_cost(trajectory)), **ride_metrics(trajectory, config.u_max)}
+    return {**amplitudes, "cost": finite_cost(problem.trajectory_cost(trajectory)),
+            **ride_metrics(trajectory, config.u_max, config.metrics_from)}
 
 
 def _simulate_columns(model_cls) -> dict:
@@ -189,11 +191,13 @@ class CompareOptions:
 
 
 def compare_case(config: Config, options: CompareOptions) -> dict:
-    """``<controller>.<metric>`` for every controller and :data:`COMPARE_METRICS`."""
+    """``<controller>.<metric>`` for every controller and :data:`COMPARE_METRICS` (ride metrics over
+    ``t >= [analysis] metrics_from``)."""
     from ..comparison import compare
     from ..controllers import build_controllers
 
-    evaluations = compare(config.problem(), build_controllers(config.sections["controllers"], _all_controllers()))
+    evaluations = compare(config.problem(), build_controllers(config.sections["controllers"], _all_controllers()),
+                          t_from=config.metrics_from)
     return {f"{e.name}.{m}": e.row()[m] for e in evaluations for m in COMPARE_METRICS}
 
 

@@ -291,6 +291,15 @@ def dask_cluster(folder: Path, n_workers: int, nanny: bool = True):
         log.close()
 
 
+def test_a_finished_sweep_draws_its_figure_in_the_format_asked(local_run, tmp_path):
+    out = tmp_path / "out"
+    shutil.copytree(local_run, out)
+    # every case is done: no cluster starts, the table and the figure are written again
+    assert main(["sweep", str(write(tmp_path, SIMULATE)), "--out", str(out), "--resume", "--format", "svg"]) == 0
+    assert (out / "summary.svg").read_bytes()[:5] == b"<?xml" and not (out / "summary.png").exists()
+    assert table(out) == table(local_run)
+
+
 @pytest.fixture(scope="module")
 def scheduler(tmp_path_factory):
     """The address of a separate-process cluster: one scheduler, one worker (1 thread)."""

@@ -43,6 +43,19 @@ def test_a_road_beyond_any_physical_road(amplitude, warned):
     assert ("road" in keys(case_warnings(Config(road=road).problem()))) == warned
 
 
+@pytest.mark.parametrize("road, warned", [
+    (HarmonicRoad(amplitudes=(0.001,), frequencies=(300.0,)), True),   # rad/s typed for Hz, say
+    (HarmonicRoad(amplitudes=(0.001,), frequencies=(100.0,)), False),
+    (ISO8608Road(road_class="C", speed=50.0), False),                   # 2.83 cycles/m at 180 km/h: 141 Hz
+])
+def test_road_content_beyond_any_physical_road(road, warned):
+    warnings = [w for w in case_warnings(Config(road=road).replace(horizon=Horizon(T=0.5, dt=1e-4)).problem())
+                if w.key == "road"]
+    assert bool(warnings) == warned
+    if warned:
+        assert warnings[0].value == pytest.approx(300.0, abs=5.0) and "Hz" in warnings[0].message
+
+
 def test_run_warnings_on_contact_and_travel():
     problem = Config().problem()  # the paper's road: 15 cm of road, the tyre leaves it 40 % of the time
     metrics = ride_metrics(problem.simulate())
@@ -56,13 +69,23 @@ def test_run_warnings_on_contact_and_travel():
     assert run_warnings(ride_metrics(gentle.simulate())) == []
 
 
-@pytest.mark.parametrize("toml, key, words", [
-    ("[horizon]\nT = 0.5\ndt = 0.01\n", "horizon.dt", "steps per period"),
+#: One case per warning: a configuration that triggers it (and no other of its key), the key and the words.
+CASES = [
+    ("[horizon]\nT = 1.0\ndt = 0.002\n[road]\namplitudes = [0.01, 0.001]\nfrequencies = [1.0, 40.0]\n",
+     "horizon.dt", "steps per period of the road's content at 4"),
+    ("[horizon]\nT = 0.8\ndt = 0.008\n[road]\namplitudes = [0.01]\nfrequencies = [1.0]\n",
+     "horizon.dt", "steps per period of the highest mode at 9.76 Hz"),
     ("[horizon]\nT = 0.5\n[actuator]\nu_max = 3.0\n", "actuator.u_max", "not kilonewtons"),
-    ("[horizon]\nT = 0.5\n[road]\namplitudes = [0.8]\nfrequencies = [1.0]\n", "road", "beyond any road"),
-    ("[horizon]\nT = 1.0\n", "road", "pulls on the road"),
-    ("[horizon]\nT = 1.0\n[analysis]\ntravel_limit = 0.05\n", "analysis.travel_limit", "beyond the limit of 0.05 m"),
-])
+    ("[horizon]\nT = 0.5\n[road]\namplitudes = [0.8]\nfrequencies = [1.0]\n", "road", "reaches 0.8 m, beyond any road"),
+    ("[horizon]\nT = 0.2\ndt = 0.0001\n[road]\namplitudes = [0.001]\nfrequencies = [300.0]\n", "road",
+     "are the frequencies in Hz?"),
+    ("[horizon]\nT = 1.0\n", "road", "passive: the tyre pulls on the road"),
+    ("[horizon]\nT = 1.0\n[analysis]\ntravel_limit = 0.05\n", "analysis.travel_limit",
+     "passive: the suspension travels 0.2"),
+]
+
+
+@pytest.mark.parametrize("toml, key, words", CASES)
 def test_each_warning_from_the_command_line(tmp_path, capsys, toml, key, words):
     from ridecontrol.cli import main
     import json
@@ -71,9 +94,30 @@ def test_each_warning_from_the_command_line(tmp_path, capsys, toml, key, words):
     path.write_text(toml)
     assert main(["simulate", "--config", str(path), "--out", str(tmp_path / "out")]) == 0  # never fatal
     err = capsys.readouterr().err
-    assert f"warning: {key}: " in err and words in err
     stored = json.loads((tmp_path / "out" / "summary.json").read_text())["warnings"]
-    assert any(w["key"] == key and words in w["message"] and isinstance(w["value"], float) for w in stored)
+    matching = [w for w in stored if w["key"] == key and words in w["message"]]
+    assert len(matching) == 1 and isinstance(matching[0]["value"], float)
+    assert f"warning: {key}: {matching[0]['message']}\n" in err  # the same words on stderr
+
+
+@pytest.mark.parametrize("command", ["optimize", "reproduce", "compare", "robustness", "frequency"])
+def test_every_command_stores_its_warnings(tmp_path, capsys, command):
+    """A force limit of 3 N (kilonewtons meant) on the paper's road: the case warning and the passive
+    car's contact loss reach stderr and every summary.json."""
+    from ridecontrol.cli import main
+    import json
+
+    path = tmp_path / "case.toml"
+    path.write_text("[horizon]\nT = 0.5\ndt = 0.001\n[actuator]\nu_max = 3.0\n")
+    extra = ["--quiet"] if command in ("optimize", "reproduce") else []
+    assert main([command, "--config", str(path), "--out", str(tmp_path / "out"), *extra]) == 0
+    err = capsys.readouterr().err
+    stored = json.loads((tmp_path / "out" / "summary.json").read_text())["warnings"]
+    limit = [w for w in stored if w["key"] == "actuator.u_max"]
+    assert len(limit) == 1 and limit[0]["value"] == 3.0 and f"warning: actuator.u_max: {limit[0]['message']}" in err
+    if command in ("optimize", "reproduce", "compare"):  # these run the car: warnings about each run, by name
+        assert any(w["key"] == "road" and w["message"].startswith("passive: the tyre pulls") for w in stored)
+        assert "warning: road: passive: the tyre pulls" in err
 
 
 def test_a_sound_case_warns_about_nothing(tmp_path, capsys):

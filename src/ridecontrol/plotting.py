@@ -220,7 +220,8 @@ def merge_identical(runs: dict, names) -> dict:
 #: Words for the metrics of :data:`ridecontrol.comparison.COLUMNS` in figure titles.
 METRIC_WORDS = {
     "J": "cost $J$", "rms_body_acceleration": "RMS body acceleration",
-    "peak_body_acceleration": "peak body acceleration", "wk_rms_body_acceleration": "Wk-weighted RMS body acceleration $a_w$",
+    "peak_body_acceleration": "peak body acceleration",
+    "wk_rms_body_acceleration": "Wk-weighted RMS body acceleration $a_w$",
     "rms_suspension_travel": "RMS suspension travel", "max_suspension_travel": "max suspension travel",
     "rms_tyre_load_ratio": "RMS dynamic / static tyre load", "contact_loss_fraction": "time without tyre contact",
     "rms_force": "RMS actuator force", "peak_force": "peak actuator force", "mean_power": "mean actuator power",
@@ -250,8 +251,8 @@ def plot_metric_bars(rows: dict, columns: dict, colors: dict, fig=None, ncols: i
         values = scale * np.array([rows[c][key] for c in labels], dtype=float)
         ax.barh(y, values, color=[colors[c] for c in labels], height=0.7)
         for yi, v in zip(y, values):
-            ax.annotate(f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.3g}", (v, yi), xytext=(2 if v >= 0 else -2, 0), textcoords="offset points",
-                        ha="left" if v >= 0 else "right", va="center", fontsize="x-small")
+            ax.annotate(f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.3g}", (v, yi), xytext=(2 if v >= 0 else -2, 0),
+                        textcoords="offset points", ha="left" if v >= 0 else "right", va="center", fontsize="x-small")
         ax.axvline(0, color="k", lw=0.6)
         ax.margins(x=0.35)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=3))
@@ -458,9 +459,9 @@ def transmissibility_figure(results: dict, model, title: str = ""):
 
     ``results`` maps a controller label to its :class:`ridecontrol.analysis.frequency.Transmissibility`.
     """
-    panels = (("body acceleration / road", ["body_acceleration", "wk_body_acceleration"]),
-              ("suspension travel / road", [f"deflection{c}" for c in model.corners]),
-              ("dynamic tyre load / road", [f"tyre_load{c}" for c in model.corners]))
+    panels = (("body acceleration / road height", ["body_acceleration", "wk_body_acceleration"]),
+              ("suspension travel / road height", [f"deflection{c}" for c in model.corners]),
+              ("dynamic tyre load / road height", [f"tyre_load{c}" for c in model.corners]))
     fig, axes = new_axes(3, 1, size=(8.0, 2.8), sharex=True)
     styles = ("-", "--", ":", "-.")
     for ax, (what, names) in zip(axes, panels):
@@ -472,7 +473,7 @@ def transmissibility_figure(results: dict, model, title: str = ""):
                 ax.loglog(tr.frequency_hz, tr.magnitude(name), ls=styles[j % len(styles)], color=f"C{i}",
                           lw=1.2, label=line_label)
         unit = next(iter(results.values())).units[names[0]].replace("^2", "$^2$")
-        ax.set_ylabel(f"|H| [{unit}]")
+        ax.set_ylabel(f"gain |H| [{unit}]")
         ax.set_title(what, fontsize="medium")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize="x-small", ncol=2, loc="best")

@@ -14,7 +14,7 @@ import numpy as np
 from .modal import modes
 
 __all__ = ["ValidityWarning", "case_warnings", "run_warnings", "STEPS_PER_PERIOD", "CONTACT_LOSS_LIMIT",
-           "DEFAULT_TRAVEL_LIMIT"]
+           "DEFAULT_TRAVEL_LIMIT", "ROAD_ELEVATION_LIMIT", "ROAD_FREQUENCY_LIMIT"]
 
 #: Fewest time steps per period of the fastest road content or mode before the step is too coarse.
 STEPS_PER_PERIOD = 20
@@ -26,6 +26,10 @@ DEFAULT_TRAVEL_LIMIT = 0.1
 FORCE_LIMIT_FRACTION = 0.01
 #: Road elevations beyond this are no road a vehicle drives on [m].
 ROAD_ELEVATION_LIMIT = 0.5
+#: Road content beyond this frequency is no road a vehicle drives on [Hz]: ISO 8608's shortest
+#: wavelength (1/2.83 m = 0.35 m, about two contact patches, which the tyre envelops) met at
+#: 50 m/s (180 km/h) is 141 Hz; faster content is a unit slip (rad/s for Hz, a wrong speed).
+ROAD_FREQUENCY_LIMIT = 150.0
 #: Share of the road's rate variance below the frequency taken as its highest content.
 _CONTENT_SHARE = 0.999
 
@@ -63,7 +67,7 @@ def road_content_frequency(problem) -> float:
 
 
 def case_warnings(problem) -> list[ValidityWarning]:
-    """Warnings about a case before it runs: the time step, the force limit, the road."""
+    """Warnings about a case before it runs: the time step, the force limit, the road's height and content."""
     found = []
     dt, model = problem.dt, problem.model
     highest_mode = max((m.frequency_hz for m in modes(model)), default=0.0)
@@ -85,6 +89,10 @@ def case_warnings(problem) -> list[ValidityWarning]:
     if peak > ROAD_ELEVATION_LIMIT:
         found.append(ValidityWarning("road", peak, f"the road reaches {peak:.3g} m, beyond any road a vehicle "
                                                    f"drives on ({ROAD_ELEVATION_LIMIT:g} m)"))
+    if road > ROAD_FREQUENCY_LIMIT:
+        found.append(ValidityWarning("road", road, f"the road's content reaches {road:.3g} Hz, beyond any road a "
+                                                   f"vehicle drives on ({ROAD_FREQUENCY_LIMIT:g} Hz: ISO 8608's "
+                                                   "shortest wavelength at 50 m/s); are the frequencies in Hz?"))
     return found
 
 

@@ -10,7 +10,8 @@ from ..controllers import AffinePolicy
 from ..io import save_figure, write_csv, write_summary
 from ..params import ConfigError
 from ..plotting import transmissibility_figure
-from .common import add_config, add_format, add_output, figure_name, load, modes_json, modes_table, output_dir
+from .common import (add_config, add_format, add_output, figure_name, load, modes_json, modes_table, output_dir,
+                     validity_warnings)
 from .compare import add_controllers_option, chosen_controllers
 
 
@@ -64,12 +65,12 @@ def run(args) -> int:
     write_csv(out / "transmissibility.csv", header, [f, *(r.magnitude(o) for r in results.values() for o in outputs)],
               units={"frequency_hz": "Hz", **{f"{name}.{o}": units[o] for name in results for o in outputs}})
     figure = figure_name(args, "transmissibility")
-    save_figure(transmissibility_figure(results, model, f"Transmissibility of the linearised {model.name.replace('_', '-')}"),
-                out / figure)
+    title = f"Transmissibility of the linearised {model.name.replace('_', '-')}"
+    save_figure(transmissibility_figure(results, model, title), out / figure)
     peaks = {name: {o: {"frequency_hz": r.peak_frequency(o), "magnitude": float(r.magnitude(o).max())}
                     for o in outputs} for name, r in results.items()}
     write_summary(out / "summary.json", {"modes": modes_json(model), "units": units, "peaks": peaks,
-                                      "config": config.to_dict()})
+                                      "config": config.to_dict(), "warnings": validity_warnings(config, problem, {})})
     print(modes_table(model))
     print()
     width = max(len(o) for o in outputs)

@@ -148,17 +148,22 @@ def run(args) -> int:
     write_figures(args, out, result, uncontrolled, config)
     summary = result_summary(result) | {
         "cost_uncontrolled": problem.trajectory_cost(uncontrolled),
-        "metrics_window": metrics_window(config),
-        "ride": ride_metrics(result.trajectory, config.u_max, config.metrics_from),
-        "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max, config.metrics_from),
+        **ride_summary(config, problem, result.trajectory, uncontrolled),
         "config": config.to_dict(),
     }
-    summary["warnings"] = validity_warnings(config, problem, {"passive": summary["ride_uncontrolled"],
-                                                              "optimal": summary["ride"]})
     write_summary(out / "summary.json", summary)
     print(result.message)
     print(f"J = {result.cost:.10g} after {result.iterations} iterations ({result.solve_time_s:.2f} s); wrote {args.out}")
     return exit_status(result)
+
+
+def ride_summary(config, problem, controlled, uncontrolled) -> dict:
+    """``metrics_window``, the ride metrics of both runs over it, and the validity ``warnings`` (printed)."""
+    t_from = config.metrics_from
+    ride = {"ride": ride_metrics(controlled, config.u_max, t_from),
+            "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max, t_from)}
+    warnings = validity_warnings(config, problem, {"passive": ride["ride_uncontrolled"], "optimal": ride["ride"]})
+    return {"metrics_window": metrics_window(config), **ride, "warnings": warnings}
 
 
 def exit_status(result) -> int:

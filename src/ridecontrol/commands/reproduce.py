@@ -5,10 +5,10 @@ from __future__ import annotations
 from . import SUMMARIES
 from ..analysis import amplitude_keys, amplitudes
 from ..io import write_summary
-from .common import (add_config, add_format, add_output, add_window, load, metrics_window, modes_json, modes_table,
-                     output_dir, write_trajectory)
-from .optimize import (add_solver_options, exit_status, result_summary, run_solver, solver_options, write_figures,
-                       write_result)
+from .common import (add_config, add_format, add_output, add_window, load, modes_json, modes_table, output_dir,
+                     write_trajectory)
+from .optimize import (add_solver_options, exit_status, result_summary, ride_summary, run_solver, solver_options,
+                       write_figures, write_result)
 
 
 def register(sub) -> None:
@@ -62,8 +62,8 @@ def run(args) -> int:
     summary = result_summary(result) | {
         "cost_uncontrolled": problem.trajectory_cost(uncontrolled),
         "t_ss": t_ss,
-        "metrics_window": metrics_window(config),
         **amplitudes(model, uncontrolled, controlled, t_ss),
+        **ride_summary(config, problem, controlled, uncontrolled),
         "modes": modes_json(model),
         "config": config.to_dict(),
     }

@@ -10,7 +10,8 @@ from . import SUMMARIES
 from ..io import save_figure, write_summary, write_table
 from ..plotting import retained_figure
 from ..robustness import RobustnessRow, check_supported, retained_matrix, robustness_study
-from .common import add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir
+from .common import (add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir,
+                     validity_warnings)
 from .compare import add_controllers_option, chosen_controllers
 
 
@@ -66,6 +67,7 @@ def run(args) -> int:
         "plants": [{"name": p.name, "label": p.label, "road": p.problem.road.describe()} for p in plants],
         "rows": [r.as_dict() for r in rows],
         "config": config.to_dict(),
+        "warnings": validity_warnings(config, plants[0].problem, {}),  # the nominal case's
     })
     print(f"\nwrote {args.out}/robustness.csv, {figure}, summary.json")
     return 0

@@ -114,7 +114,7 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
             task = client.submit(run_case, case, sweep.case_config(case), sweep.work.run, sweep.options,
                                  pure=False)
             futures[task] = case
-        for task in _completed(client, list(futures)):
+        for task in _completed(client, list(futures)) if futures else ():  # Dask needs a client even for none
             case = futures.pop(task)
             try:
                 record = task.result(timeout=cluster.HEARTBEAT_S)

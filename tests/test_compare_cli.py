@@ -105,3 +105,16 @@ def test_coarse_steps_leave_the_wk_metric_undefined_not_crashing(tmp_path):
     assert main(["simulate", "--config", str(path), "--out", str(tmp_path / "s")]) == 0
     ride = json.loads((tmp_path / "s" / "summary.json").read_text())["ride"]
     assert ride["wk_rms_body_acceleration"] is None and ride["rms_body_acceleration"] > 0
+
+
+def test_the_readme_mean_power_of_the_iso_c_example(tmp_path):
+    """The mean-power column of README's ISO 8608 class C table (examples/iso_c_20ms.toml)."""
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "iso_c_20ms.toml"
+    out = tmp_path / "cmp"
+    assert main(["compare", "--config", str(example), "--controllers", "passive,skyhook,lqr,optimal",
+                 "--out", str(out)]) == 0
+    rows = json.loads((out / "summary.json").read_text())["controllers"]
+    power = {name: round(rows[name]["mean_power"], 1) for name in rows}
+    assert power == {"passive": 0.0, "skyhook": -3.0, "lqr": -1.5, "optimal": 8.7}

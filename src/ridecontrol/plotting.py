@@ -367,7 +367,8 @@ def plot_sweep(x, y, groups=None, x_label="", y_label="", group_label=None, ax=N
             if len(at) < len(xg):
                 ax.plot(xg, yg, ".", color=line.get_color(), alpha=0.5)
         if groups[0] is not None:
-            ax.legend(title=group_label, fontsize=8, title_fontsize=8, loc="best")
+            ax.legend(title=textwrap.fill(group_label or "", 24), fontsize=8, title_fontsize=8, loc="upper left",
+                      bbox_to_anchor=(1.01, 1.0))  # beside the axes: never over the data
     if x_ticks is not None:
         ax.set_xticks(range(len(x_ticks)), x_ticks, rotation=20, fontsize=8)
     ax.set_xlabel(x_label)

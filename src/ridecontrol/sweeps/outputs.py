@@ -126,26 +126,53 @@ def summary_figure(run: SweepRun):
     return ax.figure
 
 
+def _metric_words(sweep: Sweep, metric: str) -> str:
+    """A table column in words: ``X2`` -> steady-state amplitude of the body displacement, ..."""
+    from ..analysis import amplitude_keys
+    from ..models import MODELS
+    from ..plotting import METRIC_WORDS
+
+    controller, _, name = metric.rpartition(".")
+    if controller:  # a compare column: <controller>.<metric>
+        return f"{controller}: {_metric_words(sweep, name)}"
+    model_cls = MODELS[sweep.config.model_kind]
+    for signal, _ in model_cls.response_panels:
+        words = model_cls.signal_labels.get(signal, signal)
+        before, after, reduction = amplitude_keys(signal)
+        known = {signal.upper(): f"steady-state amplitude of the {words}", before: f"{words}, uncontrolled amplitude",
+                 after: f"{words}, controlled amplitude", reduction: f"reduction of the {words} amplitude"}
+        if metric in known:
+            return known[metric]
+    other = {"cost": "cost $J$", "cost_uncontrolled": "cost $J$ uncontrolled", "cost_optimal": "optimal cost $J$",
+             "u_max_abs": "peak actuator force", "solve_time_s": "solve time"}
+    return METRIC_WORDS.get(metric) or other.get(metric) or metric.replace("_", " ")
+
+
 def _metric_label(sweep: Sweep, metric: str) -> str:
-    return f"{metric} [{sweep.units.get(metric, '-')}]"
+    return f"{_metric_words(sweep, metric)} [{sweep.units.get(metric, '-')}]".replace("^2", "$^2$")
 
 
 def _axis_label(sweep: Sweep, key: str) -> str:
-    """``vehicle.m2 [kg]``: the unit from the docstring of the configuration field."""
+    """``sprung mass, a quarter of the body (vehicle.m2) [kg]``: words and unit from the docstring of
+    the configuration field."""
     from ..config import COMMON_SECTIONS
     from ..models import MODELS
 
-    section, name, *_ = key.split(".")
+    section, name, *index = key.split(".")
     config = sweep.config
     objects = {**config.model_params, "road": config.road,
                **{s: config.sections[s] for s in COMMON_SECTIONS}}
-    unit = "-"
+    unit, words = "-", ""
     obj = objects.get(section)
     if obj is not None and name in getattr(type(obj), "__pydantic_fields__", {}):
         doc = type(obj).__pydantic_fields__[name].description or ""
         if "[" in doc:
             unit = doc[doc.rindex("[") + 1:doc.rindex("]")]
+            words = doc[:doc.rindex("[")].strip().rstrip(",;")
+            words = words[:1].lower() + words[1:]
     elif section == "initial_state":
         units = dict(zip(MODELS[config.model_kind].state_names, MODELS[config.model_kind].state_units))
-        unit = units.get(name, "-")
-    return f"{key} [{unit}]"
+        unit, words = units.get(name, "-"), f"initial {name}"
+    if words and index:
+        words += f", entry {index[0]}"
+    return f"{words} ({key}) [{unit}]" if words else f"{key} [{unit}]"

@@ -16,14 +16,7 @@ from ridecontrol.params import ConfigError, Horizon
 from ridecontrol.plotting import (ZOOM_SECONDS, comparison_figure, convergence_figure, optimum_figures,
                                   response_figure, zoom_window)
 
-SHORT = "[horizon]\nT = 0.5\ndt = 0.001\n"
-
-
-@pytest.fixture
-def short_config(tmp_path):
-    path = tmp_path / "short.toml"
-    path.write_text(SHORT)
-    return path
+from .test_cli import SHORT, short_config  # noqa: F401  (the fixture: the paper's case over 0.5 s)
 
 
 def summary(folder) -> dict:
@@ -36,7 +29,9 @@ def summary(folder) -> dict:
 def test_the_window_is_a_validated_configuration_key():
     assert Config().metrics_from == 0.0
     assert Config.from_dict({"analysis": {"metrics_from": 2.0}}).metrics_from == 2.0
-    for value, words in ((-0.1, "greater than or equal to 0"), (5.0, "must be < T = 5.0 s"), (float("nan"), "finite")):
+    assert Config.from_dict({"analysis": {"metrics_from": 4.999}}).metrics_from == 4.999  # the last step
+    for value, words in ((-0.1, "greater than or equal to 0"), (5.0, "must be < T = 5.0 s"),
+                         (4.9995, "at most T - dt = 4.999 s"), (float("nan"), "finite")):
         with pytest.raises(ConfigError) as error:
             Config.from_dict({"analysis": {"metrics_from": value}})
         assert error.value.key == "analysis.metrics_from" and words in error.value.rule
@@ -82,7 +77,8 @@ def test_a_bad_window_in_the_configuration_names_the_key(tmp_path, capsys):
     path = tmp_path / "c.toml"
     path.write_text(SHORT + "[analysis]\nmetrics_from = 0.7\n")
     assert main(["compare", "--config", str(path), "--out", str(tmp_path / "out")]) == 2
-    assert "error: analysis.metrics_from: must be < T = 0.5 s, got 0.7" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "error: analysis.metrics_from: must be < T = 0.5 s (at most T - dt = 0.499 s" in err and "got 0.7" in err
 
 
 @pytest.mark.parametrize("command", ["simulate", "optimize", "reproduce", "compare", "robustness"])

@@ -61,8 +61,10 @@ class Config:
         object.__setattr__(self, "sections", common)
         if self.t_ss >= self.horizon.T:
             raise ConfigError("analysis.t_ss", f"must be < T = {self.horizon.T} s, got {self.t_ss}")
-        if self.metrics_from >= self.horizon.T:
-            raise ConfigError("analysis.metrics_from", f"must be < T = {self.horizon.T} s, got {self.metrics_from}")
+        last = self.horizon.T - self.horizon.dt  # the window must hold a step
+        if self.metrics_from > last + 1e-9 * self.horizon.dt:
+            raise ConfigError("analysis.metrics_from", f"must be < T = {self.horizon.T} s (at most T - dt = "
+                                                       f"{last:g} s: the window holds a step), got {self.metrics_from}")
         resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method")
         # weights are checked against the model's sizes here, at load time
         self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))

@@ -20,7 +20,7 @@ import numpy as np
 from .controllers import ControllerParams
 from .models import MODELS
 from .optimizers.base import resolve_method
-from .params import Actuator, Analysis, ConfigError, Horizon, Weights, validated
+from .params import Actuator, Analysis, ConfigError, Horizon, ObjectiveParams, Weights, validated
 from .roads import ROADS
 from .robustness import RobustnessParams
 
@@ -30,6 +30,7 @@ __all__ = ["Config", "load_config", "read_toml", "resolve_paths", "COMMON_SECTIO
 COMMON_SECTIONS: dict[str, type] = {
     "horizon": Horizon,
     "weights": Weights,
+    "objective": ObjectiveParams,
     "analysis": Analysis,
     "actuator": Actuator,
     "controllers": ControllerParams,
@@ -92,7 +93,8 @@ class Config:
         from .problem import OptimalControlProblem
 
         args = dict(model=self.model(), road=self.road, z0=np.array(self.initial_state),
-                    horizon=self.horizon, weights=self.weights, u_max=self.u_max)
+                    horizon=self.horizon, weights=self.weights, u_max=self.u_max,
+                    objective=self.sections["objective"])
         return OptimalControlProblem(**(args | overrides))
 
     def replace(self, **sections) -> "Config":

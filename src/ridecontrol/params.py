@@ -24,6 +24,7 @@ __all__ = [
     "BoucWenParams",
     "Horizon",
     "Weights",
+    "ObjectiveParams",
     "Analysis",
     "Actuator",
     "validated",
@@ -196,6 +197,56 @@ class Weights:
             raise ConfigError("weights.Qu", "must be positive definite (every entry > 0)")
         return QT, Qz, Qu
 
+
+#: A weight of the objective: one value for every corner, or one per corner.
+CornerWeight = NonNegative | tuple[NonNegative, ...]
+
+
+@dataclass(frozen=True, config=STRICT)
+class ObjectiveParams:
+    """Output terms added to the cost of ``[weights]``: ``1/2 int sum_c q (y_c)**2 dt`` each.
+
+    Every weight is per second of horizon, in ``1/(unit**2 s)`` of its output (SI units), one
+    value for every corner or a list with one per corner. All zero (the default) leaves the
+    paper's cost. For a comfort objective, set ``[weights] Qz = 0`` and ``QT = 0`` and weight
+    ``wk_body_acceleration``, ``travel_excess`` and ``tyre_load`` here.
+    """
+
+    body_acceleration: CornerWeight = 0.0
+    """Weight of the body's vertical acceleration above each corner [1/((m/s**2)**2 s)]."""
+    wk_body_acceleration: CornerWeight = 0.0
+    """Weight of that acceleration weighted by ISO 2631-1 Wk, the filter of the ride metrics [1/((m/s**2)**2 s)]."""
+    travel: CornerWeight = 0.0
+    """Weight of the suspension travel (deflection) [1/(m**2 s)]."""
+    travel_max: Positive | None = None
+    """Soft travel limit [m]: the term ``travel_excess`` weights the travel beyond it; none when omitted."""
+    travel_excess: CornerWeight = 1e8
+    """Weight of the travel beyond ``travel_max``, ``(|d| - travel_max)**2`` where ``|d| > travel_max`` [1/(m**2 s)]."""
+    tyre_load: CornerWeight = 0.0
+    """Weight of the dynamic tyre load (the linear tyre's force beyond the static load) [1/(N**2 s)]."""
+    force: CornerWeight = 0.0
+    """Weight of the actuator force, added to ``[weights] Qu`` [1/(N**2 s)]."""
+    power: CornerWeight = 0.0
+    """Weight of the actuator power, force times deflection rate [1/(W**2 s)]."""
+
+    @property
+    def terms(self) -> dict[str, float | tuple[float, ...]]:
+        """The output terms that are on: name -> weight (``travel_excess`` only with ``travel_max``)."""
+        names = ("body_acceleration", "wk_body_acceleration", "travel", "tyre_load", "force", "power")
+        on = {name: getattr(self, name) for name in names if np.any(np.asarray(getattr(self, name)) > 0)}
+        if self.travel_max is not None and np.any(np.asarray(self.travel_excess) > 0):
+            on["travel_excess"] = self.travel_excess
+        return on
+
+    def corner_weights(self, name: str, n_corners: int) -> np.ndarray:
+        """The weight ``name`` for each of ``n_corners`` corners, shape (n_corners,)."""
+        value = np.asarray(getattr(self, name), dtype=float)
+        if value.ndim == 0:
+            return np.full(n_corners, float(value))
+        if value.shape != (n_corners,):
+            raise ConfigError(f"objective.{name}", f"must be one number or {n_corners} (one per corner), "
+                                                   f"got {value.size}")
+        return value
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import kernels
-from .params import ConfigError, Horizon, Weights
+from .params import ConfigError, Horizon, ObjectiveParams, Weights
 from .results import SimulationDiverged, Trajectory
 
 __all__ = ["OptimalControlProblem", "Rollout"]
@@ -33,7 +33,7 @@ class Rollout(NamedTuple):
 
 
 class OptimalControlProblem:
-    """Minimise ``J(u) = 1/2 z_N' QT z_N + dt sum_k 1/2 (z_k' Qz z_k + u_k' Qu u_k)``.
+    """Minimise ``J(u) = 1/2 z_N' QT z_N + dt sum_k 1/2 (z_k' Qz z_k + u_k' Qu u_k)`` plus output terms.
 
     Subject to the RK4-discretised dynamics of ``model`` driven by ``road``, from ``z0`` at ``t0``.
 
@@ -50,6 +50,9 @@ class OptimalControlProblem:
         Actuator force limit, ``|u| <= u_max`` [N]. ``None``: unbounded.
     t0 : float
         Start time of the window on the road [s] (0 by default).
+    objective : ObjectiveParams, optional
+        Output terms added to the cost (comfort, travel, tyre load, force, power; see
+        :mod:`ridecontrol.costs`). ``None`` or all weights zero: the paper's cost alone.
 
     Notes
     -----
@@ -69,7 +72,9 @@ class OptimalControlProblem:
     """
 
     def __init__(self, model, road, z0, horizon: Horizon | None = None, weights: Weights | None = None,
-                 u_max=None, t0: float = 0.0):
+                 u_max=None, t0: float = 0.0, objective: ObjectiveParams | None = None):
+        from .costs import OutputCost
+
         self.model = model
         self.road = road
         self.horizon = horizon or Horizon()
@@ -80,6 +85,9 @@ class OptimalControlProblem:
             if not np.all(np.isfinite(u_max) & (u_max > 0)):
                 raise ConfigError("actuator.u_max", "must be finite and > 0")
         self.u_max = u_max
+        self.objective = objective or ObjectiveParams()
+        #: the output terms of the cost, ``None`` for the paper's cost alone
+        self.output_cost = OutputCost(model, self.objective, self.horizon.dt) if self.objective.terms else None
         self._setup(z0, float(t0), None)
 
     def _setup(self, z0, t0: float, W) -> None:
@@ -98,6 +106,7 @@ class OptimalControlProblem:
         self._Y = np.empty((n, 3, model.n_states))
         self._no_stages = np.empty((0, 3, model.n_states))
         self._G = np.empty((n, model.n_inputs))
+        self._no_stage_gradients = (np.empty((0, model.n_states)), np.empty((0, model.n_inputs)))
         self._stored_stages = False
         self.n_forward = 0
         self.n_adjoint = 0
@@ -162,7 +171,8 @@ class OptimalControlProblem:
         W = self.W[2 * k0: 2 * (k0 + n_steps) + 1] if on_grid else None
         view = object.__new__(type(self))
         view.__dict__.update({k: v for k, v in self.__dict__.items() if k in ("model", "road", "weights", "QT",
-                                                                              "Qz", "Qu", "u_max")})
+                                                                              "Qz", "Qu", "u_max", "objective",
+                                                                              "output_cost")})
         view.horizon = Horizon(T=n_steps * dt, dt=dt) if n_steps != self.n_steps else self.horizon
         view._setup(self.z0 if z0 is None else z0, self.t0 + k0 * dt if on_grid else t0, W)
         return view
@@ -277,7 +287,10 @@ class OptimalControlProblem:
         return self._cost_of(_kernel_array(trajectory.z), _kernel_array(trajectory.u))
 
     def _cost_of(self, Z, U) -> float:
-        return kernels.quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)
+        J = kernels.quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)
+        if self.output_cost is not None:
+            J += self.output_cost.cost(self.model, Z, U, self.W)
+        return J
 
     def cost(self, u) -> float:
         """``J(u)``."""
@@ -290,13 +303,19 @@ class OptimalControlProblem:
         Z = self._forward(U, stages=True)
         self.n_adjoint += 1
         model = self.model
+        J = kernels.quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)
+        if self.output_cost is None:
+            Lz, Lu = self._no_stage_gradients
+        else:
+            J_out, Lz, Lu = self.output_cost.cost_and_stage_gradients(model, Z, U, self.W)
+            J += J_out
         if model.vjp is not None:
             kernels.adjoint_vjp(model.vjp, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
-                                self._G)
+                                Lz, Lu, self._G)
         else:
             kernels.adjoint(model.jac, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
-                            self._G)
-        return self._cost_of(Z, U), self._G.copy()
+                            Lz, Lu, self._G)
+        return J, self._G.copy()
 
     def gradient(self, u) -> np.ndarray:
         """``dJ/du``, shape (N, nu)."""

@@ -160,10 +160,10 @@ def _accumulate_transpose(A, B, lam, zbar, ubar, ybar):
 
 
 @njit(
-    types.void(JAC_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat),
+    types.void(JAC_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat, _mat, _mat),
     cache=True, nogil=True, error_model="numpy",
 )
-def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
+def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
     """Reverse sweep through the RK4 stages: the exact gradient of the discrete cost.
 
     Parameters
@@ -172,6 +172,9 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
     Z, Y : states and stage states from :func:`forward` (``Y`` must be stored)
     U, W, p, dt : as for :func:`forward`
     QT, Qz : shape (nz, nz); Qu : shape (nu, nu), the cost weights
+    Lz, Lu : shapes (N, nz), (N, nu), or (0, nz), (0, nu) for none: further partial derivatives
+        ``dJ/dz_k``, ``dJ/du_k`` of the running cost (the output terms of
+        :class:`ridecontrol.costs.OutputCost`), added at each step
     G : shape (N, nu), output: ``dJ/du_k``
 
     Notes
@@ -187,6 +190,7 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
     """
     n, nu = U.shape
     nz, nw = Z.shape[1], W.shape[1]
+    extra = Lz.shape[0] > 0
     A = np.empty((nz, nz))
     B = np.empty((nz, nu))
     lam = np.empty(nz)
@@ -247,18 +251,22 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
             for i in range(nu):
                 acc += Qu[j, i] * u[i]
             G[k, j] = ubar[j] + dt * acc
+            if extra:
+                G[k, j] += Lu[k, j]
         for i in range(nz):
             acc = 0.0
             for j in range(nz):
                 acc += Qz[i, j] * y[j]
             lam[i] = zbar[i] + dt * acc
+            if extra:
+                lam[i] += Lz[k, i]
 
 
 @njit(
-    types.void(VJP_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat),
+    types.void(VJP_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat, _mat, _mat),
     cache=True, nogil=True, error_model="numpy",
 )
-def adjoint_vjp(vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
+def adjoint_vjp(vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
     """:func:`adjoint` through the model's Jacobian-transpose products.
 
     Same arguments and result as :func:`adjoint`, with ``vjp(z, u, w, p, lam, zbar,
@@ -268,6 +276,7 @@ def adjoint_vjp(vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
     """
     n, nu = U.shape
     nz, nw = Z.shape[1], W.shape[1]
+    extra = Lz.shape[0] > 0
     lam = np.empty(nz)
     kb1 = np.empty(nz)
     kb2 = np.empty(nz)
@@ -327,11 +336,15 @@ def adjoint_vjp(vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, G):
             for i in range(nu):
                 acc += Qu[j, i] * u[i]
             G[k, j] = ubar[j] + ub[j] + dt * acc
+            if extra:
+                G[k, j] += Lu[k, j]
         for i in range(nz):
             acc = 0.0
             for j in range(nz):
                 acc += Qz[i, j] * y[j]
             lam[i] = zbar[i] + ybar[i] + dt * acc
+            if extra:
+                lam[i] += Lz[k, i]
 
 
 @njit(_f8(_mat, _mat, _mat, _mat, _mat, _f8), cache=True, nogil=True)

@@ -188,6 +188,11 @@ class Model(ABC):
         """Rows (n_corners, nz): the body's vertical velocity above each corner, ``V[c] @ z`` [m/s]."""
         return None
 
+    def tyre_load_matrices(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Rows ``(Cz, Cw)``, (n_corners, nz) and (n_corners, nw): the linear tyre's dynamic load
+        ``Cz[c] @ z + Cw[c] @ w`` of each corner [N] (positive pushing the wheel up); ``None`` without tyres."""
+        return None
+
     @property
     def static_tyre_loads(self) -> tuple[float, ...] | None:
         """Tyre load of each corner at rest [N] (for ride metrics); ``None`` for a model without tyres."""

@@ -272,6 +272,15 @@ class HalfCar(Model):
         """``vb + l_c omega``: the body's vertical velocity above each axle."""
         return self._corner_rows((_VB, _OM), None)
 
+    def tyre_load_matrices(self):
+        """``-k1c (x1c - hc) - r1c (v1c - hcdot)`` per corner."""
+        v = self.vehicle
+        Cz, Cw = np.zeros((2, self.n_states)), np.zeros((2, len(self.road_input_names)))
+        for c, (k1, r1) in enumerate(((v.k1f, v.r1f), (v.k1r, v.r1r))):
+            Cz[c, c], Cz[c, _V1 + c] = -k1, -r1
+            Cw[c, 2 * c], Cw[c, 2 * c + 1] = k1, r1
+        return Cz, Cw
+
     def road_input_transfer(self, s):
         """``(hf, hfdot, hr, hrdot) = (1, s, e^(-s tau), s e^(-s tau)) H(s)``, ``tau = (a + b)/V``."""
         s = np.asarray(s)

@@ -244,6 +244,11 @@ class QuarterCar(Model):
         """``v2``."""
         return np.array([[0.0, 0.0, 0.0, 1.0, 0.0]])
 
+    def tyre_load_matrices(self):
+        """``-k1 (x1 - h) - r1 (v1 - hdot)``."""
+        v = self.vehicle
+        return np.array([[-v.k1, 0.0, -v.r1, 0.0, 0.0]]), np.array([[v.k1, v.r1]])
+
     def road_input_transfer(self, s):
         """``(h, hdot) = (1, s) H(s)``."""
         s = np.asarray(s)

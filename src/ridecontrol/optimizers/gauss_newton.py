@@ -7,6 +7,12 @@ with the step ``a`` halved until the cost falls by a fair share of the predicted
 Where the dynamics are close to linear, as here, it needs a handful of iterations where
 the gradient methods need tens to hundreds. Every iterate is logged with the exact
 adjoint gradient, like the other methods.
+
+With output terms in the cost (:mod:`ridecontrol.costs`) the linear-quadratic model lives
+on the state augmented by the Wk filter's states, which the closed-loop rollout cannot
+see; the step is then the model's own affine policy rolled through the linearised
+dynamics, ``U + a dU`` (:func:`ridecontrol.kernels.outputs.lq_direction`), with the same
+acceptance test.
 """
 
 from __future__ import annotations
@@ -14,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import quadratic_cost, riccati_sweep, step_jacobians
+from ..kernels.outputs import lq_direction, lq_sweep
+from ..results import SimulationDiverged
 from .base import Optimizer, register_method
 
 __all__ = ["GaussNewton"]
@@ -52,11 +60,15 @@ class GaussNewton(Optimizer):
         obj, p = self.obj, self.obj.problem
         model = p.model
         step_jacobians(model.jac, self.Z, self.Y, self.U, p.W, model.p, p.dt, self.A, self.B)
+        if p.output_cost is None:
+            sweep, search = self._riccati, self._line_search
+        else:
+            lq = p.output_cost.lq_model(model, self.Z, self.U, p.W, self.A, self.B, p.QT, p.Qz, p.Qu, p.dt)
+            sweep, search = (lambda: self._lq_step(lq)), self._lq_line_search
         while True:  # a new step for the same linearisation, more regularised each time
-            while not riccati_sweep(self.A, self.B, self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, self.mu, self.kff,
-                                    self.K, self.expected):
+            while not sweep():
                 self.mu = max(10.0 * self.mu, MU_START * self.mu_scale)
-            alpha = self._line_search(f)
+            alpha = search(f)
             if alpha is not None:
                 break
             if self.mu >= 1e6 * self.mu_scale:
@@ -70,6 +82,40 @@ class GaussNewton(Optimizer):
         rollout = p.last_rollout
         self.Z[:], self.Y[:] = rollout.z, rollout.stages
         return x_new, f_new, g_new
+
+    def _riccati(self) -> bool:
+        p = self.obj.problem
+        return riccati_sweep(self.A, self.B, self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, self.mu, self.kff, self.K,
+                             self.expected)
+
+    def _lq_step(self, lq) -> bool:
+        """The Riccati sweep on the augmented state, then the step ``dU`` of its policy."""
+        Ax, Bx = lq[0], lq[1]
+        n, nx, nu = Bx.shape
+        if getattr(self, "Kx", None) is None or self.Kx.shape != (n, nu, nx):
+            self.Kx, self.dU = np.empty((n, nu, nx)), np.empty((n, nu))
+        if not lq_sweep(*lq, self.mu, self.kff, self.Kx, self.expected):
+            return False
+        lq_direction(Ax, Bx, self.kff, self.Kx, self.dU)
+        return True
+
+    def _lq_line_search(self, f):
+        """:meth:`_line_search` along the open-loop step ``U + a dU``."""
+        obj, p = self.obj, self.obj.problem
+        predicted, curvature = self.expected
+        alpha = 1.0
+        while alpha >= MIN_STEP:
+            obj.extra_trials += 1
+            self.U_new[:] = self.U + alpha * self.dU
+            try:
+                f_try = p.cost(self.U_new)
+            except SimulationDiverged:
+                f_try = np.inf
+            change = alpha * predicted + 0.5 * alpha**2 * curvature  # < 0
+            if f_try < f and f - f_try >= -ACCEPT * change:
+                return alpha
+            alpha *= 0.5
+        return None
 
     def _line_search(self, f):
         """Halve ``a`` until the rollout of ``u = U + a kff + K (z_new - z)`` lowers J by at least

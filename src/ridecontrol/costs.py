@@ -1,0 +1,254 @@
+"""Output objectives: comfort, travel, road holding and actuator terms added to the paper's cost.
+
+Each term of ``[objective]`` (:class:`ridecontrol.params.ObjectiveParams`) adds, per corner,
+
+    1/2 dt sum_{k<N} q r_k**2
+
+to ``J``, with the residual ``r_k`` one of
+
+* an output ``y_k`` (body acceleration, travel, dynamic tyre load, force: affine in ``z``,
+  ``u``, ``f(z, u, w)`` and ``w``; :mod:`ridecontrol.kernels.outputs`);
+* the Wk-weighted body acceleration, the output through the digital ISO 2631-1 filter of
+  the ride metrics (:func:`ridecontrol.analysis.iso2631.wk_sos`), run from rest;
+* the travel beyond the soft limit, ``sign(d) max(|d| - d_max, 0)``;
+* the power ``u_c`` times the deflection rate.
+
+The gradient is exact for this discrete cost: the filter's adjoint is the same filter run
+backwards in time (its matrix is lower-triangular Toeplitz), and the outputs' Jacobians come
+from the model's ``jac``. For Gauss-Newton, :meth:`OutputCost.lq_model` gives the
+linear-quadratic model in which the filter's states augment the state, so that the
+Riccati sweep sees the weighting exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from .analysis.iso2631 import wk_sos
+from .kernels.outputs import output_signals
+from .params import ConfigError, ObjectiveParams
+
+__all__ = ["OutputCost", "wk_state_space"]
+
+PLAIN, FILTERED, EXCESS, POWER = range(4)
+
+
+@dataclass(frozen=True)
+class _Row:
+    name: str
+    kind: int
+    weight: float
+    Cz: np.ndarray
+    Cu: np.ndarray
+    Cf: np.ndarray
+    Cw: np.ndarray
+    u_index: int = -1  # POWER: the input that multiplies the output
+
+
+def wk_state_space(dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """``(Ad, Bd, Cd, Dd)`` of the digital Wk filter at step ``dt``: the cascade of its sections.
+
+    ``x_{k+1} = Ad x_k + Bd a_k``, ``a_w,k = Cd x_k + Dd a_k`` from ``x_0 = 0`` gives
+    ``scipy.signal.sosfilt(wk_sos(1/dt), a)``.
+    """
+    Ad, Bd, Cd, Dd = np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0
+    for section in wk_sos(1.0 / dt):
+        a, b, c, d = signal.tf2ss(section[:3], section[3:])
+        b, c, d = b[:, 0], c[0], float(d[0, 0])
+        n = len(Ad)
+        # the section's input is the cascade's output so far: y = Cd x + Dd u
+        Ad = np.block([[Ad, np.zeros((n, 2))], [np.outer(b, Cd), a]])
+        Bd = np.concatenate([Bd, b * Dd])
+        Cd = np.concatenate([d * Cd, c])
+        Dd = d * Dd
+    return Ad, Bd, Cd, Dd
+
+
+class OutputCost:
+    """The ``[objective]`` terms of one model on a grid of step ``dt``.
+
+    Parameters
+    ----------
+    model : Model
+        It must declare corners (deflection and body velocity rows) and, for ``tyre_load``,
+        its tyre rows (:meth:`ridecontrol.models.base.Model.tyre_load_matrices`).
+    objective : ObjectiveParams
+    dt : float
+        Step of the grid [s] (the Wk filter is designed for it).
+    """
+
+    def __init__(self, model, objective: ObjectiveParams, dt: float):
+        self.objective = objective
+        self.rows = self._rows(model, objective)
+        nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
+        stack = lambda name, width: np.ascontiguousarray(  # noqa: E731
+            np.array([getattr(r, name) for r in self.rows], dtype=float).reshape(len(self.rows), width))
+        self.Cz, self.Cu, self.Cf, self.Cw = stack("Cz", nz), stack("Cu", nu), stack("Cf", nz), stack("Cw", nw)
+        self.q = np.array([r.weight for r in self.rows])
+        self.kind = np.array([r.kind for r in self.rows])
+        self.filtered = np.flatnonzero(self.kind == FILTERED)
+        self.dt = dt
+        if len(self.filtered):
+            try:
+                self.sos = wk_sos(1.0 / dt)
+            except ValueError as error:
+                raise ConfigError("objective.wk_body_acceleration", str(error)) from None
+            self.filter = wk_state_space(dt)
+        self.travel_max = objective.travel_max
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """One name per residual, e.g. ``"wk_body_acceleration_front"``."""
+        return tuple(r.name for r in self.rows)
+
+    @property
+    def n_filter_states(self) -> int:
+        return len(self.filtered) * (len(self.filter[0]) if len(self.filtered) else 0)
+
+    @staticmethod
+    def _rows(model, objective: ObjectiveParams) -> list[_Row]:
+        terms = objective.terms
+        from .models.base import require
+
+        require(model, ("corners",), "an [objective] with output terms")
+        nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
+        D, V = model.deflection_matrix(), model.body_velocity_matrix()
+        zero_z, zero_u, zero_w = np.zeros(nz), np.zeros(nu), np.zeros(nw)
+        tyres = model.tyre_load_matrices() if "tyre_load" in terms else None
+        if "tyre_load" in terms and tyres is None:
+            raise ConfigError("objective.tyre_load", f"{model.name!r} declares no tyre loads")
+        rows = []
+        for name in terms:
+            for c, q in enumerate(objective.corner_weights(name, len(model.corners))):
+                if q == 0.0:
+                    continue
+                label = name + model.corners[c]
+                e_u = np.eye(nu)[c]
+                if name in ("body_acceleration", "wk_body_acceleration"):  # d/dt of the body velocity rows
+                    rows.append(_Row(label, FILTERED if name.startswith("wk") else PLAIN, q, zero_z, zero_u, V[c],
+                                     zero_w))
+                elif name in ("travel", "travel_excess"):
+                    rows.append(_Row(label, EXCESS if name == "travel_excess" else PLAIN, q, D[c], zero_u, zero_z,
+                                     zero_w))
+                elif name == "tyre_load":
+                    rows.append(_Row(label, PLAIN, q, tyres[0][c], zero_u, zero_z, tyres[1][c]))
+                elif name == "force":
+                    rows.append(_Row(label, PLAIN, q, zero_z, e_u, zero_z, zero_w))
+                elif name == "power":  # u_c times the deflection rate D f
+                    rows.append(_Row(label, POWER, q, zero_z, zero_u, D[c], zero_w, u_index=c))
+        return rows
+
+    # --- evaluation ----------------------------------------------------------------------
+
+    def outputs(self, model, Z, U, W, jacobians: bool = False):
+        """``(Y, Yz, Yu)``: the outputs (N, m) and, if asked, their Jacobians (N, m, nz), (N, m, nu)."""
+        n, m = U.shape[0], len(self.rows)
+        Y = np.empty((n, m))
+        Yz = np.empty((n if jacobians else 0, m, model.n_states))
+        Yu = np.empty((n if jacobians else 0, m, model.n_inputs))
+        output_signals(model.rhs, model.jac, Z, U, W, model.p, self.Cz, self.Cu, self.Cf, self.Cw, Y, Yz, Yu)
+        return Y, Yz, Yu
+
+    def residuals(self, Y, U) -> tuple[np.ndarray, np.ndarray]:
+        """``(R, S)``: residuals (N, m) and ``dR/dY`` on the diagonal (N, m; filtered rows: 1)."""
+        R, S = Y.copy(), np.ones_like(Y)
+        if len(self.filtered):
+            R[:, self.filtered] = signal.sosfilt(self.sos, Y[:, self.filtered], axis=0)
+        for i, row in enumerate(self.rows):
+            if row.kind == EXCESS:
+                excess = np.abs(Y[:, i]) - self.travel_max
+                beyond = excess > 0.0
+                R[:, i] = np.where(beyond, np.sign(Y[:, i]) * excess, 0.0)
+                S[:, i] = beyond
+            elif row.kind == POWER:
+                R[:, i] = U[:, row.u_index] * Y[:, i]
+                S[:, i] = U[:, row.u_index]
+        return R, S
+
+    def cost(self, model, Z, U, W) -> float:
+        """The output terms' share of ``J``."""
+        R, _ = self.residuals(self.outputs(model, Z, U, W)[0], U)
+        return 0.5 * self.dt * float(np.sum(self.q * np.sum(R * R, axis=0)))
+
+    def cost_and_stage_gradients(self, model, Z, U, W) -> tuple[float, np.ndarray, np.ndarray]:
+        """The output terms' cost and their partial derivatives ``dJ/dz_k`` (N, nz), ``dJ/du_k`` (N, nu).
+
+        The partial derivatives hold ``z_k`` and ``u_k`` apart from the dynamics (with the
+        filters' states carried through): the discrete adjoint adds them at each step.
+        """
+        Y, Yz, Yu = self.outputs(model, Z, U, W, jacobians=True)
+        R, S = self.residuals(Y, U)
+        Rbar = self.dt * self.q * R  # dJ/dR
+        Ybar = Rbar * S
+        if len(self.filtered):  # the transposed filter: the filter run backwards in time
+            Ybar[:, self.filtered] = signal.sosfilt(self.sos, Rbar[::-1, self.filtered], axis=0)[::-1]
+        Lz = np.einsum("km,kmz->kz", Ybar, Yz)
+        Lu = np.einsum("km,kmu->ku", Ybar, Yu)
+        for i, row in enumerate(self.rows):
+            if row.kind == POWER:
+                Lu[:, row.u_index] += Rbar[:, i] * Y[:, i]
+        return 0.5 * float(np.sum(Rbar * R)), np.ascontiguousarray(Lz), np.ascontiguousarray(Lu)
+
+    # --- Gauss-Newton model --------------------------------------------------------------
+
+    def lq_model(self, model, Z, U, W, A, B, QT, Qz, Qu, dt):
+        """The Gauss-Newton linear-quadratic model of the whole cost on the augmented state.
+
+        The state ``x = (z, x_f)`` carries one copy of the Wk filter's states per filtered
+        row. Second derivatives of the dynamics and of the outputs are left out (Gauss-Newton);
+        first derivatives are exact, so ``lx``, ``lu`` give the exact gradient through the sweep.
+
+        Parameters
+        ----------
+        A (N, nz, nz), B (N, nz, nu) : RK4 step Jacobians along ``(Z, U)``
+        QT, Qz, Qu, dt : the quadratic cost of ``[weights]``
+
+        Returns
+        -------
+        Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN
+            The arguments of :func:`ridecontrol.kernels.outputs.lq_sweep`.
+        """
+        n, nz, nu = U.shape[0], model.n_states, model.n_inputs
+        nf = self.n_filter_states
+        nx = nz + nf
+        Y, Yz, Yu = self.outputs(model, Z, U, W, jacobians=True)
+        R, S = self.residuals(Y, U)
+        # residual Jacobians on the augmented state
+        Rx = np.zeros((n, len(self.rows), nx))
+        Rx[:, :, :nz] = S[:, :, None] * Yz
+        Ru = S[:, :, None] * Yu
+        Ax = np.zeros((n, nx, nx))
+        Ax[:, :nz, :nz] = A
+        Bx = np.zeros((n, nx, nu))
+        Bx[:, :nz] = B
+        if nf:
+            Ad, Bd, Cd, Dd = self.filter
+            size = len(Ad)
+            for j, i in enumerate(self.filtered):
+                block = slice(nz + j * size, nz + (j + 1) * size)
+                Ax[:, block, block] = Ad
+                Ax[:, block, :nz] = Bd[None, :, None] * Yz[:, i, None, :]
+                Bx[:, block, :] = Bd[None, :, None] * Yu[:, i, None, :]
+                Rx[:, i, :nz] = Dd * Yz[:, i]
+                Rx[:, i, block] = Cd
+                Ru[:, i] = Dd * Yu[:, i]
+        for i, row in enumerate(self.rows):
+            if row.kind == POWER:
+                Ru[:, i, row.u_index] += Y[:, i]
+        wq = dt * self.q
+        lx = np.einsum("km,m,kmx->kx", R, wq, Rx)
+        lx[:, :nz] += dt * Z[:-1] @ Qz.T
+        lu = np.einsum("km,m,kmu->ku", R, wq, Ru) + dt * U @ Qu.T
+        Lxx = np.einsum("kmx,m,kmy->kxy", Rx, wq, Rx, optimize=True)
+        Lxx[:, :nz, :nz] += dt * Qz
+        Lux = np.einsum("kmu,m,kmx->kux", Ru, wq, Rx, optimize=True)
+        Luu = np.einsum("kmu,m,kmv->kuv", Ru, wq, Ru, optimize=True) + dt * Qu
+        lxN = np.zeros(nx)
+        lxN[:nz] = QT @ Z[-1]
+        LxxN = np.zeros((nx, nx))
+        LxxN[:nz, :nz] = QT
+        c = np.ascontiguousarray
+        return tuple(c(a) for a in (Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN))

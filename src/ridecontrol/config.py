@@ -65,6 +65,10 @@ class Config:
         resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method")
         # weights are checked against the model's sizes here, at load time
         self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))
+        if self.sections["objective"].terms:
+            from .costs import OutputCost
+
+            OutputCost(self.model(), self.sections["objective"], self.horizon.dt)
 
     @property
     def horizon(self) -> Horizon:

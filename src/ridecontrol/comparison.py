@@ -14,7 +14,7 @@ __all__ = ["Evaluation", "evaluate", "compare", "COLUMNS"]
 REQUIRES = ("corners",)
 
 #: Table columns: the cost, then the ride metrics.
-COLUMNS: dict[str, tuple[str, str]] = {"J": ("-", "cost J of the paper (weights of [weights])"), **METRICS}
+COLUMNS: dict[str, tuple[str, str]] = {"J": ("-", "cost J: the paper's (weights of [weights]) plus the terms of [objective]"), **METRICS}
 
 
 @dataclass(eq=False)

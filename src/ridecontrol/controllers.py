@@ -289,7 +289,7 @@ def _diag(value, n, key) -> np.ndarray:
 
 
 class OpenLoopOptimal(Controller):
-    name, label = "optimal", "optimal open loop (paper)"
+    name, label = "optimal", "optimal open loop"
 
     def optimum(self, problem, cache=None):
         """The :class:`OptimizationResult`, computed once per problem and cache."""

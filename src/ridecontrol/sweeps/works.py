@@ -110,11 +110,9 @@ def simulate_case(config: Config, options: SimulateOptions) -> dict:
 
 def _simulate_columns(model_cls) -> dict:
     """Column -> unit of a simulate case: the amplitudes, the cost and the ride metrics."""
-    from ..analysis import METRICS
-
     units = dict(zip(model_cls.state_names, model_cls.state_units))
     return ({name.upper(): units.get(name, "-") for name in _amplitude_names(model_cls)} | {"cost": "-"}
-            | {name: unit for name, (unit, _) in METRICS.items()})
+            | _metric_units())
 
 
 OptimizeOptions = SolverOptions
@@ -122,8 +120,8 @@ OptimizeOptions = SolverOptions
 
 
 def optimize_case(config: Config, options: OptimizeOptions) -> dict:
-    """Costs, steady-state amplitudes and their reductions, work counters of the optimum."""
-    from ..analysis import amplitudes
+    """Costs, steady-state amplitudes and their reductions, the ride metrics and work counters of the optimum."""
+    from ..analysis import amplitudes, ride_metrics
 
     problem = config.problem()
     uncontrolled = problem.simulate()
@@ -132,7 +130,7 @@ def optimize_case(config: Config, options: OptimizeOptions) -> dict:
     metrics = {"cost_uncontrolled": cost_uncontrolled, "cost_optimal": result.cost}
     if math.isfinite(result.cost):
         metrics |= amplitudes(problem.model, uncontrolled, result.trajectory, config.t_ss)
-        metrics |= {"u_max_abs": float(np.abs(result.u).max())}
+        metrics |= {"u_max_abs": float(np.abs(result.u).max())} | ride_metrics(result.trajectory, config.u_max)
     metrics |= {"iterations": result.iterations, "converged": bool(result.success),
                 "solve_time_s": result.solve_time_s}
     if not result.success:
@@ -162,13 +160,19 @@ register_work(Work(
     metrics=lambda m: tuple(_simulate_columns(m)), main_metric=lambda m: _main_amplitude(m).upper(),
     units=_simulate_columns,
 ))
+def _metric_units() -> dict:
+    from ..analysis import METRICS
+
+    return {name: unit for name, (unit, _) in METRICS.items()}
+
+
 register_work(Work(
     name="optimize", options=OptimizeOptions, run=optimize_case,
-    metrics=lambda m: ("cost_uncontrolled", "cost_optimal", *_amplitude_columns(m), "u_max_abs", "iterations",
-                       "converged", "solve_time_s"),
+    metrics=lambda m: ("cost_uncontrolled", "cost_optimal", *_amplitude_columns(m), "u_max_abs", *_metric_units(),
+                       "iterations", "converged", "solve_time_s"),
     main_metric=lambda m: _amplitude_columns(m).popitem()[0], timing=("solve_time_s",),
     units=lambda m: {"cost_uncontrolled": "-", "cost_optimal": "-", **_amplitude_columns(m), "u_max_abs": "N",
-                     "iterations": "-", "solve_time_s": "s"},
+                     **_metric_units(), "iterations": "-", "solve_time_s": "s"},
 ))
 
 #: Per controller, the columns of a ``compare`` case (see :data:`ridecontrol.comparison.COLUMNS`).

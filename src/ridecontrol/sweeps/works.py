@@ -132,7 +132,8 @@ def optimize_case(config: Config, options: OptimizeOptions) -> dict:
     metrics = {"cost_uncontrolled": cost_uncontrolled, "cost_optimal": result.cost}
     if math.isfinite(result.cost):
         metrics |= amplitudes(problem.model, uncontrolled, result.trajectory, config.t_ss)
-        metrics |= {"u_max_abs": float(np.abs(result.u).max())} | ride_metrics(result.trajectory, config.u_max)
+        metrics |= {"u_max_abs": float(np.abs(result.u).max())} | ride_metrics(result.trajectory, config.u_max,
+                                                                                 config.metrics_from)
     metrics |= {"iterations": result.iterations, "converged": bool(result.success),
                 "solve_time_s": result.solve_time_s}
     if not result.success:

@@ -7,11 +7,12 @@ adds one (a model defined anywhere, e.g. in a user's own module).
 from .base import (CAPABILITIES, JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Mode, Model, Perturbation,
                    UnsupportedModel, require)
 from .bouc_wen import BoucWen
+from .bouc_wen_benchmark import BoucWenBenchmark, BoucWenBenchmarkParams
 from .half_car import HalfCar, HalfCarParams
 from .quarter_car import QuarterCar
 from ..registry import Registry
 
-__all__ = ["Model", "Mode", "Perturbation", "BoucWen", "QuarterCar", "HalfCar", "HalfCarParams", "MODELS",
+__all__ = ["Model", "Mode", "Perturbation", "BoucWen", "BoucWenBenchmark", "BoucWenBenchmarkParams", "QuarterCar", "HalfCar", "HalfCarParams", "MODELS",
            "register_model", "CAPABILITIES", "UnsupportedModel", "require", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE"]
 
 class _Models(Registry):
@@ -30,5 +31,5 @@ MODELS = _Models("model", Model)
 register_model = MODELS.register
 
 
-for _cls in (QuarterCar, HalfCar):
+for _cls in (QuarterCar, HalfCar, BoucWenBenchmark):
     register_model(_cls)

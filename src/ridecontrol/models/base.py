@@ -13,6 +13,11 @@ keeps it between processes):
     writes the Jacobian-transpose products ``zbar = (df/dz)' lam`` (nz,) and
     ``ubar = (df/du)' lam`` (nu,). A model that supplies it gets the faster reverse
     sweep :func:`ridecontrol.kernels.adjoint_vjp`; it must agree with ``jac``.
+``dfdp(z, u, w, p, out)`` (optional, for identification)
+    writes ``df/dtheta`` (nz, len(parameters)) into ``out``: the derivative with respect to
+    the physical parameters :attr:`Model.parameters` (configuration keys), in that order.
+    The packed ``p`` may hold coefficients derived from them; ``dfdp`` differentiates
+    through that packing (the chain rule is the model's business, not the kernel's).
 
 ``z`` is the state, ``u`` the control, ``w`` the road inputs at that instant (for the
 quarter-car ``(h, hdot)``).
@@ -33,7 +38,10 @@ instead of reading a particular car's state names:
     static tyre loads, for the road-holding metrics;
 ``frequency``
     how the road inputs follow from the road profile in the frequency domain
-    (:meth:`Model.road_input_transfer`), for transmissibilities.
+    (:meth:`Model.road_input_transfer`), for transmissibilities;
+``parameters``
+    the physical parameters that identification may fit (:attr:`Model.parameters`, with
+    ``dfdp``), and the signals a record may measure (:meth:`Model.measurable`).
 """
 
 from __future__ import annotations
@@ -47,7 +55,7 @@ from numba import types
 from ..params import ConfigError
 
 __all__ = ["Model", "Mode", "Perturbation", "Capability", "UnsupportedModel", "require", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE",
-           "RHS_TYPE", "JAC_TYPE", "VJP_TYPE"]
+           "DFDP_SIGNATURE", "RHS_TYPE", "JAC_TYPE", "VJP_TYPE", "DFDP_TYPE"]
 
 _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
@@ -55,13 +63,16 @@ _mat = types.float64[:, ::1]
 RHS_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _vec)
 JAC_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _mat, _mat)
 VJP_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _vec, _vec, _vec)
+DFDP_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _mat)
 RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 JAC_TYPE = types.FunctionType(JAC_SIGNATURE)
 VJP_TYPE = types.FunctionType(VJP_SIGNATURE)
+DFDP_TYPE = types.FunctionType(DFDP_SIGNATURE)
 
 #: What a model may offer beyond the kernel contract (see the module docstring).
 Capability = str
-CAPABILITIES: tuple[Capability, ...] = ("corners", "linearisation", "perturbations", "tyres", "frequency")
+CAPABILITIES: tuple[Capability, ...] = ("corners", "linearisation", "perturbations", "tyres", "frequency",
+                                        "parameters")
 
 #: Units of the derived outputs, by name without the corner suffix.
 OUTPUT_UNITS = {"deflection": "m", "deflection_rate": "m/s", "restoring_force": "N", "suspension_force": "N",
@@ -153,9 +164,15 @@ class Model(ABC):
     hysteresis_states: tuple[int, ...] = ()
     #: parameters a robustness study may change
     perturbations: tuple[Perturbation, ...] = ()
+    #: dotted configuration keys of the physical parameters, in the column order of ``dfdp``
+    parameters: tuple[str, ...] = ()
+    #: signals a record may measure beyond the states: name -> (c, d), the signal being
+    #: ``c @ z + d @ f(z, u, w)`` (so that its parameter sensitivity follows from the states')
+    measurable_outputs: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
     rhs = None
     jac = None
     vjp = None
+    dfdp = None
 
     @property
     def n_states(self) -> int:
@@ -214,6 +231,8 @@ class Model(ABC):
             return self.static_tyre_loads is not None
         if capability == "frequency":
             return self.road_input_transfer(np.array([1j])) is not None
+        if capability == "parameters":
+            return bool(self.parameters) and self.dfdp is not None
         raise ValueError(f"unknown capability {capability!r}; capabilities are {CAPABILITIES}")
 
     def missing(self, capabilities) -> list[Capability]:
@@ -243,6 +262,39 @@ class Model(ABC):
     def label(self, name: str) -> str:
         """Words for ``name`` in figures (the name itself unless the model says more)."""
         return self.signal_labels.get(name, name.replace("_", " "))
+
+    # --- parameters (identification) ----------------------------------------------------
+
+    def parameter_values(self) -> dict[str, float]:
+        """The current value of each of :attr:`parameters`, by dotted key."""
+        return {key: float(getattr(getattr(self, key.split(".")[0]), key.split(".")[1])) for key in self.parameters}
+
+    def with_parameters(self, values: dict) -> "Model":
+        """The same model with parameters changed by dotted key (validated), packed anew.
+
+        Sections are the model's ``sections``, held as attributes of the same name.
+        """
+        from dataclasses import asdict
+
+        from ..params import validated
+
+        changes: dict[str, dict] = {}
+        for key, value in values.items():
+            section, _, name = key.partition(".")
+            if section not in self.sections or not hasattr(getattr(self, section), name):
+                raise ConfigError(key, f"not a parameter of {self.name}; its parameters are {list(self.parameters)}")
+            changes.setdefault(section, {})[name] = float(value)
+        kwargs = {section: validated(cls, section, **(asdict(getattr(self, section)) | changes.get(section, {})))
+                  for section, cls in self.sections.items()}
+        return type(self)(**kwargs)
+
+    def measurable(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Every signal a record may measure, name -> ``(c, d)`` with the signal ``c @ z + d @ f``:
+        the states and :attr:`measurable_outputs`."""
+        eye = np.eye(self.n_states)
+        found = {name: (eye[i], np.zeros(self.n_states)) for i, name in enumerate(self.state_names)}
+        return found | {name: (np.asarray(c, dtype=float), np.asarray(d, dtype=float))
+                        for name, (c, d) in self.measurable_outputs.items()}
 
     # --- evaluation at one point ---------------------------------------------------------
 

@@ -11,8 +11,8 @@ import numpy as np
 from numba import njit
 
 from ..params import BoucWenParams, QuarterCarParams
-from .base import JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Model, Perturbation
-from .bouc_wen import BoucWen, hysteresis_partials, hysteresis_rate
+from .base import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Model, Perturbation
+from .bouc_wen import BoucWen, abs_pow, hysteresis_partials, hysteresis_rate, sign
 
 __all__ = ["QuarterCar", "STATE_NAMES"]
 
@@ -103,6 +103,42 @@ def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
     ubar[0] = p[_INV_M2] * l3 - p[_INV_M1] * l2
 
 
+@njit(DFDP_SIGNATURE, cache=True, error_model="numpy")
+def quarter_car_dfdp(z, u, w, p, out):
+    """``df/dtheta`` for ``theta`` = :attr:`QuarterCar.parameters` (the packed ``p[0:11]``).
+
+    The derived coefficients (``1/m1``, ``alpha k2``, ...) are differentiated through; the
+    derivative of ``sign()`` is taken as zero, as in the Jacobian.
+    """
+    x1, x2, v1, v2, s = z[0], z[1], z[2], z[3], z[4]
+    h, hdot = w[0], w[1]
+    d = x2 - x1
+    dd = v2 - v1
+    k2, alpha = p[_K2], p[_ALPHA]
+    spring = alpha * d + (1.0 - alpha) * s  # Phi / k2
+    phi = k2 * spring
+    q1 = -p[_K1] * (x1 - h) - p[_R1] * (v1 - hdot) + phi + p[_R2] * dd
+    q2 = -phi - p[_R2] * dd
+    inv_m1, inv_m2 = p[_INV_M1], p[_INV_M2]
+    out[:, :] = 0.0
+    out[2, _M1] = -(q1 - u[0]) * inv_m1 * inv_m1
+    out[3, _M2] = -(q2 + u[0]) * inv_m2 * inv_m2
+    out[2, _K1] = -(x1 - h) * inv_m1
+    out[2, _R1] = -(v1 - hdot) * inv_m1
+    out[2, _K2] = spring * inv_m1
+    out[3, _K2] = -spring * inv_m2
+    out[2, _R2] = dd * inv_m1
+    out[3, _R2] = -dd * inv_m2
+    out[2, _ALPHA] = k2 * (d - s) * inv_m1
+    out[3, _ALPHA] = -k2 * (d - s) * inv_m2
+    sg = sign(s) * sign(dd)
+    s_pow = abs_pow(s, p[_P])
+    out[4, _A] = dd
+    out[4, _BETA] = -sg * s_pow * dd
+    out[4, _GAMMA] = -s_pow * dd
+    out[4, _P] = -(p[_BETA] * sg + p[_GAMMA]) * s_pow * np.log(abs(s)) * dd if s != 0.0 else 0.0
+
+
 # The physical limits: a unilateral tyre (``tyre = "unilateral"``), whose total force, static
 # load included, cannot pull, and bump stops (a stiff spring beyond ``bump_stop_travel``).
 # Their functions are the paper's, corrected where a limit acts (kept apart so that the paper's
@@ -165,6 +201,22 @@ def quarter_car_vjp_limits(z, u, w, p, lam, zbar, ubar):
         zbar[1] += r
 
 
+@njit(DFDP_SIGNATURE, cache=True, error_model="numpy")
+def quarter_car_dfdp_limits(z, u, w, p, out):
+    quarter_car_dfdp(z, u, w, p, out)
+    inv_m1, inv_m2 = p[_INV_M1], p[_INV_M2]
+    pull = _pull(z, w, p)
+    if pull > 0.0:  # out[2] += pull/m1, pull = -(m1 + m2) g + k1 (x1 - h) + r1 (v1 - hdot)
+        g = STANDARD_GRAVITY
+        out[2, _M1] += -g * inv_m1 - pull * inv_m1 * inv_m1
+        out[2, _M2] += -g * inv_m1
+        out[2, _K1] += (z[0] - w[0]) * inv_m1
+        out[2, _R1] += (z[2] - w[1]) * inv_m1
+    stop = _stop(z, p)
+    out[2, _M1] -= stop * inv_m1 * inv_m1
+    out[3, _M2] += stop * inv_m2 * inv_m2
+
+
 def bump_stop_force(d, travel, stiffness) -> np.ndarray:
     """Force of bump stops of ``stiffness`` beyond ``travel`` (None: none) on deflections ``d`` [N]."""
     d = np.asarray(d, dtype=float)
@@ -207,9 +259,17 @@ class QuarterCar(Model):
         Perturbation("tyre_change", "k1", "tyre stiffness k1", ("vehicle.k1",)),
         Perturbation("hysteresis_change", "hysteresis", "Bouc-Wen beta, gamma", ("bouc_wen.beta", "bouc_wen.gamma")),
     )
+    parameters = ("vehicle.m1", "vehicle.m2", "vehicle.k1", "vehicle.k2", "vehicle.r1", "vehicle.r2",
+                  "bouc_wen.alpha", "bouc_wen.a", "bouc_wen.beta", "bouc_wen.gamma", "bouc_wen.p")
+    #: accelerations are rows of dz/dt, deflections rows of z
+    measurable_outputs = {"deflection": ((-1.0, 1.0, 0.0, 0.0, 0.0), (0.0,) * 5),
+                          "deflection_rate": ((0.0, 0.0, -1.0, 1.0, 0.0), (0.0,) * 5),
+                          "wheel_acceleration": ((0.0,) * 5, (0.0, 0.0, 1.0, 0.0, 0.0)),
+                          "body_acceleration": ((0.0,) * 5, (0.0, 0.0, 0.0, 1.0, 0.0))}
     rhs = staticmethod(quarter_car_rhs)
     jac = staticmethod(quarter_car_jac)
     vjp = staticmethod(quarter_car_vjp)
+    dfdp = staticmethod(quarter_car_dfdp)
 
     def __init__(self, vehicle: QuarterCarParams | None = None, bouc_wen: BoucWenParams | None = None):
         self.vehicle = vehicle or QuarterCarParams()
@@ -218,6 +278,7 @@ class QuarterCar(Model):
         self._p = _pack(self.vehicle, self.bouc_wen)
         if self.vehicle.tyre == "unilateral" or self.vehicle.bump_stop_travel is not None:
             self.rhs, self.jac, self.vjp = quarter_car_rhs_limits, quarter_car_jac_limits, quarter_car_vjp_limits
+            self.dfdp = quarter_car_dfdp_limits
 
     def __repr__(self):
         return f"QuarterCar(vehicle={self.vehicle!r}, bouc_wen={self.bouc_wen!r})"

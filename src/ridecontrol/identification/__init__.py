@@ -1,0 +1,1 @@
+"""Identification: fit model parameters to measured records with the exact RK4 sensitivities."""

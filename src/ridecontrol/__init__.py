@@ -28,6 +28,8 @@ _EXPORTS = {
     "OptimizationResult": "results", "Trajectory": "results", "SimulationDiverged": "results",
     "check_gradient": "gradcheck", "GradientCheck": "gradcheck",
     "modes": "analysis", "amplitude_reduction": "analysis", "ride_metrics": "analysis",
+    "identify": "identification", "read_record": "identification", "write_record": "identification",
+    "BoucWenBenchmark": "models",
 }
 
 __all__ = [*_EXPORTS, "__version__"]

@@ -15,4 +15,5 @@ SUMMARIES = {
     "frequency": "transmissibility of the linearised model: road to comfort, travel and tyre load",
     "robustness": "controllers designed on the nominal model, run on perturbed plants",
     "sweep": "run a scenario study (a sweep file) on Dask",
+    "identify": "fit model parameters to a measured record (exact RK4 sensitivities)",
 }

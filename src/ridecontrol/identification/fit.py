@@ -260,6 +260,7 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
     if isinstance(n_starts, bool) or not isinstance(n_starts, (int, np.integer)) or n_starts < 1:
         raise ConfigError("identify.starts", f"must be an integer >= 1, got {n_starts!r}")
     model = config.model()
+    split_keys(model, parameters)
     params = _parameters(config, model, dict(parameters))
     problem = _Problem(config, record, params, signals, weights)
     if record.n * len(problem.sim.signals) <= len(params):

@@ -1,0 +1,127 @@
+"""``ridecontrol identify``: fit model parameters to a measured record."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import SUMMARIES
+from ..io import save_figure, write_csv, write_summary, write_text
+from ..params import ConfigError
+from .common import add_config, add_output, load, output_dir
+
+
+def register(sub) -> None:
+    parser = sub.add_parser(
+        "identify", help=SUMMARIES["identify"],
+        description="Fit parameters of the configured model to a measured record (CSV: t, the known inputs, "
+                    "measured states or outputs; SI units; see docs/identification.md) by least squares on the "
+                    "exact RK4 sensitivities. Writes fitted.toml (the configuration with the estimates, accepted "
+                    "by every command), summary.json (estimates, standard errors, 95 %% intervals, correlations, "
+                    "warnings, fit per signal), fit.csv, fit.png and hysteresis.png.")
+    parser.add_argument("record", metavar="RECORD.csv", help="the measured record")
+    parser.add_argument("--fit", required=True, metavar="KEY[=LO:HI],...",
+                        help="parameters to fit, dotted keys (e.g. vehicle.k2=5000:30000,bouc_wen.beta); without "
+                             "bounds a decade either side of a positive start, unbounded otherwise")
+    add_config(parser)
+    parser.add_argument("--signals", metavar="LIST", help="record columns to fit (default: every measured one)")
+    parser.add_argument("--weights", metavar="SIGNAL=W,...", help="weight per signal on top of 1/RMS (default 1)")
+    parser.add_argument("--validate", metavar="FILE", help="a validation record, simulated with the fitted model")
+    parser.add_argument("--starts", type=int, default=1, metavar="N", help="number of starts (default 1: the "
+                                                                            "configured values)")
+    parser.add_argument("--spread", type=float, default=0.5, metavar="X",
+                        help="further starts are theta (1 + X U(-1, 1)) (default 0.5)")
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the starts (default 0)")
+    parser.add_argument("--jacobian", choices=("exact", "2-point", "3-point"), default="exact",
+                        help="exact sensitivities (default) or scipy's finite differences")
+    add_output(parser, "out/identify")
+    parser.set_defaults(run=run)
+
+
+def _number(text: str, option: str, item: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ConfigError(option, f"{item!r}: {text!r} is not a number") from None
+    if np.isnan(value):
+        raise ConfigError(option, f"{item!r}: NaN is not a bound")
+    return value
+
+
+def parse_fit(text: str) -> dict:
+    """``KEY[=LO:HI],...`` -> ``{key: (lo, hi) or None}``."""
+    found = {}
+    for item in (s.strip() for s in text.split(",")):
+        if not item:
+            continue
+        key, _, bounds = item.partition("=")
+        if key in found:
+            raise ConfigError("--fit", f"names {key} twice")
+        if bounds:
+            lo, sep, hi = bounds.partition(":")
+            if not sep:
+                raise ConfigError("--fit", f"{item!r}: bounds are LO:HI")
+            found[key] = (_number(lo, "--fit", item), _number(hi, "--fit", item))
+        else:
+            found[key] = None
+    if not found:
+        raise ConfigError("--fit", "names no parameter")
+    return found
+
+
+def parse_weights(text: str | None) -> dict:
+    if not text:
+        return {}
+    found = {}
+    for item in (s.strip() for s in text.split(",") if s.strip()):
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise ConfigError("--weights", f"{item!r}: give SIGNAL=WEIGHT")
+        found[name] = _number(value, "--weights", item)
+    return found
+
+
+def run(args) -> int:
+    from ..identification import identify, read_record
+    from ..identification.figures import fit_figure, hysteresis_figure
+
+    config = load(args)
+    model = config.model()
+    parameters = parse_fit(args.fit)
+    weights = parse_weights(args.weights)
+    signals = [s.strip() for s in args.signals.split(",") if s.strip()] if args.signals else None
+    record = read_record(args.record, model, key="record")
+    validation = read_record(args.validate, model, key="--validate") if args.validate else None
+    out = output_dir(args)
+    result = identify(config, record, parameters, signals=signals, weights=weights, n_starts=args.starts,
+                      spread=args.spread, seed=args.seed, validation=validation, jacobian=args.jacobian,
+                      progress=print)
+    write_text(out / "fitted.toml", result.config.to_toml())
+    _, y, names = result.simulated["record"]
+    header = ["t", *(f"{n}_measured" for n in names), *(f"{n}_fitted" for n in names)]
+    columns = [record.t, *(record.signals[n] for n in names), *y.T]
+    write_csv(out / "fit.csv", header, columns,
+              {"t": "s"} | {f"{n}_{w}": model.unit(n) for n in names for w in ("measured", "fitted")})
+    write_summary(out / "summary.json", {"record": str(args.record), **result.summary(),
+                                         "config": result.config.to_dict()})
+    save_figure(fit_figure(result, model), out / "fit.png")
+    save_figure(hysteresis_figure(result, config), out / "hysteresis.png")
+    print(table(result))
+    for warning in result.warnings:
+        print(f"warning: {warning}")
+    print(f"wrote {args.out}/fitted.toml, summary.json, fit.csv, fit.png, hysteresis.png")
+    return 0
+
+
+def table(result) -> str:
+    """Estimates with standard errors, then the fit per signal."""
+    width = max(len(k) for k in result.keys)
+    rows = [f"{'parameter':<{width}}  {'estimate':>14}  {'std error':>11}  {'95 % interval':>29}"]
+    for k in result.keys:
+        lo, hi = result.ci95[k]
+        rows.append(f"{k:<{width}}  {result.estimates[k]:>14.8g}  {result.std_errors[k]:>11.3g}  "
+                    f"[{lo:>12.6g}, {hi:>12.6g}]")
+    for label, fits in (("estimation", result.fit), ("validation", result.validation)):
+        for name, f in (fits or {}).items():
+            rows.append(f"{label} fit {name}: {f['fit_percent']:.3f} % (NRMSE {f['nrmse']:.3g}, "
+                        f"RMSE {f['rmse']:.3g})")
+    return "\n".join(rows)

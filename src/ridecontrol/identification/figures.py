@@ -1,0 +1,79 @@
+"""Figures of an identification: measured against simulated signals, and hysteresis loops."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..plotting import new_axes
+from .simulator import RecordSimulator
+
+__all__ = ["fit_figure", "hysteresis_figure", "LOOPS"]
+
+#: Model -> (x, y) of its hysteresis loop: a state or output name each, from the simulation.
+LOOPS = {"quarter_car": ("deflection", "restoring_force"), "half_car": ("deflection_front", "restoring_force_front"),
+         "bouc_wen_benchmark": ("y", "z")}
+
+
+def fit_figure(result, model):
+    """One row per signal: measured and simulated against time, for the record and the validation record."""
+    runs = result.simulated
+    signals = runs["record"][2]
+    fig = Figure(figsize=(6.0 * len(runs), 2.4 * len(signals)), layout="constrained")
+    axes = fig.subplots(len(signals), len(runs), squeeze=False)
+    for col, (label, (record, y, names)) in enumerate(runs.items()):
+        fits = result.fit if label == "record" else result.validation
+        for row, name in enumerate(signals):
+            ax = axes[row, col]
+            ax.plot(record.t, record.signals[name], lw=1.6, color="0.6", label="measured")
+            ax.plot(record.t, y[:, names.index(name)], lw=0.7, color="C3", label="fitted model")
+            ax.set_ylabel(f"{model.label(name)} [{model.unit(name)}]".replace("^2", "$^2$"), fontsize=8)
+            ax.set_title(f"{'estimation' if label == 'record' else 'validation'} record: {name}, fit "
+                         f"{fits[name]['fit_percent']:.2f} %", fontsize=9)
+            ax.grid(True, alpha=0.3)
+            if row == 0 and col == 0:
+                ax.legend(loc="upper right", fontsize=8)
+        axes[-1, col].set_xlabel("time $t$ [s]")
+    return fig
+
+
+def _loop(model, record, dt, z0, names):
+    """The loop signals of ``model`` simulated along ``record`` (states or ``model.outputs``)."""
+    sim = RecordSimulator(model, record, dt, (), [next(iter(record.signals))])
+    Z, _, _, _ = sim.states(model, z0, False)
+    W = sim.W[:: 2 * sim.substeps]
+    values = dict(zip(model.state_names, Z.T)) | model.outputs(Z, record.u, W)
+    return values[names[0]], values[names[1]]
+
+
+def hysteresis_figure(result, start_config):
+    """The hysteresis loop along the estimation record: the start model, the fitted model, and
+    (quarter-car records with body acceleration and deflection) the spring's force seen in the
+    measurements, ``u - m2 a_body - r2 dd`` against the measured deflection (``m2``, ``r2`` and the
+    deflection rate ``dd`` of the fitted model)."""
+    fitted = result.config
+    model = fitted.model()
+    names = LOOPS.get(model.name)
+    fig, ax = new_axes(size=(6.0, 4.5))
+    if names is None:
+        ax.set_title(f"{model.name} declares no hysteresis loop")
+        return fig
+    record = result.simulated["record"][0]
+    dt = fitted.horizon.dt
+    for config, label, style in ((start_config, "start model", dict(color="0.6", lw=0.8, ls="--")),
+                                 (fitted, "fitted model", dict(color="C3", lw=1.0))):
+        x, y = _loop(config.model(), record, dt, np.array(config.initial_state), names)
+        ax.plot(x, y, label=label, **style)
+    if model.name == "quarter_car" and {"deflection", "body_acceleration"} <= set(record.signals):
+        # the body's force balance on the measured acceleration, less the fitted damper's force
+        rate, _ = _loop(model, record, dt, np.array(fitted.initial_state), ("deflection_rate", "deflection_rate"))
+        v = model.vehicle
+        force = record.u[:, 0] - v.m2 * record.signals["body_acceleration"] - v.r2 * rate
+        ax.plot(record.signals["deflection"], force, ".", ms=1.5, color="C0", alpha=0.5,
+                label=r"from the measurements: $u - m_2 \ddot x_2 - r_2 \dot d$ (fitted $m_2$, $r_2$)")
+    ax.set_xlabel(f"{model.label(names[0])} [{model.unit(names[0])}]")
+    ax.set_ylabel(f"{model.label(names[1])} [{model.unit(names[1])}]")
+    ax.set_title("Hysteresis loop along the estimation record")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    return fig

@@ -42,6 +42,23 @@ CASES = {
 }
 
 
+def _half_car_record(config, T=0.6, fs=500.0):
+    t = np.arange(0, T + 1e-12, 1 / fs)
+    model = config.model()
+    w = model.road_inputs(config.road, t)
+    names = list(model.measurable())
+    return Record(t=t, u=np.column_stack([300 * np.sin(7 * t), -200 * np.cos(5 * t)]),
+                  road={n: w[:, j] for j, n in enumerate(model.road_input_names)},
+                  signals={n: np.zeros_like(t) for n in names})
+
+
+CASES["half_car"] = (lambda: Config(model_kind="half_car"), _half_car_record, 0.001,
+                     (0.001, 0.001, 0.002, 0.001, 0.03, 0.03, 0.04, 0.01, 0.001, 0.001))
+CASES["half_car_limits"] = (lambda: Config(model_kind="half_car").with_values(
+    {"vehicle.tyre": "unilateral", "vehicle.bump_stop_travel": 0.05}), _half_car_record, 0.001,
+    (0.001, 0.001, 0.002, 0.001, 0.03, 0.03, 0.04, 0.01, 0.001, 0.001))
+
+
 def _runner(config, record, dt, z0, keys):
     model = config.model()
     sim = RecordSimulator(model, record, dt, keys)
@@ -303,3 +320,16 @@ def test_identify_command_writes_a_configuration_that_reproduce_runs(tmp_path, c
     assert main(["identify", str(tmp_path / "bad.csv"), "--fit", "vehicle.k2", "--out", str(tmp_path / "no")]) == 2
     assert "speed" in capsys.readouterr().err
     assert not (tmp_path / "no").exists()
+
+
+def test_measurable_outputs_are_the_model_outputs():
+    """Each declared output, c z + d f, equals the model's own ``outputs`` along a trajectory."""
+    for config in (Config(), Config(model_kind="half_car"), benchmark_config()):
+        problem = config.replace(horizon=Horizon(T=0.2, dt=0.001)).problem()
+        trajectory = problem.simulate(np.full(problem.control_shape, 50.0))
+        model = problem.model
+        z, u, w = trajectory.z[:-1], trajectory.u, trajectory.w[:-1]
+        f = np.array([model.f(zk, uk, wk) for zk, uk, wk in zip(z, u, w)])
+        outputs = model.outputs(z, u, w)
+        for name, (c, d) in model.measurable_outputs.items():
+            np.testing.assert_allclose(z @ c + f @ d, outputs[name], rtol=1e-9, atol=1e-9, err_msg=name)

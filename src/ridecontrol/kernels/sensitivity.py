@@ -36,19 +36,24 @@ _cube = types.float64[:, :, ::1]
 _ivec = types.int64[::1]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _stage(jac, dfdp, y, u, w, p, cols, dY, A, B, P, dK):
-    """``dK = f_z(y) dY + f_theta(y)[:, cols]`` (columns with ``cols < 0`` get no forcing term)."""
+    """``dK = f_z(y) dY + f_theta(y)[:, cols]`` (columns with ``cols < 0`` get no forcing term).
+
+    The Jacobians of mechanical models are mostly zeros: their zero entries are skipped.
+    """
     nz, nt = dY.shape
     jac(y, u, w, p, A, B)
     if P.shape[1] > 0:
         dfdp(y, u, w, p, P)
     for i in range(nz):
         for j in range(nt):
-            acc = P[i, cols[j]] if cols[j] >= 0 else 0.0
-            for m in range(nz):
-                acc += A[i, m] * dY[m, j]
-            dK[i, j] = acc
+            dK[i, j] = P[i, cols[j]] if cols[j] >= 0 else 0.0
+        for m in range(nz):
+            a = A[i, m]
+            if a != 0.0:
+                for j in range(nt):
+                    dK[i, j] += a * dY[m, j]
 
 
 @njit(

@@ -42,8 +42,8 @@ from numba import njit
 from pydantic.dataclasses import dataclass
 
 from ..params import STRICT, BoucWenParams, NonNegative, Positive
-from .base import JAC_SIGNATURE, RHS_SIGNATURE, Model, Perturbation
-from .bouc_wen import BoucWen, hysteresis_partials, hysteresis_rate
+from .base import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE, Model, Perturbation
+from .bouc_wen import BoucWen, abs_pow, hysteresis_partials, hysteresis_rate, sign
 from .quarter_car import STANDARD_GRAVITY, bump_stop_force
 
 __all__ = ["HalfCar", "HalfCarParams", "STATE_NAMES"]
@@ -191,6 +191,64 @@ def half_car_jac(z, u, w, p, dfdz, dfdu):
         dfdu[_OM, c] = lever / iyy
 
 
+# Columns of half_car_dfdp, in the order of HalfCar.parameters: body, then per-corner pairs
+# (front, rear) of m1, k1, r1, k2, r2, then the Bouc-Wen data.
+_D_M2, _D_IYY, _D_M1, _D_K1, _D_R1, _D_K2, _D_R2, _D_ALPHA = 0, 1, 2, 4, 6, 8, 10, 12
+_D_A, _D_BETA, _D_GAMMA, _D_P = 13, 14, 15, 16
+
+
+@njit(DFDP_SIGNATURE, cache=True)
+def half_car_dfdp(z, u, w, p, out):
+    """``df/dtheta`` for ``theta`` = :attr:`HalfCar.parameters` (the derivative of ``sign()`` taken as zero)."""
+    zb, th, vb, om = z[_ZB], z[_TH], z[_VB], z[_OM]
+    alpha, m2, iyy = p[_ALPHA], p[_M2], p[_IYY]
+    out[:, :] = 0.0
+    force = 0.0
+    moment = 0.0
+    span = abs(p[_CORNER0 + _LEVER]) + abs(p[_CORNER0 + _NC + _LEVER])
+    for c in range(2):
+        q = _CORNER0 + _NC * c
+        lever, m1, k2, r2 = p[q + _LEVER], p[q + _M1], p[q + _K2], p[q + _R2]
+        x1, v1, s = z[c], z[_V1 + c], z[_S + c]
+        d = zb + lever * th - x1
+        dd = vb + lever * om - v1
+        spring = alpha * d + (1.0 - alpha) * s  # Phi / k2
+        f_susp = k2 * spring + r2 * dd
+        if d > p[_STOP_TRAVEL]:
+            f_susp += p[_STOP_K] * (d - p[_STOP_TRAVEL])
+        elif d < -p[_STOP_TRAVEL]:
+            f_susp += p[_STOP_K] * (d + p[_STOP_TRAVEL])
+        tyre = -p[q + _K1] * (x1 - w[2 * c]) - p[q + _R1] * (v1 - w[2 * c + 1])
+        off = p[_UNILATERAL] != 0.0 and tyre < -p[q + _STATIC]
+        iv = _V1 + c
+        if off:  # the tyre force is -static = -(m2 share + m1) g
+            tyre = -p[q + _STATIC]
+            share = abs(p[_CORNER0 + _NC * (1 - c) + _LEVER]) / span
+            out[iv, _D_M1 + c] -= STANDARD_GRAVITY / m1
+            out[iv, _D_M2] -= share * STANDARD_GRAVITY / m1
+        else:
+            out[iv, _D_K1 + c] = -(x1 - w[2 * c]) / m1
+            out[iv, _D_R1 + c] = -(v1 - w[2 * c + 1]) / m1
+        out[iv, _D_M1 + c] -= (tyre + f_susp - u[c]) / (m1 * m1)
+        on_body = u[c] - f_susp
+        force += on_body
+        moment += lever * on_body
+        # d f_susp / d(k2, r2, alpha), seen by the wheel (+1/m1), the body (-1/m2) and the pitch (-lever/Iyy)
+        for col, df in ((_D_K2 + c, spring), (_D_R2 + c, dd), (_D_ALPHA, k2 * (d - s))):
+            out[iv, col] += df / m1
+            out[_VB, col] -= df / m2
+            out[_OM, col] -= lever * df / iyy
+        sg = sign(s) * sign(dd)
+        s_pow = abs_pow(s, p[_P])
+        i_s = _S + c
+        out[i_s, _D_A] = dd
+        out[i_s, _D_BETA] = -sg * s_pow * dd
+        out[i_s, _D_GAMMA] = -s_pow * dd
+        out[i_s, _D_P] = -(p[_BETA] * sg + p[_GAMMA]) * s_pow * np.log(abs(s)) * dd if s != 0.0 else 0.0
+    out[_VB, _D_M2] = -force / (m2 * m2)
+    out[_OM, _D_IYY] = -moment / (iyy * iyy)
+
+
 class HalfCar(Model):
     """Half-car in the pitch plane with Bouc-Wen suspensions front and rear.
 
@@ -233,8 +291,13 @@ class HalfCar(Model):
     sections = {"vehicle": HalfCarParams, "bouc_wen": BoucWenParams}
     #: each corner starts like the paper's quarter-car: wheels 1 mm and 0.03 m/s, body 2 mm and 0.04 m/s
     default_initial_state = (0.001, 0.001, 0.002, 0.0, 0.03, 0.03, 0.04, 0.0, 0.001, 0.001)
+    #: the geometry (a, b, V) is not among them: it also sets the rear road's delay
+    parameters = ("vehicle.m2", "vehicle.Iyy", "vehicle.m1f", "vehicle.m1r", "vehicle.k1f", "vehicle.k1r",
+                  "vehicle.r1f", "vehicle.r1r", "vehicle.k2f", "vehicle.k2r", "vehicle.r2f", "vehicle.r2r",
+                  "bouc_wen.alpha", "bouc_wen.a", "bouc_wen.beta", "bouc_wen.gamma", "bouc_wen.p")
     rhs = staticmethod(half_car_rhs)
     jac = staticmethod(half_car_jac)
+    dfdp = staticmethod(half_car_dfdp)
 
     def __init__(self, vehicle: HalfCarParams | None = None, bouc_wen: BoucWenParams | None = None):
         self.vehicle = vehicle or HalfCarParams()
@@ -254,6 +317,21 @@ class HalfCar(Model):
     @property
     def p(self) -> np.ndarray:
         return self._p
+
+    @property
+    def measurable_outputs(self) -> dict:
+        """Deflections and their rates per corner (rows of ``z``); heave, pitch, wheel accelerations (rows of ``dz/dt``)."""
+        none = np.zeros(self.n_states)
+        rows = {}
+        for c, where in enumerate(("front", "rear")):
+            rows[f"deflection_{where}"] = (self.deflection_matrix()[c], none)
+            rate = np.zeros(self.n_states)
+            rate[[_VB, _OM, _V1 + c]] = (1.0, (-self.vehicle.a, self.vehicle.b)[c], -1.0)
+            rows[f"deflection_rate_{where}"] = (rate, none)
+            rows[f"wheel_acceleration_{where}"] = (none, np.eye(self.n_states)[_V1 + c])
+        rows["body_acceleration"] = (none, np.eye(self.n_states)[_VB])
+        rows["pitch_acceleration"] = (none, np.eye(self.n_states)[_OM])
+        return rows
 
     def _corner_rows(self, body: tuple[int, int], wheel: int | None) -> np.ndarray:
         """Per corner, the row ``body[0] + lever * body[1] (- wheel state)``."""

@@ -192,7 +192,8 @@ def test_beta_gamma_delta_of_the_benchmark_are_not_separately_identifiable():
     _, clean = benchmark_record(n=600, seed=2)
     keys = {"benchmark.beta": None, "benchmark.gamma": None, "benchmark.delta": (-5.0, 5.0)}
     result = identify(benchmark_config(), clean, keys)
-    assert any("not" in w and "identifiable" in w or "singular" in w for w in result.warnings)
+    assert any("singular" in w for w in result.warnings)
+    assert all(np.isinf(se) for se in result.std_errors.values())
 
 
 def test_standard_errors_cover_the_truth_at_95_percent():

@@ -80,7 +80,20 @@ def parse_weights(text: str | None) -> dict:
     return found
 
 
+#: Library keys of identify's errors -> the options that set them.
+FLAGS = {"identify.parameters": "--fit", "identify.weights": "--weights", "identify.signals": "--signals",
+         "identify.starts": "--starts", "record": "RECORD.csv"}
+
+
 def run(args) -> int:
+    try:
+        return _run(args)
+    except ConfigError as error:
+        raise ConfigError(next((f for k, f in FLAGS.items() if error.key.startswith(k)), error.key),
+                          error.rule) from None
+
+
+def _run(args) -> int:
     from ..identification import identify, read_record
     from ..identification.figures import fit_figure, hysteresis_figure
 
@@ -109,6 +122,9 @@ def run(args) -> int:
     for warning in result.warnings:
         print(f"warning: {warning}")
     print(f"wrote {args.out}/fitted.toml, summary.json, fit.csv, fit.png, hysteresis.png")
+    if result.interrupted:
+        print("interrupted: the result is the best of the starts that finished")
+        return 130
     return 0
 
 

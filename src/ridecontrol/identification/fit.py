@@ -70,13 +70,16 @@ class IdentificationResult:
     time_s: float
     n_simulations: int
     simulated: dict = field(default_factory=dict)
+    interrupted: bool = False
+    """An interrupt (Ctrl-C) stopped the multi-start; the result is the best of the starts that finished."""
 
     def summary(self) -> dict:
         """JSON-ready summary."""
         return {"parameters": list(self.keys), "estimates": self.estimates, "std_errors": self.std_errors,
                 "ci95": self.ci95, "correlation": self.correlation.tolist(), "warnings": self.warnings,
                 "fit": self.fit, "validation": self.validation, "starts": self.starts, "cost": self.cost,
-                "jacobian": self.jacobian, "time_s": self.time_s, "simulations": self.n_simulations}
+                "jacobian": self.jacobian, "time_s": self.time_s, "simulations": self.n_simulations,
+                "interrupted": self.interrupted}
 
 
 def signal_fit(simulated: np.ndarray, measured: dict) -> dict:
@@ -268,7 +271,7 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
                                     f"{len(params)} parameters")
     lo, hi = problem.bounds()
     clock = time.perf_counter()
-    best, starts = None, []
+    best, starts, interrupted = None, [], False
     for i, theta0 in enumerate(_starts(problem, n_starts, spread, seed)):
         phi0 = problem.phi(theta0)
         entry = {"start": dict(zip(problem.keys, map(float, theta0)))}
@@ -277,8 +280,14 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
             starts.append(entry)
             continue
         jac = problem.jacobian if jacobian == "exact" else jacobian
-        result = least_squares(problem.residuals, phi0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
-                               ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev)
+        try:
+            result = least_squares(problem.residuals, phi0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
+                                   ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev)
+        except KeyboardInterrupt:
+            if best is None:
+                raise
+            interrupted = True  # keep the starts that finished
+            break
         entry |= {"cost": float(result.cost), "nfev": int(result.nfev), "njev": int(result.njev or 0),
                   "status": result.message, "estimate": dict(zip(problem.keys, map(float, problem.theta(result.x))))}
         starts.append(entry)
@@ -322,4 +331,4 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
         correlation=corr, warnings=warnings,
         fit=signal_fit(y_fit, {s: record.signals[s] for s in problem.sim.signals}), validation=validation_fit,
         starts=starts, config=fitted_config, cost=float(best.cost), jacobian=jacobian, time_s=elapsed,
-        n_simulations=problem.sim.n_runs, simulated=simulated)
+        n_simulations=problem.sim.n_runs, simulated=simulated, interrupted=interrupted)

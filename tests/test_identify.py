@@ -30,7 +30,7 @@ def _quarter_record(config, T=1.0, fs=500.0):
 def _benchmark_record(T=0.4):
     t = np.arange(0, T, 1 / 750)
     u = 50 * np.sin(2 * np.pi * 20 * t) + 30 * np.sin(2 * np.pi * 53 * t)
-    return Record(t=t, u=u[:, None], signals={n: np.zeros_like(t) for n in ("y", "z", "acceleration")})
+    return Record(t=t, u=u[:, None], signals={n: np.zeros_like(t) for n in ("y", "z", "body_acceleration")})
 
 
 CASES = {
@@ -334,3 +334,14 @@ def test_measurable_outputs_are_the_model_outputs():
         outputs = model.outputs(z, u, w)
         for name, (c, d) in model.measurable_outputs.items():
             np.testing.assert_allclose(z @ c + f @ d, outputs[name], rtol=1e-9, atol=1e-9, err_msg=name)
+
+
+def test_benchmark_model_runs_simulate_optimize_and_reproduce(tmp_path):
+    """No road (nw = 0): the kernels, the validity checks and the reports take it."""
+    path = tmp_path / "bw.toml"
+    path.write_text(Config(model_kind="bouc_wen_benchmark").replace(horizon=Horizon(T=0.5, dt=0.001)).to_toml())
+    for command in ("simulate", "optimize", "reproduce"):
+        assert main([command, "--config", str(path), "--out", str(tmp_path / command), "--quiet"][
+                    : 5 if command == "simulate" else 6]) == 0, command
+    summary = json.loads((tmp_path / "reproduce" / "summary.json").read_text())
+    assert summary["cost_optimal"] < summary["cost_uncontrolled"]

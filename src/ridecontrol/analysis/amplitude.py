@@ -9,7 +9,7 @@ def amplitude_reduction(uncontrolled, controlled, name: str, t_ss: float) -> tup
     """``(X_u, X_c, 100 (X_u - X_c) / X_u)``: peak ``|name|`` for ``t >= t_ss`` and its reduction [%]."""
     x_u = uncontrolled.peak(name, t_ss)
     x_c = controlled.peak(name, t_ss)
-    return x_u, x_c, 100.0 * (x_u - x_c) / x_u
+    return x_u, x_c, 100.0 * (x_u - x_c) / x_u if x_u > 0 else float("nan")  # nan: nothing to reduce
 
 
 def amplitude_keys(name: str) -> tuple[str, str, str]:

@@ -52,6 +52,8 @@ def road_content_frequency(problem) -> float:
     A Hann window keeps the leakage of a record that holds no whole number of periods out of
     the estimate; its resolution, about ``2 / T``, is the accuracy.
     """
+    if problem.W.shape[1] == 0:  # a model without a road
+        return 0.0
     h = problem.W[:, 0]
     if not np.any(h != h[0]):
         return 0.0
@@ -81,7 +83,7 @@ def case_warnings(problem) -> list[ValidityWarning]:
                 "actuator.u_max", float(np.min(problem.u_max)),
                 f"{np.min(problem.u_max):g} N is less than {100 * FORCE_LIMIT_FRACTION:g} % of the static tyre load "
                 f"({smallest:.4g} N): the limit is in newtons, not kilonewtons"))
-    peak = float(np.max(np.abs(problem.W[:, 0])))
+    peak = float(np.max(np.abs(problem.W[:, 0]))) if problem.W.shape[1] else 0.0
     if peak > ROAD_ELEVATION_LIMIT:
         found.append(ValidityWarning("road", peak, f"the road reaches {peak:.3g} m, beyond any road a vehicle "
                                                    f"drives on ({ROAD_ELEVATION_LIMIT:g} m)"))

@@ -82,13 +82,13 @@ def generate_record(config, t, signals, u=None, noise: dict | None = None, relat
 
 
 def benchmark_config(**values):
-    """A configuration of the benchmark system with the benchmark's 15 kHz step (keys override)."""
+    """A configuration of the benchmark system from rest with the benchmark's 15 kHz step (keys override)."""
     from ..config import Config
     from ..params import Horizon
 
     dt = 1.0 / (BENCHMARK_FS * BENCHMARK_SUBSTEPS)
     config = Config(model_kind="bouc_wen_benchmark").replace(horizon=Horizon(T=8192 * dt, dt=dt))
-    return config.with_values(values) if values else config
+    return config.with_values({"initial_state.y": 0.0} | values)
 
 
 def benchmark_record(excitation: str = "multisine", n: int = 8192, periods: int = 1, seed: int = 0,

@@ -15,7 +15,7 @@ measured signals
     any state of the model (``x1``, ``x2``, ``v1``, ``v2``, ``s`` ...; units of
     ``ridecontrol config``'s ``[initial_state]``) or declared output (quarter-car:
     ``deflection`` [m], ``deflection_rate`` [m/s], ``body_acceleration``,
-    ``wheel_acceleration`` [m/s^2]; benchmark: ``acceleration`` [m/s^2]).
+    ``wheel_acceleration`` [m/s^2]; benchmark: ``body_acceleration``, the mass's [m/s^2]).
 
 Anything else is an error naming the column; so is a non-finite value (naming its line),
 time that does not increase, and a record with fewer samples than :data:`MIN_SAMPLES`.

@@ -24,6 +24,8 @@ Nonlinear System Identification Benchmarks, Brussels, 2016, pp. 7-14.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 from numba import njit
 from pydantic import Field
@@ -121,15 +123,19 @@ class BoucWenBenchmark(Model):
     input_names = ("u",)
     road_input_names = ()
     sections = {"benchmark": BoucWenBenchmarkParams}
-    corners = ()
-    default_initial_state = (0.0, 0.0, 0.0)
+    #: one corner: the spring between the ground and the mass (deflection y, velocity v)
+    corners = ("",)
+    hysteresis_states = (2,)
+    #: released from 1 mm, so that the control studies have a response to act on; the benchmark's
+    #: records start from rest (:func:`ridecontrol.identification.benchmark_config`)
+    default_initial_state = (0.001, 0.0, 0.0)
     plot_signals = ("u", "y")
     response_panels = (("y", None),)
-    signal_units = {"u": "N", "acceleration": "m/s^2", "restoring_force": "N"}
+    signal_units = {"u": "N", "restoring_force": "N"}
     signal_labels = {"y": "displacement $y$", "v": "velocity $y'$", "z": "hysteretic force $z$",
                      "u": "applied force $u$", "restoring_force": "restoring force $k_L y + z$"}
     parameters = tuple(f"benchmark.{name}" for name in ("mL", "cL", "kL", "alpha", "beta", "gamma", "delta", "nu"))
-    measurable_outputs = {"acceleration": ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))}
+    measurable_outputs = {"body_acceleration": ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))}
     rhs = staticmethod(benchmark_rhs)
     jac = staticmethod(benchmark_jac)
     dfdp = staticmethod(benchmark_dfdp)
@@ -145,13 +151,29 @@ class BoucWenBenchmark(Model):
     def p(self) -> np.ndarray:
         return self._p
 
+    @property
+    def hysteresis(self):
+        """The law's linear equivalent for LQR: near ``z = 0``, ``z = alpha y``."""
+        return SimpleNamespace(linear_gain=self.benchmark.alpha)
+
+    def deflection_matrix(self):
+        """``y``: the spring's deflection."""
+        return np.array([[1.0, 0.0, 0.0]])
+
+    def body_velocity_matrix(self):
+        """``v``."""
+        return np.array([[0.0, 1.0, 0.0]])
+
     def road_inputs(self, road, t):
         """No road: shape (len(t), 0)."""
         return np.zeros((len(np.atleast_1d(t)), 0))
 
     def outputs(self, z, u, w):
-        """The restoring force ``kL y + z`` and the acceleration ``y''``."""
+        """Deflection ``y`` and its rate, the restoring force ``kL y + z``, the spring and damper force
+        and the mass's acceleration ``y''`` (``body_acceleration``)."""
         b = self.benchmark
         y, v, force = z.T
         restoring = b.kL * y + force
-        return {"restoring_force": restoring, "acceleration": (u[:, 0] - restoring - b.cL * v) / b.mL}
+        suspension = restoring + b.cL * v
+        return {"deflection": y, "deflection_rate": v, "restoring_force": restoring, "suspension_force": suspension,
+                "body_acceleration": (u[:, 0] - suspension) / b.mL}

@@ -345,3 +345,24 @@ def test_benchmark_model_runs_simulate_optimize_and_reproduce(tmp_path):
                     : 5 if command == "simulate" else 6]) == 0, command
     summary = json.loads((tmp_path / "reproduce" / "summary.json").read_text())
     assert summary["cost_optimal"] < summary["cost_uncontrolled"]
+
+
+def test_an_interrupt_keeps_the_starts_that_finished(monkeypatch):
+    import scipy.optimize
+
+    real, calls = scipy.optimize.least_squares, []
+
+    def interrupted_after_one(*args, **kwargs):
+        calls.append(1)
+        if len(calls) > 1:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(scipy.optimize, "least_squares", interrupted_after_one)
+    _, clean = benchmark_record(n=300, config=benchmark_config().replace(horizon=Horizon(T=1 / 750, dt=1 / 1500)))
+    config = benchmark_config().replace(horizon=Horizon(T=1 / 750, dt=1 / 1500))
+    result = identify(config, clean, {"benchmark.kL": None}, n_starts=3)
+    assert result.interrupted and len(result.starts) == 1
+    assert result.estimates["benchmark.kL"] == pytest.approx(5e4, rel=1e-6)
+    with pytest.raises(KeyboardInterrupt):  # nothing finished: nothing to keep
+        identify(config, clean, {"benchmark.kL": None}, n_starts=3)

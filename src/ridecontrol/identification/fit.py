@@ -254,8 +254,6 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
     """
     from scipy.optimize import least_squares
 
-    from .. import kernels  # noqa: F401  (compiled kernels load before the clock starts)
-
     if not parameters:
         raise ConfigError("identify.parameters", "name at least one parameter to fit")
     if jacobian not in ("exact", "2-point", "3-point"):

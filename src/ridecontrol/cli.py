@@ -128,5 +128,18 @@ def _run(args, command: str) -> int:
         finish_output(args, False)  # the command raised: its unfinished folder goes
 
 
+def run() -> None:
+    """The ``ridecontrol`` program: :func:`main`, then exit with its status.
+
+    After an interrupt the process ends at once: objects that an interrupted import or
+    compilation left half-built may complain while the interpreter tears down ("Exception
+    ignored in ..."), which says nothing to the user, so those reports are dropped.
+    """
+    status = main()
+    if status == 130:
+        sys.unraisablehook = lambda unraisable: None
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -14,8 +14,9 @@ import numpy as np
 from numba import njit, types
 
 from ..models.base import JAC_TYPE
+from .boxqp import box_qp_gains
 
-__all__ = ["step_jacobians", "riccati_sweep"]
+__all__ = ["step_jacobians", "riccati_sweep", "riccati_sweep_boxed"]
 
 _f8 = types.float64
 _vec = types.float64[::1]
@@ -137,6 +138,166 @@ def _cholesky_solve(M, rhs, out, nu, ncol, L):
 
 
 @njit(
+    types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _mat, _mat, _cube, _vec),
+    cache=True, nogil=True, error_model="numpy",
+)
+def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, expected):
+    """:func:`riccati_sweep` with the controls kept in ``lower_k <= U_k + du_k <= upper_k``.
+
+    Each stage solves the box-constrained QP of its step with
+    :func:`ridecontrol.kernels.boxqp.box_qp_gains` (control-limited DDP): ``kff_k`` is the
+    constrained minimiser, found from ``du = 0``, and the rows of ``K_k`` of the clamped
+    controls are zero. The value function is propagated with these ``kff_k, K_k`` as in the
+    unbounded sweep.
+
+    Parameters
+    ----------
+    lower, upper : shape (N, nu), or (1, nu) for the same bounds at every step: bounds on the
+        control ``U_k + du_k`` (``-inf``/``inf``: none), with ``U`` within them; shape (0, nu):
+        unbounded, the Cholesky solve of :func:`riccati_sweep`
+    other parameters, outputs and the return value : as for :func:`riccati_sweep`; ``expected``
+        is the model's change for the step ``a kff``, which stays in the box for ``0 <= a <= 1``
+    """
+    n, nu = U.shape
+    nz = Z.shape[1]
+    bounded = lower.shape[0] > 0
+    per_step = lower.shape[0] > 1
+    Vx = np.empty(nz)
+    Vxx = np.empty((nz, nz))
+    VA = np.empty((nz, nz))
+    VB = np.empty((nz, nu))
+    Qx = np.empty(nz)
+    Qxx = np.empty((nz, nz))
+    Qu_ = np.empty(nu)
+    Quu = np.empty((nu, nu))
+    Qux = np.empty((nu, nz))
+    m = np.empty(nu)
+    M = np.empty((nu, nz))
+    rhs = np.empty((nu, nz + 1))
+    sol = np.empty((nu, nz + 1))
+    L = np.zeros((nu, nu))
+    lo = np.empty(nu)
+    hi = np.empty(nu)
+    free = np.empty(nu, dtype=np.bool_)
+    work = np.empty((4, nu))
+    for i in range(nz):
+        acc = 0.0
+        for j in range(nz):
+            acc += QT[i, j] * Z[n, j]
+            Vxx[i, j] = QT[i, j]
+        Vx[i] = acc
+    e0 = 0.0
+    e1 = 0.0
+    for k in range(n - 1, -1, -1):
+        Ak = A[k]
+        Bk = B[k]
+        z = Z[k]
+        u = U[k]
+        # the quadratic model of the stage: Q_x = dt Qz z + A' V_x, Q_xx = dt Qz + A' V_xx A,
+        # Q_u = dt Qu u + B' V_x, Q_uu = dt Qu + B' V_xx B + mu I, Q_ux = B' V_xx A
+        for i in range(nz):
+            for j in range(nz):
+                VA[i, j] = 0.0
+            for j in range(nu):
+                VB[i, j] = 0.0
+            for q in range(nz):
+                v = Vxx[i, q]
+                for j in range(nz):
+                    VA[i, j] += v * Ak[q, j]
+                for j in range(nu):
+                    VB[i, j] += v * Bk[q, j]
+        for i in range(nz):
+            acc = 0.0
+            for q in range(nz):
+                acc += Qz[i, q] * z[q]
+            acc *= dt
+            for q in range(nz):
+                acc += Ak[q, i] * Vx[q]
+            Qx[i] = acc
+            for j in range(nz):
+                Qxx[i, j] = dt * Qz[i, j]
+            for q in range(nz):
+                a = Ak[q, i]
+                for j in range(nz):
+                    Qxx[i, j] += a * VA[q, j]
+        for i in range(nu):
+            acc = 0.0
+            for q in range(nu):
+                acc += Qu[i, q] * u[q]
+            acc *= dt
+            for q in range(nz):
+                acc += Bk[q, i] * Vx[q]
+            Qu_[i] = acc
+            for j in range(nu):
+                acc = dt * Qu[i, j]
+                for q in range(nz):
+                    acc += Bk[q, i] * VB[q, j]
+                Quu[i, j] = acc
+            Quu[i, i] += mu
+            for j in range(nz):
+                acc = 0.0
+                for q in range(nz):
+                    acc += Bk[q, i] * VA[q, j]
+                Qux[i, j] = acc
+        if bounded:
+            b = k if per_step else 0
+            for i in range(nu):
+                lo[i] = lower[b, i] - u[i]
+                hi[i] = upper[b, i] - u[i]
+                kff[k, i] = 0.0
+            if not box_qp_gains(Quu, Qu_, Qux, lo, hi, kff[k], K[k], free, L, work):
+                return False
+        else:
+            for i in range(nu):
+                rhs[i, 0] = -Qu_[i]
+                for j in range(nz):
+                    rhs[i, j + 1] = -Qux[i, j]
+            if not _cholesky_solve(Quu, rhs, sol, nu, nz + 1, L):
+                return False
+            for i in range(nu):
+                kff[k, i] = sol[i, 0]
+                for j in range(nz):
+                    K[k, i, j] = sol[i, j + 1]
+        for i in range(nu):
+            Quu[i, i] -= mu  # the value function uses the model's own Q_uu
+        # V_x = Q_x + K' (Q_uu kff + Q_u) + Q_ux' kff ; V_xx = Q_xx + K' (Q_uu K + Q_ux) + Q_ux' K
+        for q in range(nu):
+            acc = 0.0
+            for r in range(nu):
+                acc += Quu[q, r] * kff[k, r]
+            m[q] = acc + Qu_[q]
+            for j in range(nz):
+                acc = 0.0
+                for r in range(nu):
+                    acc += Quu[q, r] * K[k, r, j]
+                M[q, j] = acc + Qux[q, j]
+        for i in range(nz):
+            acc = Qx[i]
+            for q in range(nu):
+                acc += K[k, q, i] * m[q] + Qux[q, i] * kff[k, q]
+            Vx[i] = acc
+            for j in range(nz):
+                Vxx[i, j] = Qxx[i, j]
+            for q in range(nu):
+                a = K[k, q, i]
+                c = Qux[q, i]
+                for j in range(nz):
+                    Vxx[i, j] += a * M[q, j] + c * K[k, q, j]
+        for i in range(nz):  # keep V_xx symmetric against round-off
+            for j in range(i):
+                s = 0.5 * (Vxx[i, j] + Vxx[j, i])
+                Vxx[i, j] = s
+                Vxx[j, i] = s
+        for i in range(nu):
+            e0 += kff[k, i] * Qu_[i]
+            for j in range(nu):
+                e1 += kff[k, i] * Quu[i, j] * kff[k, j]
+    expected[0] = e0
+    expected[1] = e1
+    return True
+
+
+@njit(
     types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _cube, _vec),
     cache=True, nogil=True, error_model="numpy",
 )
@@ -162,114 +323,5 @@ def riccati_sweep(A, B, Z, U, dt, QT, Qz, Qu, mu, kff, K, expected):
     bool
         False if some ``Q_uu`` was not positive definite (raise ``mu`` and retry).
     """
-    n, nu = U.shape
-    nz = Z.shape[1]
-    Vx = np.empty(nz)
-    Vxx = np.empty((nz, nz))
-    VA = np.empty((nz, nz))
-    VB = np.empty((nz, nu))
-    Qx = np.empty(nz)
-    Qxx = np.empty((nz, nz))
-    Qu_ = np.empty(nu)
-    Quu = np.empty((nu, nu))
-    Qux = np.empty((nu, nz))
-    rhs = np.empty((nu, nz + 1))
-    sol = np.empty((nu, nz + 1))
-    L = np.zeros((nu, nu))
-    for i in range(nz):
-        acc = 0.0
-        for j in range(nz):
-            acc += QT[i, j] * Z[n, j]
-            Vxx[i, j] = QT[i, j]
-        Vx[i] = acc
-    e0 = 0.0
-    e1 = 0.0
-    for k in range(n - 1, -1, -1):
-        Ak = A[k]
-        Bk = B[k]
-        z = Z[k]
-        u = U[k]
-        for i in range(nz):
-            for j in range(nz):
-                acc = 0.0
-                for q in range(nz):
-                    acc += Vxx[i, q] * Ak[q, j]
-                VA[i, j] = acc
-            for j in range(nu):
-                acc = 0.0
-                for q in range(nz):
-                    acc += Vxx[i, q] * Bk[q, j]
-                VB[i, j] = acc
-        for i in range(nz):
-            acc = 0.0
-            for q in range(nz):
-                acc += Qz[i, q] * z[q]
-            acc *= dt
-            for q in range(nz):
-                acc += Ak[q, i] * Vx[q]
-            Qx[i] = acc
-            for j in range(nz):
-                acc = dt * Qz[i, j]
-                for q in range(nz):
-                    acc += Ak[q, i] * VA[q, j]
-                Qxx[i, j] = acc
-        for i in range(nu):
-            acc = 0.0
-            for q in range(nu):
-                acc += Qu[i, q] * u[q]
-            acc *= dt
-            for q in range(nz):
-                acc += Bk[q, i] * Vx[q]
-            Qu_[i] = acc
-            for j in range(nu):
-                acc = dt * Qu[i, j]
-                for q in range(nz):
-                    acc += Bk[q, i] * VB[q, j]
-                Quu[i, j] = acc
-            Quu[i, i] += mu
-            for j in range(nz):
-                acc = 0.0
-                for q in range(nz):
-                    acc += Bk[q, i] * VA[q, j]
-                Qux[i, j] = acc
-        for i in range(nu):
-            rhs[i, 0] = -Qu_[i]
-            for j in range(nz):
-                rhs[i, j + 1] = -Qux[i, j]
-        if not _cholesky_solve(Quu, rhs, sol, nu, nz + 1, L):
-            return False
-        for i in range(nu):
-            kff[k, i] = sol[i, 0]
-            for j in range(nz):
-                K[k, i, j] = sol[i, j + 1]
-        for i in range(nu):
-            Quu[i, i] -= mu  # the value function uses the model's own Q_uu
-        # V_x = Q_x + K' Q_uu kff + K' Q_u + Q_ux' kff ; V_xx = Q_xx + K' Q_uu K + K' Q_ux + Q_ux' K
-        for i in range(nz):
-            acc = Qx[i]
-            for q in range(nu):
-                quk = 0.0
-                for r in range(nu):
-                    quk += Quu[q, r] * kff[k, r]
-                acc += K[k, q, i] * (quk + Qu_[q]) + Qux[q, i] * kff[k, q]
-            Vx[i] = acc
-            for j in range(nz):
-                acc = Qxx[i, j]
-                for q in range(nu):
-                    quK = 0.0
-                    for r in range(nu):
-                        quK += Quu[q, r] * K[k, r, j]
-                    acc += K[k, q, i] * (quK + Qux[q, j]) + Qux[q, i] * K[k, q, j]
-                Vxx[i, j] = acc
-        for i in range(nz):  # keep V_xx symmetric against round-off
-            for j in range(i):
-                s = 0.5 * (Vxx[i, j] + Vxx[j, i])
-                Vxx[i, j] = s
-                Vxx[j, i] = s
-        for i in range(nu):
-            e0 += kff[k, i] * Qu_[i]
-            for j in range(nu):
-                e1 += kff[k, i] * Quu[i, j] * kff[k, j]
-    expected[0] = e0
-    expected[1] = e1
-    return True
+    unbounded = np.empty((0, U.shape[1]))
+    return riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, unbounded, unbounded, kff, K, expected)

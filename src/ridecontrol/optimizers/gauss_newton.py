@@ -7,13 +7,18 @@ with the step ``a`` halved until the cost falls by a fair share of the predicted
 Where the dynamics are close to linear, as here, it needs a handful of iterations where
 the gradient methods need tens to hundreds. Every iterate is logged with the exact
 adjoint gradient, like the other methods.
+
+A force limit ``|u| <= u_max`` is kept as in control-limited DDP (Tassa, Mansard, Todorov,
+ICRA 2014): each stage of the sweep solves a box-constrained QP for its step
+(:func:`ridecontrol.kernels.riccati_sweep_boxed`), a clamped control gets no feedback, and
+the rollout saturates at the limit; the stopping test takes the projected gradient.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import quadratic_cost, riccati_sweep, step_jacobians
+from ..kernels import quadratic_cost, riccati_sweep_boxed, step_jacobians
 from .base import Optimizer, register_method
 
 __all__ = ["GaussNewton"]
@@ -25,10 +30,9 @@ MU_START = 1e-8  # Levenberg-Marquardt regularisation, relative to the scale of 
 
 @register_method
 class GaussNewton(Optimizer):
-    """Gauss-Newton with Riccati sweeps; unbounded problems only."""
+    """Gauss-Newton with Riccati sweeps; a force limit by a box-constrained QP at each stage."""
 
     name = "gn"
-    handles_bounds = False
     no_decrease = "the Gauss-Newton step found no decrease; try method 'lbfgs'"
 
     def start(self, x0, f0, g0):
@@ -43,6 +47,9 @@ class GaussNewton(Optimizer):
         self.kff = np.empty((n, nu))
         self.K = np.empty((n, nu, nz))
         self.expected = np.empty(2)
+        # bounds on u for the sweep: one row for every step, or none (the unbounded Cholesky step)
+        self.upper = np.empty((0, nu)) if p.u_max is None else p.u_max[None, :].copy()
+        self.lower = -self.upper
         self.Z_new = np.empty((n + 1, nz))
         self.U_new = np.empty((n, nu))
         self.mu_scale = p.dt * float(np.abs(np.diag(p.Qu)).max())
@@ -53,8 +60,8 @@ class GaussNewton(Optimizer):
         model = p.model
         step_jacobians(model.jac, self.Z, self.Y, self.U, p.W, model.p, p.dt, self.A, self.B)
         while True:  # a new step for the same linearisation, more regularised each time
-            while not riccati_sweep(self.A, self.B, self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, self.mu, self.kff,
-                                    self.K, self.expected):
+            while not riccati_sweep_boxed(self.A, self.B, self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, self.mu,
+                                          self.lower, self.upper, self.kff, self.K, self.expected):
                 self.mu = max(10.0 * self.mu, MU_START * self.mu_scale)
             alpha = self._line_search(f)
             if alpha is not None:
@@ -72,7 +79,7 @@ class GaussNewton(Optimizer):
         return x_new, f_new, g_new
 
     def _line_search(self, f):
-        """Halve ``a`` until the rollout of ``u = U + a kff + K (z_new - z)`` lowers J by at least
+        """Halve ``a`` until the rollout of ``u = sat(U + a kff + K (z_new - z))`` lowers J by at least
         ``ACCEPT`` of the predicted decrease; ``Z_new, U_new`` then hold it. None if no ``a`` does."""
         obj, p = self.obj, self.obj.problem
         predicted, curvature = self.expected
@@ -80,7 +87,7 @@ class GaussNewton(Optimizer):
         while alpha >= MIN_STEP:
             obj.extra_trials += 1
             failed = p.rollout_feedback(self.U + alpha * self.kff, -self.K, self.Z[:-1], self.Z_new, self.U_new,
-                                        bounded=False)
+                                        bounded=True)
             if failed < 0:
                 f_try = quadratic_cost(self.Z_new, self.U_new, p.QT, p.Qz, p.Qu, p.dt)
                 change = alpha * predicted + 0.5 * alpha**2 * curvature  # < 0

@@ -88,7 +88,9 @@ class Objective:
         return self.project(self.problem.as_control(u).ravel() * self.scale)
 
     def to_u(self, x) -> np.ndarray:
-        return (x / self.scale).reshape(self.problem.control_shape)
+        u = (x / self.scale).reshape(self.problem.control_shape)
+        # x / scale can land one rounding above u_max: the control itself stays within the limit
+        return u if self.lower is None else np.clip(u, -self.problem.u_max, self.problem.u_max)
 
     def project(self, x) -> np.ndarray:
         return x if self.lower is None else np.clip(x, self.lower, self.upper)

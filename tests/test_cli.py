@@ -104,14 +104,10 @@ def test_optimize_writes_a_loadable_result(tmp_path, short_config, capsys):
 @pytest.mark.parametrize("args,key", [
     (["--max-iter", "0"], "--max-iter"),
     (["--tol", "nan"], "--tol"),
-    (["--method", "gn", "--config", "BOUNDED"], "--method"),
     (["--warm-start", "missing.csv"], "--warm-start"),
 ])
 @pytest.mark.parametrize("command", ["optimize", "reproduce"])
 def test_bad_solver_arguments_write_nothing(command, args, key, tmp_path, capsys):
-    bounded = tmp_path / "bounded.toml"
-    bounded.write_text(SHORT + "[actuator]\nu_max = 500.0\n")
-    args = [str(bounded) if a == "BOUNDED" else a for a in args]
     assert main([command, *args, "--out", str(tmp_path / "a")]) == 2
     assert key in capsys.readouterr().err
     assert not (tmp_path / "a").exists()

@@ -46,7 +46,7 @@ BAD = [
     ("[analysis]\nt_ss = 9.0", "analysis.t_ss", "must be < T"),
     ("[bouc_wen]\np = 0.5", "bouc_wen.p", "greater than or equal to 1"),
     ("[weights]\nQz = -1.0", "weights.Qz", "positive semi-definite"),
-    ("[controllers]\nmethod = \"gn\"\n[actuator]\nu_max = 3000.0", "controllers.method", "force limit"),
+    ("[controllers]\nmethod = \"newton\"\n[actuator]\nu_max = 3000.0", "controllers.method", "must be one of"),
 ]
 
 

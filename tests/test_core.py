@@ -352,21 +352,32 @@ def test_solve_takes_a_name_or_a_class_and_scipy_spellings():
     assert set(METHODS) == {"gn", "lbfgs", "cg", "steepest"}
 
 
-def test_the_force_limit_rule_is_one_rule_everywhere(tmp_path, capsys):
+class _UnboundedOnly(GaussNewton):
+    """A method that cannot keep a force limit (every built-in one can)."""
+
+    name = "unbounded_only"
+    handles_bounds = False
+
+
+def test_the_force_limit_rule_is_one_rule_everywhere(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(METHODS, _UnboundedOnly.name, _UnboundedOnly)
     bounded = Config().replace(horizon=Horizon(T=0.3)).problem(u_max=500.0)
-    with pytest.raises(ConfigError, match="gn does not handle the force limit"):
-        bounded.solve("gn")
+    with pytest.raises(ConfigError, match="unbounded_only does not handle the force limit"):
+        bounded.solve("unbounded_only")
+    assert bounded.solve().method == "gn"  # the default with a force limit
     with pytest.raises(ConfigError, match="controllers.method"):
-        Config.from_dict({"actuator": {"u_max": 500.0}, "controllers": {"method": "gn"}})
+        Config.from_dict({"actuator": {"u_max": 500.0}, "controllers": {"method": "unbounded_only"}})
     config_file = tmp_path / "bounded.toml"
     config_file.write_text("[actuator]\nu_max = 500.0\n[horizon]\nT = 0.3\n")
-    assert main(["optimize", "--config", str(config_file), "--method", "gn", "--out", str(tmp_path / "o")]) == 2
-    assert "--method: gn does not handle the force limit" in capsys.readouterr().err
+    assert main(["optimize", "--config", str(config_file), "--method", "unbounded_only",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "--method: unbounded_only does not handle the force limit" in capsys.readouterr().err
     sweep = tmp_path / "sweep.toml"
-    sweep.write_text('[config.actuator]\nu_max = 500.0\n[work]\nkind = "optimize"\nmethod = "gn"\n'
+    sweep.write_text('[config.actuator]\nu_max = 500.0\n[work]\nkind = "optimize"\nmethod = "unbounded_only"\n'
                      '[axes]\n"vehicle.m2" = [250.0]\n')
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "s")]) == 2
-    assert "work.method: gn does not handle the force limit" in capsys.readouterr().err
+    assert "work.method: unbounded_only does not handle the force limit" in capsys.readouterr().err
+    Config.from_dict({"actuator": {"u_max": 500.0}, "controllers": {"method": "gn"}})  # gn takes it
 
 
 def test_results_are_immutable_with_scipy_names_and_a_dataframe():

@@ -71,7 +71,7 @@ def test_callback_sees_every_iteration_and_can_stop(problem):
 def test_bounds_are_respected(problem, optima):
     u_max = 0.5 * float(np.abs(optima["lbfgs"].u).max())
     bounded = config_with(horizon=Horizon(T=1.0, dt=0.001)).problem(u_max=u_max)
-    for method in ("lbfgs", "cg", "steepest"):
+    for method in ("gn", "lbfgs", "cg", "steepest"):
         r = bounded.solve(method, max_iter=300)
         assert np.abs(r.u).max() <= u_max * (1 + 1e-12)
         assert r.cost >= optima["lbfgs"].cost

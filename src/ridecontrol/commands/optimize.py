@@ -16,10 +16,15 @@ from ..plotting import optimum_figures
 from .common import add_config, add_output, load, output_dir, validity_warnings, write_trajectory
 
 
+def _default_method_text() -> str:
+    if DEFAULT_BOUNDED_METHOD == DEFAULT_METHOD:
+        return f"{DEFAULT_METHOD}, with or without a force limit"
+    return f"{DEFAULT_METHOD}, or {DEFAULT_BOUNDED_METHOD} with a force limit"
+
+
 def add_solver_options(parser, max_iter: int = DEFAULT_MAX_ITER) -> None:
     parser.add_argument("--method", choices=sorted(METHODS), default=None,
-                        help=f"optimiser (default: {DEFAULT_METHOD}, or {DEFAULT_BOUNDED_METHOD} with a force "
-                             "limit; 'steepest' is the paper's method)")
+                        help=f"optimiser (default: {_default_method_text()}; 'steepest' is the paper's method)")
     parser.add_argument("--max-iter", type=int, default=max_iter, metavar="N",
                         help=f"iteration limit (default: {max_iter})")
     parser.add_argument("--tol", type=float, default=1e-12, metavar="X",

@@ -90,6 +90,45 @@ def _value(H, q, x):
     return acc
 
 
+@njit(cache=True, nogil=True)
+def _newton_direction(H, g, x, lower, upper, free, nf, L, d, y, held):
+    """Newton step ``d`` on the free variables, holding also those at a bound that it would push out.
+
+    Holding one changes the step of the others, so this repeats (at most ``n`` times). ``held``
+    (float 0/1 mask) ends as the variables the step moves; the number of them is returned (0: none).
+    """
+    n = g.shape[0]
+    for i in range(n):
+        held[i] = 1.0 if free[i] else 0.0
+    moving = nf
+    first = True
+    while moving > 0:
+        if not first:
+            _free_cholesky(H, held, L)  # a principal block of a positive definite one
+        first = False
+        a = 0
+        for i in range(n):
+            if held[i]:
+                y[a] = -g[i]
+                a += 1
+        _cholesky_solve_in_place(L, moving, y)
+        a = 0
+        out = False
+        for i in range(n):
+            if held[i]:
+                d[i] = y[a]
+                a += 1
+                if (x[i] <= lower[i] and d[i] < 0.0) or (x[i] >= upper[i] and d[i] > 0.0):
+                    held[i] = 0.0
+                    moving -= 1
+                    out = True
+            else:
+                d[i] = 0.0
+        if not out:
+            return moving
+    return 0
+
+
 @njit(types.boolean(_mat, _vec, _vec, _vec, _vec, _mask, _mat, _mat), cache=True, nogil=True, error_model="numpy")
 def box_qp(H, q, lower, upper, x, free, L, work):
     """Solve ``min 1/2 x' H x + q' x`` s.t. ``lower <= x <= upper`` (projected Newton, active set).
@@ -98,24 +137,31 @@ def box_qp(H, q, lower, upper, x, free, L, work):
     ----------
     H : shape (n, n), symmetric; positive definite at least on the free variables
     q : shape (n,)
-    lower, upper : shape (n,), ``lower <= upper`` (``-inf``/``inf`` for an unbounded side)
+    lower, upper : shape (n,), ``lower < upper`` (``-inf``/``inf`` for an unbounded side)
     x : shape (n,), in: the start (projected onto the box first), out: the solution
     free : shape (n,) bool, output: True for a free variable, False for a clamped one
         (at a bound with the gradient ``H x + q`` pointing out of the box)
     L : shape (n, n), output: the Cholesky factor of ``H`` on the free variables, in
         ``L[:nf, :nf]`` with the free variables in their order (``nf = free.sum()``)
-    work : shape (4, n), scratch
+    work : shape (5, n), scratch
 
     Returns
     -------
     bool
         False if ``H`` is not positive definite on the free variables (regularise and retry).
+
+    Notes
+    -----
+    Where the Newton step on the free variables would leave the box through a bound that
+    a variable already touches, that variable is held too and the step recomputed; if no
+    Newton step descends, the step is the projected Cauchy step along ``-g``, so every
+    iteration lowers the value.
     """
     n = q.shape[0]
-    g, d, xt, y = work[0], work[1], work[2], work[3]
+    g, d, xt, y, held = work[0], work[1], work[2], work[3], work[4]
     for i in range(n):
         x[i] = min(max(x[i], lower[i]), upper[i])
-    newton_done = False  # the last step was a full Newton step that no bound cut
+    newton_done = False  # the last step was a full Newton step on all free variables that no bound cut
     for it in range(BOX_QP_MAX_ITER):
         for i in range(n):
             acc = q[i]
@@ -135,20 +181,24 @@ def box_qp(H, q, lower, upper, x, free, L, work):
             return False
         if (newton_done and not changed) or it == BOX_QP_MAX_ITER - 1:
             return True
-        # Newton step on the free variables, the clamped ones held: d_f = -H_ff^{-1} g_f
-        a = 0
+        moving = _newton_direction(H, g, x, lower, upper, free, nf, L, d, y, held)
+        slope = 0.0
         for i in range(n):
-            if free[i]:
-                y[a] = -g[i]
-                a += 1
-        _cholesky_solve_in_place(L, nf, y)
-        a = 0
-        for i in range(n):
-            if free[i]:
-                d[i] = y[a]
-                a += 1
-            else:
-                d[i] = 0.0
+            slope += g[i] * d[i]
+        newton = moving > 0 and slope < 0.0
+        if not newton:  # the Cauchy step: the minimiser along -g on the free variables
+            gg = 0.0
+            gHg = 0.0
+            for i in range(n):
+                if free[i]:
+                    gg += g[i] * g[i]
+                    for j in range(n):
+                        if free[j]:
+                            gHg += g[i] * H[i, j] * g[j]
+            if not gg > 0.0:
+                return _free_cholesky(H, free, L)  # already optimal
+            for i in range(n):
+                d[i] = -g[i] * gg / gHg if free[i] else 0.0
         value = _value(H, q, x)
         step = 1.0
         while True:
@@ -159,14 +209,12 @@ def box_qp(H, q, lower, upper, x, free, L, work):
                 xt[i] = min(max(t, lower[i]), upper[i])
                 cut |= xt[i] != t
                 slope += g[i] * (xt[i] - x[i])
-            if not slope < 0.0:
-                return True  # no descent left at this precision: x is optimal to round-off
-            if _value(H, q, xt) - value <= _ARMIJO * slope:
+            if slope < 0.0 and _value(H, q, xt) - value <= _ARMIJO * slope:
                 break
             step *= 0.5
-            if step < _MIN_STEP:
-                return True
-        newton_done = step == 1.0 and not cut
+            if step < _MIN_STEP:  # no descent left at this precision: x is optimal to round-off
+                return _free_cholesky(H, free, L)
+        newton_done = newton and moving == nf and step == 1.0 and not cut
         for i in range(n):
             x[i] = xt[i]
     return True
@@ -183,7 +231,7 @@ def box_qp_gains(Quu, Qu, Qux, lower, upper, kff, K, free, L, work):
     lower, upper : shape (nu,), bounds on the step ``du``
     kff : shape (nu,), in: the start of the QP, out: the feedforward step
     K : shape (nu, nz), output: ``-Quu_ff^{-1} Qux_f`` on the free rows, zero on the clamped rows
-    free, L, work : as for :func:`box_qp` (``work`` of shape (4, max(nu, 1)))
+    free, L, work : as for :func:`box_qp` (``work`` of shape (5, nu))
 
     Returns
     -------

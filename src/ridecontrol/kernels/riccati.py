@@ -179,7 +179,7 @@ def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, ex
     lo = np.empty(nu)
     hi = np.empty(nu)
     free = np.empty(nu, dtype=np.bool_)
-    work = np.empty((4, nu))
+    work = np.empty((5, nu))
     for i in range(nz):
         acc = 0.0
         for j in range(nz):

@@ -29,8 +29,9 @@ def solve(problem, method=None, u0=None, *, options: SolverOptions | None = None
     method : str or Optimizer subclass, optional
         ``"steepest"`` is the paper's iterative method; ``"cg"`` nonlinear conjugate gradient
         (Polak-Ribiere+); ``"lbfgs"`` scipy's L-BFGS-B, all on the adjoint gradient;
-        ``"gn"`` Gauss-Newton (iterative LQR) with Riccati sweeps, unbounded problems only.
-        Default: ``gn``, or ``lbfgs`` when the problem has a force limit.
+        ``"gn"`` Gauss-Newton (iterative LQR) with Riccati sweeps, a force limit by a
+        box-constrained QP per stage (control-limited DDP). Default: ``gn``, with or
+        without a force limit.
     u0 : array_like, shape (N, nu), optional
         Warm start; zero control by default.
     options : SolverOptions, optional

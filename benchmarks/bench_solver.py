@@ -11,9 +11,12 @@ half-step samples ``problem.W`` feed both), and
 ``J = 1/2 z_N' QT z_N + dt sum_k 1/2 (z_k' Qz z_k + Qu u_k^2)``, ``sign(0) = 0``.
 CasADi + IPOPT solves it by direct multiple shooting with the exact Hessian (MUMPS);
 ridecontrol by its default method (``Config().problem().solve()``, Gauss-Newton, every
-iterate checked with the adjoint gradient). Both start from the zero control (IPOPT's states from its simulation).
+iterate checked with the adjoint gradient) and by L-BFGS-B. Both start from the zero
+control (IPOPT's states from its simulation). The same again with the force limit
+``|u| <= 3 kN`` (examples/paper_3kN.toml): box bounds on IPOPT's controls, Gauss-Newton
+with a box-constrained QP per stage.
 
-Sections printed: the optimum and timings of both; one forward sweep against one
+Sections printed: the optimum and timings of both, unbounded and at 3 kN; one forward sweep against one
 gradient; the gradient over 10x and 100x longer horizons and the peak memory of the
 longest; JIT compile time against cached start-up in fresh processes; and whether a second
 ``ridecontrol reproduce`` compiles anything.
@@ -36,11 +39,15 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from ridecontrol.config import Config  # noqa: E402
+from ridecontrol.config import Config, load_config  # noqa: E402
 from ridecontrol.params import Horizon  # noqa: E402
+
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def best_time(fn, repeat: int) -> float:
@@ -102,6 +109,8 @@ def run_ipopt(problem, repeat: int) -> dict:
     nx = nlp["x"].shape[0]
     lbx, ubx = np.full(nx, -np.inf), np.full(nx, np.inf)
     lbx[:5] = ubx[:5] = problem.z0  # z_0 fixed; vec(Z) is column-major, so z_0 comes first
+    if problem.u_max is not None:  # the force limit: box bounds on the controls
+        lbx[5 * (n + 1):], ubx[5 * (n + 1):] = -problem.u_max[0], problem.u_max[0]
     # Same start as ridecontrol: zero control, states from its simulation.
     x0 = np.concatenate([problem.simulate().z.ravel(), np.zeros(n)])
     solves, sol = [], None
@@ -111,25 +120,57 @@ def run_ipopt(problem, repeat: int) -> dict:
         solves.append(time.perf_counter() - t1)
     stats = solver.stats()
     x = np.asarray(sol["x"]).ravel()
-    return {"build_s": build, "solve_s": min(solves), "status": stats["return_status"],
+    return {"build_s": build, "solve_s": float(np.median(solves)), "status": stats["return_status"],
             "iterations": stats["iter_count"], "cost": float(sol["f"]),
             "u": x[5 * (n + 1):].reshape(n, 1), "z": x[:5 * (n + 1)].reshape(n + 1, 5)}
 
 
 # --- ridecontrol ---------------------------------------------------------------------------
 
-def run_ridecontrol(repeat: int) -> dict:
+def run_ridecontrol(make_problem, method, repeat: int) -> dict:
+    """Build the problem and solve it ``repeat`` times with ``method`` (``None``: the default); median time."""
     t0 = time.perf_counter()
-    problem = Config().problem()
+    problem = make_problem()
     build = time.perf_counter() - t0
     problem.cost_and_gradient(problem.zero_control())  # load the compiled kernels (timed in JIT section)
-    results = []
+    problem.solve(method)  # and those of the method
+    times = []
     for _ in range(repeat):
         t1 = time.perf_counter()
-        result = problem.solve()
-        results.append((time.perf_counter() - t1, result))
-    solve, result = min(results, key=lambda r: r[0])
-    return {"problem": problem, "build_s": build, "solve_s": solve, "result": result}
+        result = problem.solve(method)
+        times.append(time.perf_counter() - t1)
+    return {"problem": problem, "build_s": build, "solve_s": float(np.median(times)), "result": result}
+
+
+def compare_solvers(title, make_problem, repeat: int) -> dict:
+    """Section 1: one problem by ridecontrol's default method, by L-BFGS-B and by CasADi + IPOPT."""
+    rc = run_ridecontrol(make_problem, None, repeat)
+    lb = run_ridecontrol(make_problem, "lbfgs", repeat)
+    problem, result = rc["problem"], rc["result"]
+    ip = run_ipopt(problem, repeat)
+    J_rc, J_ip = result.cost, ip["cost"]
+    rel = abs(J_rc - J_ip) / abs(J_ip)
+    total_ip = ip["build_s"] + ip["solve_s"]
+    print(f"== 1. {title} ==")
+    print(f"CasADi+IPOPT  build {ip['build_s']:8.3f} s  solve {ip['solve_s']:8.3f} s  total {total_ip:8.3f} s  "
+          f"{ip['iterations']} iterations, {ip['status']}")
+    for name, r in (("ridecontrol", rc), ("  lbfgs", lb)):
+        res = r["result"]
+        print(f"{name:13s} build {r['build_s']:8.3f} s  solve {r['solve_s']:8.3f} s  "
+              f"{len(res.cost_history) - 1} iterations ({res.method}), {res.n_forward} forward + "
+              f"{res.n_adjoint} adjoint sweeps, J = {res.cost:.12g}, success={res.success}")
+    print(f"optimal cost  IPOPT {J_ip:.12g}   ridecontrol {J_rc:.12g}   L-BFGS-B {lb['result'].cost:.12g}")
+    print(f"relative cost difference |J_rc - J_ipopt| / J_ipopt = {rel:.2e} (target <= 1e-6); "
+          f"lower: {'ridecontrol' if J_rc < J_ip else 'IPOPT'}")
+    print(f"IPOPT's control re-simulated by ridecontrol: J = {problem.cost(ip['u']):.12g}, "
+          f"max |z_ipopt - z_ridecontrol| = {np.abs(problem.simulate(ip['u']).z - ip['z']).max():.1e} "
+          "(same discretisation)")
+    print(f"max |u_rc - u_ipopt| = {np.abs(result.u - ip['u']).max():.3g} N of max |u| = {np.abs(ip['u']).max():.4g} N")
+    print(f"time ratio casadi_total / ridecontrol_solve = {total_ip / rc['solve_s']:6.1f}  (target >= 50)")
+    print(f"time ratio casadi_solve / ridecontrol_solve = {ip['solve_s'] / rc['solve_s']:6.1f}  (target >= 10)")
+    print(f"time ratio lbfgs_solve / ridecontrol_solve  = {lb['solve_s'] / rc['solve_s']:6.1f}")
+    print()
+    return rc
 
 
 def sweep_times(problem, u, repeat: int) -> tuple[float, float]:
@@ -211,7 +252,7 @@ def reproduce_cache_check(cache_dir: str) -> list[dict]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=3, help="solves per solver; the best time is kept")
+    parser.add_argument("--repeat", type=int, default=3, help="solves per solver; the median time is kept")
     parser.add_argument("--skip-reproduce", action="store_true", help="skip the `ridecontrol reproduce` cache check")
     args = parser.parse_args(argv)
 
@@ -222,31 +263,15 @@ def main(argv=None) -> int:
     print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} logical CPUs; "
           f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
           f"numba {numba.__version__}, casadi {casadi.__version__}")
-    print(f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; best of {args.repeat} solves each")
+    print(f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; "
+          f"median of {args.repeat} solves each")
     print()
 
-    rc = run_ridecontrol(args.repeat)
+    rc = compare_solvers("The paper's problem (T = 5 s, dt = 1 ms, N = 5000 steps)", lambda: Config().problem(),
+                         args.repeat)
+    compare_solvers("The same with |u| <= 3 kN (examples/paper_3kN.toml)",
+                    lambda: load_config(EXAMPLES / "paper_3kN.toml").problem(), args.repeat)
     problem, result = rc["problem"], rc["result"]
-    ip = run_ipopt(problem, args.repeat)
-    J_rc, J_ip = result.cost, ip["cost"]
-    rel = abs(J_rc - J_ip) / abs(J_ip)
-    total_ip = ip["build_s"] + ip["solve_s"]
-    print("== 1. The paper's problem (T = 5 s, dt = 1 ms, N = 5000 steps) ==")
-    print(f"CasADi+IPOPT  build {ip['build_s']:8.3f} s  solve {ip['solve_s']:8.3f} s  total {total_ip:8.3f} s  "
-          f"{ip['iterations']} iterations, {ip['status']}")
-    print(f"ridecontrol   build {rc['build_s']:8.3f} s  solve {rc['solve_s']:8.3f} s  "
-          f"{len(result.cost_history) - 1} iterations ({result.method}), {result.n_forward} forward + "
-          f"{result.n_adjoint} adjoint sweeps, success={result.success}")
-    print(f"optimal cost  IPOPT {J_ip:.12g}   ridecontrol {J_rc:.12g}")
-    print(f"relative cost difference |J_rc - J_ipopt| / J_ipopt = {rel:.2e} (target <= 1e-6); "
-          f"lower: {'ridecontrol' if J_rc < J_ip else 'IPOPT'}")
-    print(f"IPOPT's control re-simulated by ridecontrol: J = {problem.cost(ip['u']):.12g}, "
-          f"max |z_ipopt - z_ridecontrol| = {np.abs(problem.simulate(ip['u']).z - ip['z']).max():.1e} "
-          "(same discretisation)")
-    print(f"max |u_rc - u_ipopt| = {np.abs(result.u - ip['u']).max():.3g} N of max |u| = {np.abs(ip['u']).max():.4g} N")
-    print(f"time ratio casadi_total / ridecontrol_solve = {total_ip / rc['solve_s']:6.1f}  (target >= 20)")
-    print(f"time ratio casadi_solve / ridecontrol_solve = {ip['solve_s'] / rc['solve_s']:6.1f}  (target >= 10)")
-    print()
 
     print("== 2. One forward sweep against one gradient (N = 5000, at the optimum) ==")
     t_fwd, t_grad = sweep_times(problem, result.u, repeat=300)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..results import OptimizationResult, SimulationDiverged
+from ..results import OptimizationResult, SimulationDiverged, Trajectory
 
 __all__ = ["Objective", "IterationInfo", "Stop", "deferred_interrupt"]
 
@@ -75,6 +75,7 @@ class Objective:
         self.steps: list[float] = []
         self.best_x = None
         self.last = None  # (x, J, g) of the latest evaluation
+        self._last_sweeps = (-1, None)  # (problem.n_forward, dJ/du) right after it
         self.best_cost = np.inf
         self._start = (problem.n_forward, problem.n_adjoint)
         self._t0 = time.perf_counter()
@@ -103,6 +104,7 @@ class Objective:
         try:
             J, G = self.problem.cost_and_gradient(self.to_u(x))
             g = G.ravel() / self.scale
+            self._last_sweeps = (self.problem.n_forward, G)
         except SimulationDiverged:
             J, g = np.inf, np.full_like(x, np.nan)
         self.last = (np.array(x, copy=True), J, g)
@@ -134,9 +136,14 @@ class Objective:
         u = self.to_u(self.best_x)
         elapsed = time.perf_counter() - self._t0
         counts = (p.n_forward - self._start[0], p.n_adjoint - self._start[1])
-        # after the counts: bookkeeping, not optimiser work
-        gradient = p.gradient(u)
-        trajectory = p.simulate(u)
+        # after the counts: bookkeeping, not optimiser work; the sweeps of the best point are reused
+        # if they were the problem's latest (as they are after a Gauss-Newton iteration)
+        n_forward, gradient = self._last_sweeps
+        if n_forward == p.n_forward and np.array_equal(self.last[0], self.best_x):
+            trajectory = Trajectory(p.model, p.t, p.last_rollout.z, u, p.W[::2])
+        else:
+            gradient = p.gradient(u)
+            trajectory = p.simulate(u)
         return OptimizationResult(
             success=status == 0, status=status, message=message, method=method, u=u,
             trajectory=trajectory, cost=self.best_cost, gradient=gradient,

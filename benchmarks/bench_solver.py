@@ -173,6 +173,20 @@ def compare_solvers(title, make_problem, repeat: int) -> dict:
     return rc
 
 
+def gn_against_lbfgs(title, make_problem, repeat: int) -> None:
+    """The default method against L-BFGS-B on a problem CasADi is not built for here (the half-car)."""
+    gn = run_ridecontrol(make_problem, None, repeat)
+    lb = run_ridecontrol(make_problem, "lbfgs", repeat)
+    print(f"== 1. {title} ==")
+    for r in (gn, lb):
+        res = r["result"]
+        print(f"{res.method:6s} solve {r['solve_s']:8.3f} s  {len(res.cost_history) - 1} iterations, {res.n_forward} "
+              f"forward + {res.n_adjoint} adjoint sweeps, J = {res.cost:.12g}")
+    print(f"time ratio lbfgs_solve / {gn['result'].method}_solve = {lb['solve_s'] / gn['solve_s']:6.1f}; relative "
+          f"cost difference {abs(gn['result'].cost - lb['result'].cost) / lb['result'].cost:.1e}")
+    print()
+
+
 def sweep_times(problem, u, repeat: int) -> tuple[float, float]:
     """Best times of one forward sweep (``cost``) and one gradient (``cost_and_gradient``) [s]."""
     problem.cost_and_gradient(u)
@@ -271,6 +285,8 @@ def main(argv=None) -> int:
                          args.repeat)
     compare_solvers("The same with |u| <= 3 kN (examples/paper_3kN.toml)",
                     lambda: load_config(EXAMPLES / "paper_3kN.toml").problem(), args.repeat)
+    gn_against_lbfgs("The half-car (examples/halfcar.toml, T = 2 s) with |u| <= 1.5 kN at both corners",
+                     lambda: load_config(EXAMPLES / "halfcar.toml").problem(u_max=1500.0), args.repeat)
     problem, result = rc["problem"], rc["result"]
 
     print("== 2. One forward sweep against one gradient (N = 5000, at the optimum) ==")

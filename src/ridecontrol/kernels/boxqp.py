@@ -158,6 +158,14 @@ def box_qp(H, q, lower, upper, x, free, L, work):
     iteration lowers the value.
     """
     n = q.shape[0]
+    if n == 1:  # one control (a quarter-car): the projection of the Newton point, in closed form
+        if not H[0, 0] > 0.0:
+            return False
+        L[0, 0] = np.sqrt(H[0, 0])
+        newton = -q[0] / H[0, 0]
+        free[0] = lower[0] <= newton <= upper[0]  # else at the bound it crosses, the gradient pointing out
+        x[0] = min(max(newton, lower[0]), upper[0])
+        return True
     g, d, xt, y, held = work[0], work[1], work[2], work[3], work[4]
     for i in range(n):
         x[i] = min(max(x[i], lower[i]), upper[i])

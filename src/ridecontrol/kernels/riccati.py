@@ -153,8 +153,8 @@ def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, ex
     Parameters
     ----------
     lower, upper : shape (N, nu), or (1, nu) for the same bounds at every step: bounds on the
-        control ``U_k + du_k`` (``-inf``/``inf``: none), with ``U`` within them; shape (0, nu):
-        unbounded, the Cholesky solve of :func:`riccati_sweep`
+        control ``U_k + du_k`` (``-inf``/``inf``: none; a ``U_k`` outside them is brought back
+        by the step); shape (0, nu): unbounded, the Cholesky solve of :func:`riccati_sweep`
     other parameters, outputs and the return value : as for :func:`riccati_sweep`; ``expected``
         is the model's change for the step ``a kff``, which stays in the box for ``0 <= a <= 1``
     """

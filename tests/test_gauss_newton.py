@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ridecontrol import kernels
-from ridecontrol.config import load_config
+from ridecontrol.config import Config, load_config
 from ridecontrol.params import BoucWenParams, Horizon
 
 from .conftest import SMOOTH_BOUC_WEN, config_with
@@ -170,3 +170,16 @@ def test_a_callback_that_runs_the_problem_does_not_disturb_it():
     plain = problem.solve("gn")
     busy = problem.solve("gn", callback=lambda info: problem.cost(None) and False)
     assert busy.success and busy.iterations == plain.iterations and busy.cost == plain.cost
+
+
+def test_force_limit_with_output_terms_goes_to_lbfgs_until_their_sweep_takes_it():
+    """The augmented-state sweep of output objectives has no box-QP yet: gn is refused there, lbfgs the default."""
+    config = load_config(EXAMPLES / "comfort_iso_c.toml")
+    problem = config.replace(horizon=Horizon(T=0.3)).problem()
+    assert problem.u_max is not None and problem.output_cost is not None
+    assert problem.solve(max_iter=5).method == "lbfgs"
+    with pytest.raises(ValueError, match="gn does not handle the force limit .* with output terms"):
+        problem.solve("gn")
+    with pytest.raises(ValueError, match="controllers.method"):
+        Config.from_dict({**config.to_dict(), "controllers": {"method": "gn"}})
+    assert config.replace(horizon=Horizon(T=0.3)).problem(u_max=None).solve(max_iter=2).method == "gn"

@@ -62,6 +62,10 @@ class Config:
         object.__setattr__(self, "sections", common)
         if self.t_ss >= self.horizon.T:
             raise ConfigError("analysis.t_ss", f"must be < T = {self.horizon.T} s, got {self.t_ss}")
+        last = self.horizon.T - self.horizon.dt  # the window must hold a step
+        if self.metrics_from > last + 1e-9 * self.horizon.dt:
+            raise ConfigError("analysis.metrics_from", f"must be < T = {self.horizon.T} s (at most T - dt = "
+                                                       f"{last:g} s: the window holds a step), got {self.metrics_from}")
         resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method",
                        outputs=bool(self.sections["objective"].terms))
         # weights are checked against the model's sizes here, at load time
@@ -84,6 +88,11 @@ class Config:
         """Start of the steady state [s] (``T/2`` unless configured)."""
         t_ss = self.sections["analysis"].t_ss
         return 0.5 * self.horizon.T if t_ss is None else t_ss
+
+    @property
+    def metrics_from(self) -> float:
+        """Start of the window of the ride metrics and figures [s]."""
+        return self.sections["analysis"].metrics_from
 
     @property
     def u_max(self) -> float | None:

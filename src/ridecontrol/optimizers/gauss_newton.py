@@ -8,18 +8,23 @@ Where the dynamics are close to linear, as here, it needs a handful of iteration
 the gradient methods need tens to hundreds. Every iterate is logged with the exact
 adjoint gradient, like the other methods.
 
+A force limit ``|u| <= u_max`` is kept as in control-limited DDP (Tassa, Mansard, Todorov,
+ICRA 2014): each stage of the sweep solves a box-constrained QP for its step
+(:func:`ridecontrol.kernels.riccati_sweep_boxed`), a clamped control gets no feedback, and
+the rollout saturates at the limit; the stopping test takes the projected gradient.
+
 With output terms in the cost (:mod:`ridecontrol.costs`) the linear-quadratic model lives
 on the state augmented by the Wk filter's states, which the closed-loop rollout cannot
 see; the step is then the model's own affine policy rolled through the linearised
 dynamics, ``U + a dU`` (:func:`ridecontrol.kernels.outputs.lq_direction`), with the same
-acceptance test.
+acceptance test. This sweep does not take the force limit yet (``bounds_with_outputs``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import quadratic_cost, riccati_sweep, step_jacobians
+from ..kernels import quadratic_cost, riccati_sweep_boxed, step_jacobians
 from ..kernels.outputs import lq_direction, lq_sweep
 from ..results import SimulationDiverged
 from .base import Optimizer, register_method
@@ -33,10 +38,10 @@ MU_START = 1e-8  # Levenberg-Marquardt regularisation, relative to the scale of 
 
 @register_method
 class GaussNewton(Optimizer):
-    """Gauss-Newton with Riccati sweeps; unbounded problems only."""
+    """Gauss-Newton with Riccati sweeps; a force limit by a box-constrained QP at each stage."""
 
     name = "gn"
-    handles_bounds = False
+    bounds_with_outputs = False  # the augmented-state sweep (kernels.outputs.lq_sweep) has no box-QP yet
     no_decrease = "the Gauss-Newton step found no decrease; try method 'lbfgs'"
 
     def start(self, x0, f0, g0):
@@ -51,6 +56,9 @@ class GaussNewton(Optimizer):
         self.kff = np.empty((n, nu))
         self.K = np.empty((n, nu, nz))
         self.expected = np.empty(2)
+        # bounds on u for the sweep: one row for every step, or none (the unbounded Cholesky step)
+        self.upper = np.empty((0, nu)) if p.u_max is None else p.u_max[None, :].copy()
+        self.lower = -self.upper
         self.Z_new = np.empty((n + 1, nz))
         self.U_new = np.empty((n, nu))
         self.mu_scale = p.dt * float(np.abs(np.diag(p.Qu)).max())
@@ -85,8 +93,8 @@ class GaussNewton(Optimizer):
 
     def _riccati(self) -> bool:
         p = self.obj.problem
-        return riccati_sweep(self.A, self.B, self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, self.mu, self.kff, self.K,
-                             self.expected)
+        return riccati_sweep_boxed(self.A, self.B, self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, self.mu, self.lower,
+                                   self.upper, self.kff, self.K, self.expected)
 
     def _lq_step(self, lq) -> bool:
         """The Riccati sweep on the augmented state, then the step ``dU`` of its policy."""
@@ -118,7 +126,7 @@ class GaussNewton(Optimizer):
         return None
 
     def _line_search(self, f):
-        """Halve ``a`` until the rollout of ``u = U + a kff + K (z_new - z)`` lowers J by at least
+        """Halve ``a`` until the rollout of ``u = sat(U + a kff + K (z_new - z))`` lowers J by at least
         ``ACCEPT`` of the predicted decrease; ``Z_new, U_new`` then hold it. None if no ``a`` does."""
         obj, p = self.obj, self.obj.problem
         predicted, curvature = self.expected
@@ -126,7 +134,7 @@ class GaussNewton(Optimizer):
         while alpha >= MIN_STEP:
             obj.extra_trials += 1
             failed = p.rollout_feedback(self.U + alpha * self.kff, -self.K, self.Z[:-1], self.Z_new, self.U_new,
-                                        bounded=False)
+                                        bounded=True)
             if failed < 0:
                 f_try = quadratic_cost(self.Z_new, self.U_new, p.QT, p.Qz, p.Qu, p.dt)
                 change = alpha * predicted + 0.5 * alpha**2 * curvature  # < 0

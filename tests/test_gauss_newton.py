@@ -7,7 +7,7 @@ import pytest
 
 from ridecontrol import kernels
 from ridecontrol.config import Config, load_config
-from ridecontrol.params import BoucWenParams, Horizon
+from ridecontrol.params import Actuator, BoucWenParams, Horizon
 
 from .conftest import SMOOTH_BOUC_WEN, config_with
 
@@ -172,14 +172,17 @@ def test_a_callback_that_runs_the_problem_does_not_disturb_it():
     assert busy.success and busy.iterations == plain.iterations and busy.cost == plain.cost
 
 
-def test_force_limit_with_output_terms_goes_to_lbfgs_until_their_sweep_takes_it():
-    """The augmented-state sweep of output objectives has no box-QP yet: gn is refused there, lbfgs the default."""
-    config = load_config(EXAMPLES / "comfort_iso_c.toml")
-    problem = config.replace(horizon=Horizon(T=0.3)).problem()
+def test_force_limit_with_output_terms():
+    """The augmented-state sweep takes the force limit too: the comfort optimum within the limit,
+    gn the default, and L-BFGS-B started from it finds little lower (the step of the linear model
+    is projected onto the box, so near the active set gn crawls rather than converging fast)."""
+    config = load_config(EXAMPLES / "comfort_iso_c.toml").replace(horizon=Horizon(T=0.5), actuator=Actuator(u_max=300.0))
+    problem = config.problem()
     assert problem.u_max is not None and problem.output_cost is not None
-    assert problem.solve(max_iter=5).method == "lbfgs"
-    with pytest.raises(ValueError, match="gn does not handle the force limit .* with output terms"):
-        problem.solve("gn")
-    with pytest.raises(ValueError, match="controllers.method"):
-        Config.from_dict({**config.to_dict(), "controllers": {"method": "gn"}})
-    assert config.replace(horizon=Horizon(T=0.3)).problem(u_max=None).solve(max_iter=2).method == "gn"
+    gn = problem.solve(max_iter=300)
+    assert gn.method == "gn" and np.abs(gn.u).max() <= 300.0
+    assert np.mean(np.abs(gn.u) == 300.0) > 0.05  # the limit is active
+    polished = problem.solve("lbfgs", u0=gn.u, max_iter=3000, tol=1e-15)
+    reference = problem.solve("lbfgs", max_iter=5000, tol=1e-15)
+    assert gn.cost == pytest.approx(reference.cost, rel=1e-3)
+    assert polished.cost >= gn.cost * (1 - 1e-3)

@@ -66,8 +66,7 @@ class Config:
         if self.metrics_from > last + 1e-9 * self.horizon.dt:
             raise ConfigError("analysis.metrics_from", f"must be < T = {self.horizon.T} s (at most T - dt = "
                                                        f"{last:g} s: the window holds a step), got {self.metrics_from}")
-        resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method",
-                       outputs=bool(self.sections["objective"].terms))
+        resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method")
         # weights are checked against the model's sizes here, at load time
         self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))
         if self.sections["objective"].terms:

@@ -73,7 +73,7 @@ class ControllerParams:
     lqr_R: Positive | None = None
     """LQR input weight [1/(N**2 s)], like Qu; the cost's Qu when omitted."""
     method: Method = None
-    """Optimiser of the open-loop optimum (optimal, tracking); when omitted, gn (lbfgs with u_max and objective terms)."""
+    """Optimiser of the open-loop optimum (optimal, tracking); when omitted, gn."""
     max_iter: MaxIter = DEFAULT_MAX_ITER
     """Iteration limit of that optimiser."""
     tol: Tol = 1e-12

@@ -9,7 +9,7 @@ import numpy as np
 from . import SUMMARIES
 from ..analysis import ride_metrics
 from ..io import read_csv, save_figure, write_csv, write_summary
-from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, DEFAULT_OUTPUT_BOUNDED_METHOD,
+from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD,
                           METHODS, SolverOptions, Status, resolve_method)
 from ..params import ConfigError, validated
 from ..plotting import optimum_figures
@@ -19,7 +19,7 @@ from .common import (add_config, add_format, add_output, add_window, figure_name
 
 def _default_method_text() -> str:
     bounded = "" if DEFAULT_BOUNDED_METHOD == DEFAULT_METHOD else f", {DEFAULT_BOUNDED_METHOD} with a force limit"
-    return f"{DEFAULT_METHOD}{bounded}, {DEFAULT_OUTPUT_BOUNDED_METHOD} with a force limit and [objective] terms"
+    return f"{DEFAULT_METHOD}{bounded}"
 
 
 def add_solver_options(parser, max_iter: int = DEFAULT_MAX_ITER) -> None:
@@ -78,7 +78,7 @@ def solver_options(args, problem) -> SolverOptions:
     """
     try:
         options = validated(SolverOptions, "", method=args.method, max_iter=args.max_iter, tol=args.tol)
-        resolve_method(options.method, problem.u_max is not None, outputs=problem.output_cost is not None)
+        resolve_method(options.method, problem.u_max is not None)
     except ConfigError as error:
         raise ConfigError(FLAGS.get(error.key, error.key), error.rule) from None
     args.u0 = None if args.warm_start is None else read_control(args.warm_start, problem)

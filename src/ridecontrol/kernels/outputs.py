@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit, types
 
 from ..models.base import JAC_TYPE, RHS_TYPE
+from .boxqp import box_qp_gains
 from .riccati import _cholesky_solve
 
 __all__ = ["output_signals", "lq_sweep", "lq_direction"]
@@ -87,10 +88,10 @@ def output_signals(rhs, jac, Z, U, W, p, Cz, Cu, Cf, Cw, Y, Yz, Yu):
 
 
 @njit(
-    types.boolean(_cube, _cube, _mat, _mat, _cube, _cube, _cube, _vec, _mat, _f8, _mat, _cube, _vec),
+    types.boolean(_cube, _cube, _mat, _mat, _cube, _cube, _cube, _vec, _mat, _f8, _mat, _mat, _mat, _cube, _vec),
     cache=True, nogil=True, error_model="numpy",
 )
-def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, kff, K, expected):
+def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, kff, K, expected):
     """Backward Riccati sweep of ``min sum_k l_k(dx_k, du_k) + l_N(dx_N)`` over ``du_k = kff_k + K_k dx_k``.
 
     With ``dx_{k+1} = A_k dx_k + B_k du_k``, ``l_k = lx_k' dx + lu_k' du + 1/2 dx' Lxx_k dx +
@@ -102,6 +103,9 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, kff, K, expected):
     lx (N, nx), lu (N, nu), Lxx (N, nx, nx), Lux (N, nu, nx), Luu (N, nu, nu) : stage costs
     lxN (nx,), LxxN (nx, nx) : final cost
     mu : added to the diagonal of ``Q_uu`` (Levenberg-Marquardt), >= 0
+    lower, upper : shape (N, nu) or (1, nu), bounds on the step ``du_k`` (each stage then solves
+        its box-constrained QP, :func:`ridecontrol.kernels.boxqp.box_qp_gains`, and clamped
+        controls get no feedback); shape (0, nu): unbounded
     kff (N, nu), K (N, nu, nx), expected (2,) : outputs, as for
         :func:`ridecontrol.kernels.riccati_sweep`
 
@@ -124,6 +128,12 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, kff, K, expected):
     rhs = np.empty((nu, nx + 1))
     sol = np.empty((nu, nx + 1))
     L = np.zeros((nu, nu))
+    bounded = lower.shape[0] > 0
+    per_step = lower.shape[0] > 1
+    lo = np.empty(nu)
+    hi = np.empty(nu)
+    free = np.empty(nu, dtype=np.bool_)
+    work = np.empty((5, nu))
     for i in range(nx):
         Vx[i] = lxN[i]
         for j in range(nx):
@@ -170,16 +180,26 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, kff, K, expected):
                 for q in range(nx):
                     acc += Bk[q, i] * VA[q, j]
                 Qux[i, j] = acc
+        if bounded:
+            b = k if per_step else 0
+            for i in range(nu):
+                lo[i] = lower[b, i]
+                hi[i] = upper[b, i]
+                kff[k, i] = 0.0
+            if not box_qp_gains(Quu, Qu, Qux, lo, hi, kff[k], K[k], free, L, work):
+                return False
+        else:
+            for i in range(nu):
+                rhs[i, 0] = -Qu[i]
+                for j in range(nx):
+                    rhs[i, j + 1] = -Qux[i, j]
+            if not _cholesky_solve(Quu, rhs, sol, nu, nx + 1, L):
+                return False
+            for i in range(nu):
+                kff[k, i] = sol[i, 0]
+                for j in range(nx):
+                    K[k, i, j] = sol[i, j + 1]
         for i in range(nu):
-            rhs[i, 0] = -Qu[i]
-            for j in range(nx):
-                rhs[i, j + 1] = -Qux[i, j]
-        if not _cholesky_solve(Quu, rhs, sol, nu, nx + 1, L):
-            return False
-        for i in range(nu):
-            kff[k, i] = sol[i, 0]
-            for j in range(nx):
-                K[k, i, j] = sol[i, j + 1]
             Quu[i, i] -= mu  # the value function uses the model's own Q_uu
         for i in range(nx):
             acc = Qx[i]

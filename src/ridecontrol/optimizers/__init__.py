@@ -8,14 +8,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import ConfigError, validated
-from .base import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, DEFAULT_OUTPUT_BOUNDED_METHOD, METHODS,
+from .base import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD, METHODS,
                    Optimizer, SolverOptions, Status, register_method, resolve_method)
 from .descent import ConjugateGradient, SteepestDescent
 from .gauss_newton import GaussNewton
 from .lbfgs import LBFGS
 from .objective import IterationInfo, Objective, Stop, deferred_interrupt
 
-__all__ = ["METHODS", "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "DEFAULT_OUTPUT_BOUNDED_METHOD", "DEFAULT_MAX_ITER", "solve", "IterationInfo",
+__all__ = ["METHODS", "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "DEFAULT_MAX_ITER", "solve", "IterationInfo",
            "Optimizer", "SolverOptions", "Status", "register_method", "resolve_method",
            "GaussNewton", "LBFGS", "ConjugateGradient", "SteepestDescent"]
 
@@ -30,8 +30,7 @@ def solve(problem, method=None, u0=None, *, options: SolverOptions | None = None
         ``"steepest"`` is the paper's iterative method; ``"cg"`` nonlinear conjugate gradient
         (Polak-Ribiere+); ``"lbfgs"`` scipy's L-BFGS-B, all on the adjoint gradient;
         ``"gn"`` Gauss-Newton (iterative LQR) with Riccati sweeps, a force limit by a
-        box-constrained QP per stage (control-limited DDP; not yet with output terms in
-        the objective). Default: ``gn``; ``lbfgs`` with a force limit and output terms.
+        box-constrained QP per stage (control-limited DDP). Default: ``gn``.
     u0 : array_like, shape (N, nu), optional
         Warm start; zero control by default.
     options : SolverOptions, optional
@@ -65,7 +64,7 @@ def solve(problem, method=None, u0=None, *, options: SolverOptions | None = None
     elif settings:
         raise ConfigError(next(iter(settings)), "give the solver settings either in options or as keywords")
     method = options.method if method is None else method
-    cls = resolve_method(method, problem.u_max is not None, outputs=problem.output_cost is not None)
+    cls = resolve_method(method, problem.u_max is not None)
     with deferred_interrupt() as interrupted:
         obj = Objective(problem, callback, interrupted)
         x0 = obj.to_x(u0)

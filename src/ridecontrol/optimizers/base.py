@@ -20,7 +20,7 @@ from ..registry import Registry
 from .objective import Objective
 
 __all__ = ["Status", "SolverOptions", "Optimizer", "METHODS", "register_method", "resolve_method",
-           "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "DEFAULT_OUTPUT_BOUNDED_METHOD", "DEFAULT_MAX_ITER", "Method", "MaxIter", "Tol", "known_method"]
+           "DEFAULT_METHOD", "DEFAULT_BOUNDED_METHOD", "DEFAULT_MAX_ITER", "Method", "MaxIter", "Tol", "known_method"]
 
 #: Iteration limit unless one is given (the paper's steepest descent needs ~640 on its case).
 DEFAULT_MAX_ITER = 1000
@@ -28,10 +28,8 @@ DEFAULT_MAX_ITER = 1000
 DEFAULT_METHOD = "gn"
 #: ... and the fastest one with the force limit u_max (Gauss-Newton with a box-constrained
 #: QP per stage: faster than L-BFGS-B on examples/paper_3kN.toml and the bounded half-car,
-#: benchmarks/bench_solver.py) ...
+#: benchmarks/bench_solver.py)
 DEFAULT_BOUNDED_METHOD = "gn"
-#: ... unless it cannot take the limit together with output terms in the objective.
-DEFAULT_OUTPUT_BOUNDED_METHOD = "lbfgs"
 
 
 class Status(IntEnum):
@@ -48,30 +46,25 @@ class Status(IntEnum):
 
 
 #: name -> optimiser class, the registry behind ``solve(method=...)``.
-def resolve_method(method, bounded: bool, key: str = "method", outputs: bool = False) -> type["Optimizer"]:
+def resolve_method(method, bounded: bool, key: str = "method") -> type["Optimizer"]:
     """The optimiser class for ``method`` (a name, a class or ``None`` for the default).
 
-    The one place of the rule that a method without bounds (``handles_bounds = False``, or
-    ``bounds_with_outputs = False`` when the objective has output terms, ``outputs``) cannot
+    The one place of the rule that a method without bounds (``handles_bounds = False``) cannot
     take a force limit, and of the default with and without one. Errors are
     :class:`ConfigError` under ``key``.
     """
     if method is None:
         method = DEFAULT_BOUNDED_METHOD if bounded else DEFAULT_METHOD
-        if bounded and not METHODS[method].takes_bounds(outputs):
-            method = DEFAULT_OUTPUT_BOUNDED_METHOD
     if isinstance(method, type) and issubclass(method, Optimizer):
         cls = method
     elif isinstance(method, str) and method in METHODS:
         cls = METHODS[method]
     else:
         raise ConfigError(key, f"must be one of {sorted(METHODS)} or an Optimizer class, got {method!r}")
-    if bounded and not cls.takes_bounds(outputs):
-        bounded_ones = [name for name, c in METHODS.items() if c.takes_bounds(outputs)]
-        default = resolve_method(None, True, key, outputs).name
-        terms = " with output terms in [objective]" if outputs else ""
-        raise ConfigError(key, f"{cls.name} does not handle the force limit [actuator] u_max{terms}; "
-                               f"use {', '.join(bounded_ones)} ({default} is the default then)")
+    if bounded and not cls.handles_bounds:
+        bounded_ones = [name for name, c in METHODS.items() if c.handles_bounds]
+        raise ConfigError(key, f"{cls.name} does not handle the force limit [actuator] u_max; "
+                               f"use {', '.join(bounded_ones)} ({DEFAULT_BOUNDED_METHOD} is the default then)")
     return cls
 
 
@@ -124,13 +117,6 @@ class Optimizer(ABC):
 
     name: ClassVar[str]
     handles_bounds: ClassVar[bool] = True
-    #: False if it keeps the force limit only without output terms in the objective
-    bounds_with_outputs: ClassVar[bool] = True
-
-    @classmethod
-    def takes_bounds(cls, outputs: bool = False) -> bool:
-        """Whether it keeps ``|u| <= u_max``, on a problem with output terms if ``outputs``."""
-        return cls.handles_bounds and (cls.bounds_with_outputs or not outputs)
 
     def __init__(self, objective: Objective, options: SolverOptions):
         self.obj = objective

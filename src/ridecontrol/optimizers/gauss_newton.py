@@ -16,8 +16,8 @@ the rollout saturates at the limit; the stopping test takes the projected gradie
 With output terms in the cost (:mod:`ridecontrol.costs`) the linear-quadratic model lives
 on the state augmented by the Wk filter's states, which the closed-loop rollout cannot
 see; the step is then the model's own affine policy rolled through the linearised
-dynamics, ``U + a dU`` (:func:`ridecontrol.kernels.outputs.lq_direction`), with the same
-acceptance test. This sweep does not take the force limit yet (``bounds_with_outputs``).
+dynamics, ``U + a dU`` (:func:`ridecontrol.kernels.outputs.lq_direction`), projected onto
+the force limit, with the same acceptance test.
 """
 
 from __future__ import annotations
@@ -41,7 +41,6 @@ class GaussNewton(Optimizer):
     """Gauss-Newton with Riccati sweeps; a force limit by a box-constrained QP at each stage."""
 
     name = "gn"
-    bounds_with_outputs = False  # the augmented-state sweep (kernels.outputs.lq_sweep) has no box-QP yet
     no_decrease = "the Gauss-Newton step found no decrease; try method 'lbfgs'"
 
     def start(self, x0, f0, g0):
@@ -59,6 +58,7 @@ class GaussNewton(Optimizer):
         # bounds on u for the sweep: one row for every step, or none (the unbounded Cholesky step)
         self.upper = np.empty((0, nu)) if p.u_max is None else p.u_max[None, :].copy()
         self.lower = -self.upper
+        self.bounded = p.u_max is not None
         self.Z_new = np.empty((n + 1, nz))
         self.U_new = np.empty((n, nu))
         self.mu_scale = p.dt * float(np.abs(np.diag(p.Qu)).max())
@@ -102,7 +102,9 @@ class GaussNewton(Optimizer):
         n, nx, nu = Bx.shape
         if getattr(self, "Kx", None) is None or self.Kx.shape != (n, nu, nx):
             self.Kx, self.dU = np.empty((n, nu, nx)), np.empty((n, nu))
-        if not lq_sweep(*lq, self.mu, self.kff, self.Kx, self.expected):
+        # bounds on the step: the limit less the control
+        lower, upper = (self.lower - self.U, self.upper - self.U) if self.bounded else (self.lower, self.upper)
+        if not lq_sweep(*lq, self.mu, lower, upper, self.kff, self.Kx, self.expected):
             return False
         lq_direction(Ax, Bx, self.kff, self.Kx, self.dU)
         return True
@@ -115,6 +117,8 @@ class GaussNewton(Optimizer):
         while alpha >= MIN_STEP:
             obj.extra_trials += 1
             self.U_new[:] = self.U + alpha * self.dU
+            if self.bounded:  # the rollout of the linear model may leave the box: project
+                np.clip(self.U_new, self.lower, self.upper, out=self.U_new)
             try:
                 f_try = p.cost(self.U_new)
             except SimulationDiverged:

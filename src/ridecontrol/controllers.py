@@ -19,6 +19,8 @@ lqr        full-state feedback, infinite-horizon LQR of the model's linearisatio
 optimal    the paper: the adjoint-optimised open-loop force, ``K = 0``
 tracking   the optimum as feedforward plus LQR feedback on the deviation from the
            optimal trajectory
+mpc        receding-horizon control with road preview, re-planned every sample
+           (:mod:`ridecontrol.mpc`)
 =========  ==========================================================================
 
 The LQR design model: linearised about equilibrium, each hysteresis state has an
@@ -39,11 +41,11 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass as plain_dataclass, field
-from typing import ClassVar
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
 import scipy.linalg
-from pydantic import field_validator
+from pydantic import Field, Strict, field_validator
 from pydantic.dataclasses import dataclass
 
 from .models.base import UnsupportedModel, require
@@ -65,7 +67,7 @@ class ControllerParams:
     """Settings of the comparison controllers (configuration section ``[controllers]``)."""
 
     names: tuple[str, ...] = DEFAULT_NAMES
-    """Controllers to run, by name: passive, skyhook, lqr, optimal, tracking."""
+    """Controllers to run, by name: passive, skyhook, lqr, optimal, tracking, mpc."""
     skyhook_gain: Positive = 2500.0
     """Skyhook damping c_sky of u_c = -c_sky times the body velocity above corner c (v2 for the quarter-car) [N s/m]."""
     lqr_Q: NonNegative | tuple[NonNegative, ...] | None = None
@@ -78,6 +80,22 @@ class ControllerParams:
     """Iteration limit of that optimiser."""
     tol: Tol = 1e-12
     """Relative-decrease stopping tolerance of that optimiser."""
+    mpc_horizon: Positive = 0.5
+    """Preview horizon of mpc [s]: it plans over this much road ahead (less near the end of the road), a whole number of sample times."""
+    mpc_sample_time: Positive | None = None
+    """Sample time of mpc [s], a multiple of dt dividing T: it re-plans this often and holds the force in between; dt when omitted."""
+    mpc_iterations: Annotated[int, Strict(), Field(ge=1)] = 1
+    """Gauss-Newton iterations of mpc per sample; 1 is the real-time iteration (one linearisation and Riccati sweep along the shifted previous plan)."""
+    mpc_terminal: Literal["lqr", "QT"] = "lqr"
+    """Terminal weight of an mpc window that ends before the road: "lqr" (the value function of the discrete LQR of the model's linearisation) or "QT" (the cost's); a window reaching T ends with QT."""
+    mpc_u_max: Positive | None = None
+    """Force limit mpc plans with [N] (its rollouts clip the force); the actuator's u_max when omitted."""
+    preview_delay: NonNegative = 0.0
+    """Lateness of mpc's road preview [s]: it reports h(t - preview_delay); the plant always meets the true road."""
+    preview_noise: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = None
+    """ISO 8608 class of a random error added to mpc's road preview (at the road's speed, or 20 m/s); none when omitted."""
+    preview_noise_seed: Annotated[int, Strict(), Field(ge=0)] = 2631
+    """Seed of the preview error; must differ from an ISO 8608 road's own seed."""
 
     @property
     def solver(self) -> SolverOptions:
@@ -327,7 +345,9 @@ CONTROLLERS = Registry("controller", Controller)
 register_controller = CONTROLLERS.register
 
 
-for _cls in (Passive, Skyhook, LQR, OpenLoopOptimal, Tracking):
+from .mpc import MPC  # noqa: E402  (its own module; it builds on the classes above)
+
+for _cls in (Passive, Skyhook, LQR, OpenLoopOptimal, Tracking, MPC):
     register_controller(_cls)
 
 

@@ -1,0 +1,240 @@
+"""Compiled receding-horizon (MPC) loop: one Gauss-Newton real-time iteration per sample.
+
+The controller plans on its own grid, one interval per sample of ``Ts``, the control held
+over each interval (as the plant receives it), with the RK4 step of docs/method.md over
+``Ts`` and the previewed road inputs ``Wc`` on the half-sample grid. Each sample
+(:func:`mpc_sample`):
+
+1. shifts the previous plan by one sample (feedforward ``u``, gains ``K``, reference ``z``;
+   the new last interval follows the tail gain, ``u = -K_tail z``) and rolls it out from the
+   measured state with its feedback, ``u_j = u_plan_j - K_j (z_j - z_plan_j)`` (iLQR's
+   forward pass, from the new state), which gives a feasible trajectory and its stages;
+2. linearises the RK4 map along it and solves the window's linear-quadratic problem by one
+   backward Riccati sweep (:func:`ridecontrol.kernels.riccati_sweep`);
+3. applies ``u_0 + kff_0`` and keeps ``(u + kff, K, z)`` as the plan of the next sample.
+
+With ``n_iter > 1`` steps 2-3 repeat within the sample, each new step taken by a rollout
+with the step halved until the window's cost falls. The force limit is met by clipping in
+the rollouts (the sweep itself is unconstrained). The window's terminal weight is ``P``
+(e.g. the LQR value function), or ``QT`` when the window reaches the end of the road.
+
+:func:`mpc_closed_loop` runs a range of samples against a plant (its own model
+parameters and road) and times each sample's solve with the monotonic clock; it is plain
+compiled code, so the per-sample cost is the sweeps' alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from ..models.base import JAC_TYPE, RHS_TYPE
+from .riccati import riccati_sweep, step_jacobians
+from .rk4 import quadratic_cost, rk4_sweep
+
+__all__ = ["mpc_sample", "mpc_closed_loop", "clock_ns", "ROLLOUT_DIVERGED", "RICCATI_FAILED"]
+
+_i8 = types.int64
+_f8 = types.float64
+_vec = types.float64[::1]
+_ivec = types.int64[::1]
+_mat = types.float64[:, ::1]
+_cube = types.float64[:, :, ::1]
+
+#: Status of :func:`mpc_sample` (otherwise the number of Gauss-Newton iterations done).
+ROLLOUT_DIVERGED = -1
+RICCATI_FAILED = -2
+_MIN_STEP = 1e-10
+_MU_START = 1e-8  # Levenberg-Marquardt regularisation, relative to Ts * max(Qu)
+
+
+@intrinsic
+def clock_ns(typingctx):
+    """``CLOCK_MONOTONIC`` in nanoseconds, from compiled code (libc ``clock_gettime``; no
+    Python object involved, so the functions that call it stay in numba's disk cache)."""
+
+    def codegen(context, builder, signature, args):
+        i64, i32 = ir.IntType(64), ir.IntType(32)
+        timespec = ir.LiteralStructType([i64, i64])
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(i32, [i32, timespec.as_pointer()]),
+                                            "clock_gettime")
+        ts = cgutils.alloca_once(builder, timespec)
+        builder.call(fn, [ir.Constant(i32, 1), ts])  # 1: CLOCK_MONOTONIC on Linux
+        zero = ir.Constant(i32, 0)
+        sec = builder.load(builder.gep(ts, [zero, zero]))
+        nsec = builder.load(builder.gep(ts, [zero, ir.Constant(i32, 1)]))
+        return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
+
+    return types.int64(), codegen
+
+
+@njit(cache=True, nogil=True)
+def _shift(plan_u, plan_K, plan_z, K_tail, n, n_prev):
+    """Shift the plan by one interval (the first sample, ``n_prev = 0``: all tail)."""
+    nu, nz = plan_K.shape[1], plan_K.shape[2]
+    for j in range(n):
+        if j + 1 < n_prev:
+            for i in range(nu):
+                plan_u[j, i] = plan_u[j + 1, i]
+                for c in range(nz):
+                    plan_K[j, i, c] = plan_K[j + 1, i, c]
+            for c in range(nz):
+                plan_z[j, c] = plan_z[j + 1, c]
+        else:
+            for i in range(nu):
+                plan_u[j, i] = 0.0
+                for c in range(nz):
+                    plan_K[j, i, c] = K_tail[i, c]
+            for c in range(nz):
+                plan_z[j, c] = 0.0
+
+
+_SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8, _i8, _i8, _vec,
+              _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
+              _vec)
+
+
+@njit(_SAMPLE, cache=True, nogil=True, error_model="numpy")
+def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_samples, z,
+               plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u_out):
+    """One sample of the receding-horizon controller (see the module docstring).
+
+    Parameters
+    ----------
+    rhs, jac, p : the controller's model (compiled functions and parameters)
+    Wc : shape (2 n_samples + 1, nw), previewed road inputs on the half-sample grid
+    Ts : sample time, the plan's step [s]
+    Qz, Qu, QT : the cost; P : terminal weight of a window that ends before the road
+    K_tail : shape (nu, nz), feedback of a plan's new last interval
+    u_max : shape (nu,), the force limit the plan keeps (``inf``: none)
+    n_iter : Gauss-Newton iterations, >= 1; tol : stop earlier when the predicted decrease
+        is below ``tol`` times the window's cost
+    s, n_samples : this sample and the number of samples of the road
+    z : shape (nz,), the measured state
+    plan_u, plan_K, plan_z : shapes (N, nu), (N, nu, nz), (N, nz): the plan, kept between
+        samples (``state[0] = 0`` before the first sample); ``N`` is the horizon in samples
+    Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff : work arrays of the window sizes
+    state : shape (2,) int64: the previous window's length, and 0
+    u_out : shape (nu,), output: the force to hold over this sample
+
+    Returns
+    -------
+    int
+        The iterations done, or ``ROLLOUT_DIVERGED`` / ``RICCATI_FAILED``.
+    """
+    N, nu = plan_u.shape
+    nz = z.shape[0]
+    n = min(N, n_samples - s)
+    terminal = QT if s + n == n_samples else P
+    W = Wc[2 * s: 2 * (s + n) + 1]
+    _shift(plan_u, plan_K, plan_z, K_tail, n, state[0])
+    state[0] = n
+    if rk4_sweep(rhs, z, plan_u[:n], plan_K[:n], plan_z[:n], u_max, W, p, Ts, Z[:n + 1], U[:n], Y[:n]) >= 0:
+        return ROLLOUT_DIVERGED
+    f = quadratic_cost(Z[:n + 1], U[:n], terminal, Qz, Qu, Ts) if n_iter > 1 else 0.0
+    mu_scale = 0.0
+    for i in range(nu):
+        mu_scale = max(mu_scale, Ts * Qu[i, i])
+    iterations = 0
+    while True:
+        step_jacobians(jac, Z[:n + 1], Y[:n], U[:n], W, p, Ts, A[:n], B[:n])
+        mu = 0.0
+        while not riccati_sweep(A[:n], B[:n], Z[:n + 1], U[:n], Ts, terminal, Qz, Qu, mu, kff[:n], K[:n], expected):
+            mu = max(10.0 * mu, _MU_START * mu_scale)
+            if mu > 1e6 * mu_scale:
+                return RICCATI_FAILED
+        for j in range(n):  # the rollouts' sign: u = u_ff - K (z - z_ref)
+            for i in range(nu):
+                for c in range(nz):
+                    K[j, i, c] = -K[j, i, c]
+        iterations += 1
+        if iterations >= n_iter or -expected[0] <= tol * f:
+            break
+        alpha, f_try = 1.0, f
+        while alpha >= _MIN_STEP:
+            for j in range(n):
+                for i in range(nu):
+                    Uff[j, i] = U[j, i] + alpha * kff[j, i]
+            if rk4_sweep(rhs, z, Uff[:n], K[:n], Z[:n], u_max, W, p, Ts, Zt[:n + 1], Ut[:n], Yt[:n]) < 0:
+                f_try = quadratic_cost(Zt[:n + 1], Ut[:n], terminal, Qz, Qu, Ts)
+                if f_try < f:
+                    break
+            alpha *= 0.5
+        if alpha < _MIN_STEP:  # no decrease along this step: keep it as the plan, stop here
+            break
+        f = f_try
+        Z, Zt = Zt, Z
+        Y, Yt = Yt, Y
+        U, Ut = Ut, U
+    for j in range(n):
+        for i in range(nu):
+            plan_u[j, i] = U[j, i] + kff[j, i]
+            for c in range(nz):
+                plan_K[j, i, c] = K[j, i, c]
+        for c in range(nz):
+            plan_z[j, c] = Z[j, c]
+    for i in range(nu):
+        u_out[i] = min(max(plan_u[0, i], -u_max[i]), u_max[i])
+    return iterations
+
+
+_LOOP = _i8(RHS_TYPE, _vec, _mat, _vec, _f8, _i8, _i8, _i8,
+            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8,
+            _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
+            _mat, _mat, _vec, _ivec)
+
+
+@njit(_LOOP, cache=True, nogil=True, error_model="numpy")
+def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_stop,
+                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol,
+                    plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state,
+                    Zp, Up, seconds, iterations):
+    """Samples ``s_start`` to ``s_stop - 1`` of the closed loop: controller and plant.
+
+    Parameters
+    ----------
+    plant_rhs, plant_p, plant_W, plant_u_max, dt : the plant (its model, road inputs on its
+        half-step grid, actuator limit and step)
+    m : plant steps per sample (``Ts = m dt``)
+    s_start, s_stop : the samples to run; the plant's state at step ``m s_start`` is ``Zp[m s_start]``
+    rhs ... state : as for :func:`mpc_sample` (``n_samples`` is ``len(Up) // m``)
+    Zp : shape (N+1, nz), the plant's states (output from row ``m s_start + 1``)
+    Up : shape (N, nu), output: the applied, saturated force
+    seconds : shape (n_samples,), output: each sample's solve time [s]
+    iterations : shape (n_samples,), output: each sample's status (see :func:`mpc_sample`)
+
+    Returns
+    -------
+    int
+        -1, or the first sample whose solve failed or after which the plant's state is not
+        finite (see ``iterations`` for which).
+    """
+    nu, nz = Up.shape[1], Zp.shape[1]
+    n_samples = Up.shape[0] // m
+    z = np.empty(nz)
+    u = np.empty(nu)
+    held = np.empty((m, nu))
+    no_gain = np.empty((0, nu, nz))
+    no_ref = np.empty((0, nz))
+    no_stages = np.empty((0, 3, nz))
+    for s in range(s_start, s_stop):
+        k = m * s
+        for i in range(nz):
+            z[i] = Zp[k, i]
+        start = clock_ns()
+        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_samples, z,
+                            plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u)
+        seconds[s] = 1e-9 * (clock_ns() - start)
+        iterations[s] = status
+        if status < 0:
+            return s
+        for j in range(m):
+            for i in range(nu):
+                held[j, i] = u[i]
+        if rk4_sweep(plant_rhs, z, held, no_gain, no_ref, plant_u_max, plant_W[2 * k: 2 * (k + m) + 1], plant_p, dt,
+                     Zp[k:k + m + 1], Up[k:k + m], no_stages) >= 0:
+            return s
+    return -1

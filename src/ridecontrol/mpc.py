@@ -1,0 +1,246 @@
+"""Receding-horizon (MPC) control with road preview: the controller ``mpc``.
+
+Every sample of ``Ts`` (``[controllers] mpc_sample_time``, a multiple of ``dt``) the
+controller measures the plant's state and re-plans the force over the next
+``mpc_horizon`` seconds of previewed road, on the cost of the problem (its weights), with
+``mpc_iterations`` Gauss-Newton iterations warm-started from the previous plan shifted by
+one sample (1: the real-time iteration); it holds the first force of the plan until the
+next sample. The compiled loop is :mod:`ridecontrol.kernels.mpc`.
+
+The plan uses the design problem's model (the nominal one in a robustness study) on its
+own grid, one RK4 step per sample, and the road as a preview sensor reports it: perfect,
+``preview_delay`` seconds late (it reports ``h(t - preview_delay)``), and/or with an ISO
+8608 roughness of class ``preview_noise`` added (seeded by ``preview_noise_seed``); the
+plant always meets its true road. A window that ends before the road does ends with the
+terminal weight ``mpc_terminal``: the value function of the discrete-time LQR of the
+model's reduced linearisation (``"lqr"``, the default) or the cost's ``QT``; a window
+that reaches ``T`` ends with ``QT``, as the problem does. With a force limit (``mpc_u_max``,
+or the actuator's ``u_max``) the plan's rollouts clip the force; the Riccati sweep itself
+is unconstrained.
+
+Each run stores the solve time of every sample (:attr:`MPCPolicy.solve_times`), and its
+median, 99th percentile, maximum and the samples that took longer than ``Ts`` in
+``policy.info["solve_time"]``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.linalg
+
+from .controllers import Controller, SampledPolicy
+from .params import ConfigError
+from .results import SimulationDiverged, Trajectory
+from .roads import DelayedRoad, ISO8608Road, SumRoad
+
+__all__ = ["MPC", "MPCPolicy", "PlanFailed", "preview_road", "lqr_terminal", "NOISE_SPEED"]
+
+#: Speed of the preview error's ISO 8608 roughness when the road has no speed of its own [m/s].
+NOISE_SPEED = 20.0
+#: With several iterations per sample, stop when the predicted decrease is below this share of the cost.
+TOL = 1e-12
+_CHUNK = 256  # samples per compiled call: an interrupt is seen between calls
+
+
+class PlanFailed(SimulationDiverged):
+    """The controller's own plan failed (its rollout diverged, or its Riccati sweep)."""
+
+    def __init__(self, t: float, what: str):
+        ArithmeticError.__init__(self, f"mpc: {what} at t = {t:.6g} s; shorten [controllers] mpc_horizon, "
+                                       f"lower mpc_sample_time or check the model")
+        self.t = t
+
+
+def preview_road(road, params):
+    """The road as mpc's preview sensor reports it (see the module docstring)."""
+    seen = DelayedRoad(road, params.preview_delay) if params.preview_delay > 0 else road
+    if params.preview_noise is not None:
+        if getattr(road, "seed", None) == params.preview_noise_seed:
+            raise ConfigError("controllers.preview_noise_seed", f"must differ from road.seed = {road.seed}: the "
+                                                                "same phases would only scale the road")
+        error = ISO8608Road(road_class=params.preview_noise, speed=getattr(road, "speed", None) or NOISE_SPEED,
+                            seed=params.preview_noise_seed)
+        seen = SumRoad(seen, error)
+    return seen
+
+
+def lqr_terminal(model, Qz, Qu, Ts) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, K)``: value function ``1/2 z' P z`` and gain ``u = -K z`` of the discrete-time LQR.
+
+    The model's reduced linearisation (:meth:`ridecontrol.models.Model.reduced_linearisation`)
+    with the force held over ``Ts`` (exact zero-order hold), stage cost
+    ``Ts/2 (q' T'QzT q + u' Qu u)``; both embedded in the full state with zeros on the
+    hysteresis states (as the LQR controller's gain).
+    """
+    A, B, T = model.reduced_linearisation()
+    nq, nu = B.shape
+    M = scipy.linalg.expm(np.block([[A, B], [np.zeros((nu, nq + nu))]]) * Ts)
+    Ad, Bd = M[:nq, :nq], M[:nq, nq:]
+    R = Ts * Qu
+    try:
+        Pq = scipy.linalg.solve_discrete_are(Ad, Bd, Ts * (T.T @ Qz @ T), R)
+    except (np.linalg.LinAlgError, ValueError) as error:
+        raise ConfigError("controllers.mpc_terminal", f"the discrete LQR has no stabilising solution ({error}); "
+                                                      f'use mpc_terminal = "QT"') from None
+    Kq = np.linalg.solve(R + Bd.T @ Pq @ Bd, Bd.T @ Pq @ Ad)
+    mech = [model.state_index(n) for n in model.mechanical_states]
+    P = np.zeros((model.n_states, model.n_states))
+    P[np.ix_(mech, mech)] = 0.5 * (Pq + Pq.T)
+    K = np.zeros((nu, model.n_states))
+    K[:, mech] = Kq
+    return P, K
+
+
+def _whole(ratio: float, key: str, rule: str) -> int:
+    n = int(round(ratio))
+    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        raise ConfigError(key, f"{rule}, got {ratio:g} of them")
+    return n
+
+
+class MPCPolicy(SampledPolicy):
+    """The receding-horizon policy: re-plans every sample (see the module docstring).
+
+    :meth:`run` is one compiled loop; :meth:`act` (what :meth:`SampledPolicy.run` calls) runs
+    the same compiled sample from Python, one call per sample.
+
+    Attributes
+    ----------
+    horizon_samples : int, the plan's length ``N`` in samples
+    solve_times : ndarray, the solve time of each sample of the latest run [s]
+    gn_iterations : ndarray of int, the Gauss-Newton iterations of each sample of the latest run
+    """
+
+    def __init__(self, problem, params, info: dict):
+        Ts = info["sample_time_s"]
+        super().__init__("mpc", _whole(Ts / problem.dt, "controllers.mpc_sample_time",
+                                       f"must be a whole number of steps dt = {problem.dt:g} s"), info)
+        model = problem.model
+        self.model, self.dt, self.Ts = model, problem.dt, Ts
+        self.n_steps, self.t0 = problem.n_steps, problem.t0
+        self.n_samples = _whole(problem.n_steps / self.sample_steps, "controllers.mpc_sample_time",
+                                f"must divide T = {problem.horizon.T:g} s into whole samples")
+        self.horizon_samples = min(self.n_samples, _whole(params.mpc_horizon / Ts, "controllers.mpc_horizon",
+                                                          f"must be a whole number of samples of {Ts:g} s"))
+        times = problem.t0 + 0.5 * Ts * np.arange(2 * self.n_samples + 1)
+        self.Wc = np.ascontiguousarray(model.road_inputs(preview_road(problem.road, params), times), dtype=float)
+        self.Qz, self.Qu, self.QT = problem.Qz, problem.Qu, problem.QT
+        if model.offers("linearisation"):
+            P, self.K_tail = lqr_terminal(model, problem.Qz, problem.Qu, Ts)
+        else:
+            P, self.K_tail = None, np.zeros((model.n_inputs, model.n_states))
+        if params.mpc_terminal == "QT":
+            P = problem.QT
+        elif P is None:
+            raise ConfigError("controllers.mpc_terminal", f'"lqr" needs a model that declares a linearisation; '
+                                                          f'{model.name!r} does not: use "QT"')
+        self.P = np.ascontiguousarray(P)
+        bound = params.mpc_u_max if params.mpc_u_max is not None else problem.u_max
+        self.u_max = np.full(model.n_inputs, np.inf) if bound is None else \
+            np.broadcast_to(np.asarray(bound, dtype=float), (model.n_inputs,)).copy()
+        self.n_iter = params.mpc_iterations
+        self.solve_times = np.empty(0)
+        self.gn_iterations = np.empty(0, dtype=np.int64)
+
+    # --- the work arrays of one run --------------------------------------------------------
+
+    def _allocate(self) -> None:
+        N, nz, nu = self.horizon_samples, self.model.n_states, self.model.n_inputs
+        e = np.empty
+        self._plan = (e((N, nu)), e((N, nu, nz)), e((N, nz)))
+        self._work = (e((N + 1, nz)), e((N, 3, nz)), e((N, nu)), e((N, nz, nz)), e((N, nz, nu)), e((N, nu)),
+                      e((N, nu, nz)), e(2), e((N + 1, nz)), e((N, 3, nz)), e((N, nu)), e((N, nu)))
+        self._state = np.zeros(2, dtype=np.int64)
+        self.solve_times = np.zeros(self.n_samples)
+        self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)
+
+    def _controller_args(self) -> tuple:
+        m = self.model
+        return (m.rhs, m.jac, m.p, self.Wc, self.Ts, self.Qz, self.Qu, self.QT, self.P, self.K_tail, self.u_max,
+                self.n_iter, TOL)
+
+    def _check_plant(self, plant) -> None:
+        if (plant.n_steps, plant.dt, plant.t0) != (self.n_steps, self.dt, self.t0) \
+                or (plant.model.n_states, plant.model.n_inputs) != (self.model.n_states, self.model.n_inputs):
+            raise ValueError(f"mpc was designed for {self.n_steps} steps of {self.dt:g} s from t0 = {self.t0:g} "
+                             f"of a {self.model.name}; the plant has {plant.n_steps} of {plant.dt:g} s from "
+                             f"{plant.t0:g} of a {plant.model.name}")
+
+    def _raise_failed(self, s: int, status: int) -> None:
+        from .kernels.mpc import ROLLOUT_DIVERGED
+
+        t = self.t0 + s * self.Ts
+        raise PlanFailed(t, "the plan's rollout diverged" if status == ROLLOUT_DIVERGED
+                         else "the plan's Riccati sweep found no positive definite Q_uu")
+
+    # --- the two ways to run ---------------------------------------------------------------
+
+    def reset(self, plant) -> None:
+        self._check_plant(plant)
+        self._allocate()
+
+    def act(self, k, t, z):
+        from .kernels.mpc import mpc_sample
+
+        s = k // self.sample_steps
+        u = np.empty(self.model.n_inputs)
+        start = time.perf_counter()
+        status = mpc_sample(*self._controller_args(), s, self.n_samples, np.ascontiguousarray(z, dtype=float),
+                            *self._plan, *self._work, self._state, u)
+        self.solve_times[s] = time.perf_counter() - start
+        self.gn_iterations[s] = status
+        if status < 0:
+            self._raise_failed(s, status)
+        if s == self.n_samples - 1:
+            self._summarise()
+        return u
+
+    def run(self, plant) -> Trajectory:
+        """The closed loop on ``plant`` (same grid as the design problem), one compiled call per
+        :data:`_CHUNK` samples; solve times measured inside the compiled loop."""
+        from .kernels.mpc import mpc_closed_loop
+
+        self.reset(plant)
+        nz, nu = plant.model.n_states, plant.model.n_inputs
+        Z = np.empty((plant.n_steps + 1, nz))
+        U = np.empty((plant.n_steps, nu))
+        Z[0] = plant.z0
+        u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
+        plant_args = (plant.model.rhs, plant.model.p, plant.W, u_max, plant.dt, self.sample_steps)
+        for s0 in range(0, self.n_samples, _CHUNK):
+            s1 = min(s0 + _CHUNK, self.n_samples)
+            failed = mpc_closed_loop(*plant_args, s0, s1, *self._controller_args(),
+                                     *self._plan, *self._work, self._state, Z, U, self.solve_times,
+                                     self.gn_iterations)
+            if failed >= 0:
+                if self.gn_iterations[failed] < 0:
+                    self._raise_failed(failed, int(self.gn_iterations[failed]))
+                raise SimulationDiverged(float(plant.t[min((failed + 1) * self.sample_steps, plant.n_steps)]))
+        self._summarise()
+        return Trajectory(plant.model, plant.t, Z, U, plant.W[::2])
+
+    def _summarise(self) -> None:
+        times = self.solve_times
+        self.info["solve_time"] = {
+            "median_s": float(np.median(times)), "p99_s": float(np.percentile(times, 99)),
+            "max_s": float(times.max()), "missed_samples": int(np.sum(times > self.Ts)),
+            "samples": int(times.size), "mean_gn_iterations": float(self.gn_iterations.mean()),
+        }
+
+
+class MPC(Controller):
+    """Receding-horizon control with road preview (settings ``mpc_*`` and ``preview_*`` of ``[controllers]``)."""
+
+    name, label = "mpc", "MPC (receding horizon)"
+
+    def design(self, problem, cache=None):
+        p = self.params
+        Ts = problem.dt if p.mpc_sample_time is None else p.mpc_sample_time
+        info = {"horizon_s": p.mpc_horizon, "sample_time_s": Ts, "iterations_per_sample": p.mpc_iterations,
+                "terminal": p.mpc_terminal, "preview_delay_s": p.preview_delay, "preview_noise": p.preview_noise}
+        policy = MPCPolicy(problem, p, info)
+        policy.info |= {"horizon_samples": policy.horizon_samples,
+                        "u_max": None if np.isinf(policy.u_max).all() else policy.u_max.tolist()}
+        return policy

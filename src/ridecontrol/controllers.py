@@ -88,6 +88,8 @@ class ControllerParams:
     """Gauss-Newton iterations of mpc per sample; 1 is the real-time iteration (one linearisation and Riccati sweep along the shifted previous plan)."""
     mpc_terminal: Literal["lqr", "QT"] = "lqr"
     """Terminal weight of an mpc window that ends before the road: "lqr" (the value function of the discrete LQR of the model's linearisation) or "QT" (the cost's); a window reaching T ends with QT."""
+    mpc_fixed_horizon: Annotated[bool, Strict()] = False
+    """Keep every mpc window mpc_horizon long, past T on the previewed road, ending with mpc_terminal (by default windows end at T, with QT)."""
     mpc_u_max: Positive | None = None
     """Force limit mpc plans with [N] (its rollouts clip the force); the actuator's u_max when omitted."""
     preview_delay: NonNegative = 0.0

@@ -14,7 +14,9 @@ own grid, one RK4 step per sample, and the road as a preview sensor reports it: 
 plant always meets its true road. A window that ends before the road does ends with the
 terminal weight ``mpc_terminal``: the value function of the discrete-time LQR of the
 model's reduced linearisation (``"lqr"``, the default) or the cost's ``QT``; a window
-that reaches ``T`` ends with ``QT``, as the problem does. With a force limit (``mpc_u_max``,
+that reaches ``T`` ends with ``QT``, as the problem does (with ``mpc_fixed_horizon``
+every window is ``mpc_horizon`` long, past ``T`` on the previewed road, and ends with
+``mpc_terminal``). With a force limit (``mpc_u_max``,
 or the actuator's ``u_max``) the plan's rollouts clip the force; the Riccati sweep itself
 is unconstrained.
 
@@ -122,9 +124,13 @@ class MPCPolicy(SampledPolicy):
         self.n_steps, self.t0 = problem.n_steps, problem.t0
         self.n_samples = _whole(problem.n_steps / self.sample_steps, "controllers.mpc_sample_time",
                                 f"must divide T = {problem.horizon.T:g} s into whole samples")
-        self.horizon_samples = min(self.n_samples, _whole(params.mpc_horizon / Ts, "controllers.mpc_horizon",
-                                                          f"must be a whole number of samples of {Ts:g} s"))
-        times = problem.t0 + 0.5 * Ts * np.arange(2 * self.n_samples + 1)
+        self.horizon_samples = _whole(params.mpc_horizon / Ts, "controllers.mpc_horizon",
+                                                          f"must be a whole number of samples of {Ts:g} s")
+        if not params.mpc_fixed_horizon:
+            self.horizon_samples = min(self.horizon_samples, self.n_samples)
+        # samples of previewed road: to T, or a whole horizon past it for windows of fixed length
+        self.n_road = self.n_samples + (self.horizon_samples if params.mpc_fixed_horizon else 0)
+        times = problem.t0 + 0.5 * Ts * np.arange(2 * self.n_road + 1)
         self.Wc = np.ascontiguousarray(model.road_inputs(preview_road(problem.road, params), times), dtype=float)
         self.Qz, self.Qu, self.QT = problem.Qz, problem.Qu, problem.QT
         if model.offers("linearisation"):
@@ -187,7 +193,7 @@ class MPCPolicy(SampledPolicy):
         s = k // self.sample_steps
         u = np.empty(self.model.n_inputs)
         start = time.perf_counter()
-        status = mpc_sample(*self._controller_args(), s, self.n_samples, np.ascontiguousarray(z, dtype=float),
+        status = mpc_sample(*self._controller_args(), s, self.n_road, np.ascontiguousarray(z, dtype=float),
                             *self._plan, *self._work, self._state, u)
         self.solve_times[s] = time.perf_counter() - start
         self.gn_iterations[s] = status
@@ -211,7 +217,7 @@ class MPCPolicy(SampledPolicy):
         plant_args = (plant.model.rhs, plant.model.p, plant.W, u_max, plant.dt, self.sample_steps)
         for s0 in range(0, self.n_samples, _CHUNK):
             s1 = min(s0 + _CHUNK, self.n_samples)
-            failed = mpc_closed_loop(*plant_args, s0, s1, *self._controller_args(),
+            failed = mpc_closed_loop(*plant_args, s0, s1, *self._controller_args(), self.n_road,
                                      *self._plan, *self._work, self._state, Z, U, self.solve_times,
                                      self.gn_iterations)
             if failed >= 0:

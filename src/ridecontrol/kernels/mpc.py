@@ -98,21 +98,22 @@ _SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat,
 
 
 @njit(_SAMPLE, cache=True, nogil=True, error_model="numpy")
-def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_samples, z,
+def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_road, z,
                plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u_out):
     """One sample of the receding-horizon controller (see the module docstring).
 
     Parameters
     ----------
     rhs, jac, p : the controller's model (compiled functions and parameters)
-    Wc : shape (2 n_samples + 1, nw), previewed road inputs on the half-sample grid
+    Wc : shape (2 n_road + 1, nw), previewed road inputs on the half-sample grid
     Ts : sample time, the plan's step [s]
     Qz, Qu, QT : the cost; P : terminal weight of a window that ends before the road
     K_tail : shape (nu, nz), feedback of a plan's new last interval
     u_max : shape (nu,), the force limit the plan keeps (``inf``: none)
     n_iter : Gauss-Newton iterations, >= 1; tol : stop earlier when the predicted decrease
         is below ``tol`` times the window's cost
-    s, n_samples : this sample and the number of samples of the road
+    s, n_road : this sample and the samples of previewed road; a window ends at the road's
+        end, and with ``QT`` there (past the plant's end: every window ends with ``P``)
     z : shape (nz,), the measured state
     plan_u, plan_K, plan_z : shapes (N, nu), (N, nu, nz), (N, nz): the plan, kept between
         samples (``state[0] = 0`` before the first sample); ``N`` is the horizon in samples
@@ -127,8 +128,8 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s
     """
     N, nu = plan_u.shape
     nz = z.shape[0]
-    n = min(N, n_samples - s)
-    terminal = QT if s + n == n_samples else P
+    n = min(N, n_road - s)
+    terminal = QT if s + n == n_road else P
     W = Wc[2 * s: 2 * (s + n) + 1]
     _shift(plan_u, plan_K, plan_z, K_tail, n, state[0])
     state[0] = n
@@ -182,14 +183,14 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s
 
 
 _LOOP = _i8(RHS_TYPE, _vec, _mat, _vec, _f8, _i8, _i8, _i8,
-            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8,
+            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8, _i8,
             _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
             _mat, _mat, _vec, _ivec)
 
 
 @njit(_LOOP, cache=True, nogil=True, error_model="numpy")
 def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_stop,
-                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol,
+                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, n_road,
                     plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state,
                     Zp, Up, seconds, iterations):
     """Samples ``s_start`` to ``s_stop - 1`` of the closed loop: controller and plant.
@@ -200,7 +201,7 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_
         half-step grid, actuator limit and step)
     m : plant steps per sample (``Ts = m dt``)
     s_start, s_stop : the samples to run; the plant's state at step ``m s_start`` is ``Zp[m s_start]``
-    rhs ... state : as for :func:`mpc_sample` (``n_samples`` is ``len(Up) // m``)
+    rhs ... state : as for :func:`mpc_sample`
     Zp : shape (N+1, nz), the plant's states (output from row ``m s_start + 1``)
     Up : shape (N, nu), output: the applied, saturated force
     seconds : shape (n_samples,), output: each sample's solve time [s]
@@ -213,7 +214,6 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_
         finite (see ``iterations`` for which).
     """
     nu, nz = Up.shape[1], Zp.shape[1]
-    n_samples = Up.shape[0] // m
     z = np.empty(nz)
     u = np.empty(nu)
     held = np.empty((m, nu))
@@ -225,7 +225,7 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_
         for i in range(nz):
             z[i] = Zp[k, i]
         start = clock_ns()
-        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_samples, z,
+        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_road, z,
                             plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u)
         seconds[s] = 1e-9 * (clock_ns() - start)
         iterations[s] = status

@@ -14,5 +14,6 @@ SUMMARIES = {
     "compare": "compare passive, skyhook, LQR, the optimum and tracking",
     "frequency": "transmissibility of the linearised model: road to comfort, travel and tyre load",
     "robustness": "controllers designed on the nominal model, run on perturbed plants",
+    "preview": "the value of preview: receding-horizon control against its preview length",
     "sweep": "run a scenario study (a sweep file) on Dask",
 }

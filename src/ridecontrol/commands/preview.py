@@ -1,0 +1,125 @@
+"""``ridecontrol preview``: the value of preview, mpc against its preview length on two roads."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import SUMMARIES
+from ..io import save_figure, write_summary, write_table
+from ..params import ConfigError
+from .common import add_config, add_output, load, output_dir
+
+DEFAULT_LENGTHS = "0.001,0.01,0.02,0.05,0.1,0.15,0.2,0.3,0.4,0.5,0.6,0.8,1.0"
+COLUMNS = ["road", "preview_s", "J", "wk_rms_body_acceleration", "solve_median_s", "solve_p99_s", "solve_max_s",
+           "solve_missed_samples", "solve_mean_gn_iterations"]
+UNITS = {"road": "name", "preview_s": "s", "J": "-", "wk_rms_body_acceleration": "m/s^2", "solve_median_s": "s",
+         "solve_p99_s": "s", "solve_max_s": "s", "solve_missed_samples": "-", "solve_mean_gn_iterations": "-"}
+STYLES = {"passive": ":", "lqr": "--", "optimal": "-."}
+
+
+def register(sub) -> None:
+    parser = sub.add_parser(
+        "preview", help=SUMMARIES["preview"],
+        description="Run the receding-horizon controller mpc (settings of [controllers]) with each preview "
+                    "length on the configured road and on an ISO 8608 road, with passive, LQR (no preview) and "
+                    "the open-loop optimum (the whole road known) as references. Writes preview.csv (one row "
+                    "per road and length: J, Wk-weighted RMS body acceleration, per-sample solve times), "
+                    "references.csv, preview.png and summary.json.")
+    add_config(parser)
+    parser.add_argument("--lengths", metavar="LIST", default=DEFAULT_LENGTHS,
+                        help=f"preview lengths [s], comma-separated, each a whole number of mpc samples "
+                             f"(default {DEFAULT_LENGTHS}; 0.001 s is one sample: no preview to speak of)")
+    parser.add_argument("--iso-class", metavar="CLASS", default="C", help="ISO 8608 class of the second road "
+                                                                          "(default C)")
+    parser.add_argument("--iso-speed", metavar="M/S", type=float, default=20.0,
+                        help="speed on the ISO 8608 road (default 20)")
+    add_output(parser, "out/preview")
+    parser.set_defaults(run=run)
+
+
+def _lengths(text: str, config) -> list[float]:
+    try:
+        lengths = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ConfigError("--lengths", "must be numbers [s] separated by commas") from None
+    if not lengths or not all(np.isfinite(x) and x > 0 for x in lengths):
+        raise ConfigError("--lengths", "must list at least one finite preview length > 0 [s]")
+    Ts = config.sections["controllers"].mpc_sample_time or config.horizon.dt
+    for x in lengths:
+        if abs(x / Ts - round(x / Ts)) > 1e-9 * max(1.0, x / Ts) or round(x / Ts) < 1:
+            raise ConfigError("--lengths", f"{x:g} s is not a whole number of mpc samples of {Ts:g} s")
+    return sorted(set(lengths))
+
+
+def _roads(args, config):
+    from ..preview import iso_variant
+
+    if not (np.isfinite(args.iso_speed) and args.iso_speed > 0):
+        raise ConfigError("--iso-speed", f"must be a finite speed > 0, got {args.iso_speed}")
+    if args.iso_class.strip().upper() not in "ABCDEFGH" or len(args.iso_class.strip()) != 1:
+        raise ConfigError("--iso-class", f"must be one of A-H, got {args.iso_class!r}")
+    return {"configured": config, "iso8608": iso_variant(config, args.iso_class.strip().upper(), args.iso_speed)}
+
+
+def figure(curves: dict, refs: dict, titles: dict):
+    """Rows J and a_w against preview length, one column per road; references as horizontal lines."""
+    from ..plotting import new_axes
+
+    fig, axes = new_axes(2, len(curves), size=(5.5, 3.2), sharex=True)
+    axes = np.asarray(axes).reshape(2, len(curves))
+    for col, (road, points) in enumerate(curves.items()):
+        for row, (key, label) in enumerate((("J", "closed-loop cost J [-]"),
+                                            ("wk_rms_body_acceleration", "a_w (Wk) [m/s$^2$]"))):
+            ax = axes[row, col]
+            x = [p["preview_s"] for p in points]
+            ax.plot(x, [p[key] for p in points], "o-", color="C0", label="mpc")
+            for i, (name, e) in enumerate(refs[road].items()):
+                ax.axhline(e.row()[key], color=f"C{i + 1}", ls=STYLES.get(name, "--"), label=name)
+            ax.set_ylabel(label)
+            if key == "J" and refs[road]["passive"].cost > 20 * min(p["J"] for p in points):
+                ax.set_yscale("log")
+            if row == 1:
+                ax.set_xlabel("preview length [s]")
+            else:
+                ax.set_title(titles[road])
+            ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize="small")
+    return fig
+
+
+def run(args) -> int:
+    from ..preview import references, value_of_preview
+
+    config = load(args)
+    lengths = _lengths(args.lengths, config)
+    roads = _roads(args, config)
+    out = output_dir(args)
+    curves = {road: [] for road in roads}
+    refs, interrupted = {}, False
+    try:
+        for road, case in roads.items():
+            refs[road] = references(case, progress=lambda c, r=road: print(f"{r}: {c.label} ...", flush=True))
+            for point in value_of_preview(case, lengths):
+                row = point.as_dict()
+                curves[road].append(row)
+                print(f"{road}: preview {point.preview_s:6.3f} s  J = {point.cost:11.6g}  a_w = {point.wk:.4g} m/s^2  "
+                      f"solve median {1e3 * row['solve_median_s']:.3f} ms, p99 {1e3 * row['solve_p99_s']:.3f} ms",
+                      flush=True)
+    except KeyboardInterrupt:
+        interrupted = True
+        print("interrupted: writing the points computed so far", flush=True)
+    rows = [{"road": road, **p} for road, points in curves.items() for p in points]
+    write_table(out / "preview.csv", COLUMNS, rows, units=UNITS)
+    ref_rows = [{"road": road, "controller": name, "J": e.cost,
+                 "wk_rms_body_acceleration": e.metrics["wk_rms_body_acceleration"]}
+                for road, evaluations in refs.items() for name, e in evaluations.items()]
+    write_table(out / "references.csv", ["road", "controller", "J", "wk_rms_body_acceleration"], ref_rows,
+                units={"road": "name", "controller": "name", "J": "-", "wk_rms_body_acceleration": "m/s^2"})
+    done = {road: points for road, points in curves.items() if points and road in refs}
+    if done:
+        save_figure(figure(done, refs, {road: roads[road].road.title for road in done}), out / "preview.png")
+    write_summary(out / "summary.json", {
+        "complete": not interrupted, "rows": rows, "references": ref_rows,
+        "roads": {road: case.road.describe() for road, case in roads.items()}, "config": config.to_dict()})
+    print(f"wrote {args.out}/preview.csv, references.csv, preview.png, summary.json")
+    return 130 if interrupted else 0

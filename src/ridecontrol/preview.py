@@ -1,0 +1,59 @@
+"""The value of preview: mpc's closed-loop cost and comfort against how far ahead it sees the road.
+
+For each preview length (``[controllers] mpc_horizon``, the other mpc settings as
+configured) the receding-horizon controller runs the configured plant; passive, LQR (no
+preview) and the open-loop optimum (the whole road, the bound no causal controller beats)
+are the references. Every run is scored on the problem's cost ``J`` and the ISO 2631-1
+Wk-weighted RMS body acceleration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from .comparison import compare, evaluate
+from .controllers import build_controllers
+from .mpc import MPC
+from .roads import ISO8608Road
+
+__all__ = ["PreviewPoint", "REFERENCES", "iso_variant", "references", "value_of_preview"]
+
+#: The reference controllers of the curves.
+REFERENCES = ("passive", "lqr", "optimal")
+
+
+@dataclass(frozen=True)
+class PreviewPoint:
+    """mpc with one preview length on one road."""
+
+    preview_s: float
+    cost: float
+    wk: float
+    solve_time: dict
+
+    def as_dict(self) -> dict:
+        return {"preview_s": self.preview_s, "J": self.cost, "wk_rms_body_acceleration": self.wk,
+                **{f"solve_{k}": v for k, v in self.solve_time.items() if k != "samples"}}
+
+
+def iso_variant(config, road_class: str = "C", speed: float = 20.0, seed: int = 1):
+    """``config`` on an ISO 8608 road of ``road_class`` at ``speed`` (everything else kept)."""
+    road = ISO8608Road(road_class=road_class, speed=speed, seed=seed)
+    return dataclasses.replace(config, road=road)
+
+
+def references(config, progress=None) -> dict:
+    """Name -> :class:`ridecontrol.comparison.Evaluation` of :data:`REFERENCES` on ``config``."""
+    controllers = build_controllers(config.sections["controllers"], REFERENCES)
+    return {e.name: e for e in compare(config.problem(), controllers, progress)}
+
+
+def value_of_preview(config, lengths):
+    """Yield a :class:`PreviewPoint` per preview length [s] (a generator: stop it any time)."""
+    problem = config.problem()
+    params = config.sections["controllers"]
+    for length in lengths:
+        policy = MPC(dataclasses.replace(params, mpc_horizon=float(length))).design(problem)
+        e = evaluate(problem, policy)
+        yield PreviewPoint(float(length), e.cost, e.metrics["wk_rms_body_acceleration"], policy.info["solve_time"])

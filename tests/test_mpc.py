@@ -253,3 +253,22 @@ def test_compare_with_mpc_on_the_half_car_uses_both_actuators():
     evaluations = compare(problem, build_controllers(config.sections["controllers"], ["passive", "mpc"]))
     assert evaluations[1].cost < evaluations[0].cost
     assert np.all(np.abs(evaluations[1].trajectory.u).max(axis=0) > 100.0)
+
+
+def test_the_preview_command_writes_the_curves_and_references(tmp_path, capsys):
+    config = tmp_path / "short.toml"
+    config.write_text("[horizon]\nT = 0.3\n")
+    out = tmp_path / "preview"
+    assert main(["preview", "--config", str(config), "--lengths", "0.05,0.01", "--out", str(out)]) == 0
+    lines = (out / "preview.csv").read_text().splitlines()
+    assert lines[0].startswith("road,preview_s,J,wk_rms_body_acceleration,solve_median_s")
+    assert [tuple(line.split(",")[:2]) for line in lines[1:]] == [
+        ("configured", "0.01"), ("configured", "0.05"), ("iso8608", "0.01"), ("iso8608", "0.05")]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] and summary["roads"]["iso8608"]["road_class"] == "C"
+    refs = {(r["road"], r["controller"]): r["J"] for r in summary["references"]}
+    for row in summary["rows"]:
+        assert refs[(row["road"], "optimal")] < row["J"]  # no causal controller beats the optimum
+    assert (out / "preview.png").stat().st_size > 10000
+    assert main(["preview", "--config", str(config), "--lengths", "0.0015", "--out", str(tmp_path / "x")]) == 2
+    assert "--lengths" in capsys.readouterr().err and not (tmp_path / "x").exists()

@@ -28,9 +28,12 @@ shifted plan); unbounded and |u| <= 3 kN (acados: a box constraint in the QP; ri
 the force clipped in its rollouts). Both start from the LQR rollout of the first window
 and warm-start every sample from their previous solution shifted by one sample; the plant
 is ridecontrol's RK4 simulation of the true model, and the closed loop is scored on the
-paper's J over the 5 s. Times: ridecontrol's are measured around each sample's solve
-inside its compiled loop; acados's are its own ``time_tot`` (the Python calls that set
-the window's road and shift the guess are not counted).
+paper's J over the 5 s. Times are wall times: ridecontrol's measured around each sample's
+solve inside its compiled loop (also printed in thread CPU time, which leaves out the time
+the process was not running on a loaded machine); acados's are its own ``time_tot`` (the
+Python calls that set the window's road and shift the guess are not counted). The machine's
+load average is printed: medians are comparable within one run, the 99th percentiles and
+maxima of wall times are the scheduler's on a busy machine.
 """
 
 from __future__ import annotations
@@ -93,7 +96,8 @@ def first_guess(policy, problem):
 
 def run_ridecontrol(problem, policy) -> dict:
     trajectory = policy.run(problem)
-    return {"J": problem.trajectory_cost(trajectory), "times": policy.solve_times.copy(), "failure": None}
+    return {"J": problem.trajectory_cost(trajectory), "times": policy.solve_times.copy(),
+            "cpu_times": policy.solve_cpu_times.copy(), "failure": None}
 
 
 # --- acados -----------------------------------------------------------------------------
@@ -222,6 +226,7 @@ def main(argv=None) -> int:
         print(f"acados from {acados.DIR}")
     else:
         print(f"acados: {why}; printing ridecontrol's numbers only")
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"{'N':>4} {'|u| <=':>7} {'solver':>11} {'median':>8} {'p99':>8} {'max':>8} {'>1 ms':>6} "
           f"{'J (5 s)':>11}   [times in ms]")
     rows = []
@@ -237,13 +242,16 @@ def main(argv=None) -> int:
                     med, p99, mx, late = stats(r["times"]) if len(r["times"]) else (np.nan,) * 3 + (0,)
                     print(f"{N:>4} {bound:>7} {name:>11} {med:8.3f} {p99:8.3f} {mx:8.3f} {late:>6} {r['J']:11.4f}"
                           + (f"   FAILED: {r['failure']}" if r["failure"] else ""), flush=True)
+                    if "cpu_times" in r:
+                        med, p99, mx, _ = stats(r["cpu_times"])
+                        print(f"{'':>4} {'':>7} {'(CPU time)':>11} {med:8.3f} {p99:8.3f} {mx:8.3f}", flush=True)
                 if "acados" in results:
                     a, b = results["acados"], results["ridecontrol"]
                     ratio = np.median(a["times"]) / np.median(b["times"]) if len(a["times"]) else np.nan
+                    jitter = [np.percentile(t, 99) / np.median(t) for t in (b["times"], b["cpu_times"])]
                     print(f"{'':>4} {'':>7} {'':>11} acados/ridecontrol median = {ratio:.2f} (target >= 3), "
-                          f"ridecontrol p99/median = {np.percentile(b['times'], 99) / np.median(b['times']):.2f} "
-                          f"(target <= 2), J difference = {100 * (b['J'] - a['J']) / a['J']:+.4f} % "
-                          f"(target within 1 %)", flush=True)
+                          f"ridecontrol p99/median = {jitter[0]:.2f} wall, {jitter[1]:.2f} CPU (target <= 2), "
+                          f"J difference = {100 * (b['J'] - a['J']) / a['J']:+.4f} % (target within 1 %)", flush=True)
                 rows.append((N, bounded, results))
     return 0
 

@@ -20,8 +20,9 @@ every window is ``mpc_horizon`` long, past ``T`` on the previewed road, and ends
 or the actuator's ``u_max``) the plan's rollouts clip the force; the Riccati sweep itself
 is unconstrained.
 
-Each run stores the solve time of every sample (:attr:`MPCPolicy.solve_times`), and its
-median, 99th percentile, maximum and the samples that took longer than ``Ts`` in
+Each run stores the solve time of every sample, wall and thread CPU time
+(:attr:`MPCPolicy.solve_times`, :attr:`MPCPolicy.solve_cpu_times`), and their median, 99th
+percentile, maximum and the samples whose wall time exceeded ``Ts`` in
 ``policy.info["solve_time"]``.
 """
 
@@ -111,7 +112,8 @@ class MPCPolicy(SampledPolicy):
     Attributes
     ----------
     horizon_samples : int, the plan's length ``N`` in samples
-    solve_times : ndarray, the solve time of each sample of the latest run [s]
+    solve_times, solve_cpu_times : ndarray, the solve time of each sample of the latest run, wall
+        and thread CPU time [s] (a sample missed its deadline when its wall time exceeds ``Ts``)
     gn_iterations : ndarray of int, the Gauss-Newton iterations of each sample of the latest run
     """
 
@@ -147,7 +149,7 @@ class MPCPolicy(SampledPolicy):
         self.u_max = np.full(model.n_inputs, np.inf) if bound is None else \
             np.broadcast_to(np.asarray(bound, dtype=float), (model.n_inputs,)).copy()
         self.n_iter = params.mpc_iterations
-        self.solve_times = np.empty(0)
+        self.solve_times = self.solve_cpu_times = np.empty(0)
         self.gn_iterations = np.empty(0, dtype=np.int64)
 
     # --- the work arrays of one run --------------------------------------------------------
@@ -160,6 +162,7 @@ class MPCPolicy(SampledPolicy):
                       e((N, nu, nz)), e(2), e((N + 1, nz)), e((N, 3, nz)), e((N, nu)), e((N, nu)))
         self._state = np.zeros(2, dtype=np.int64)
         self.solve_times = np.zeros(self.n_samples)
+        self.solve_cpu_times = np.zeros(self.n_samples)
         self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)
 
     def _controller_args(self) -> tuple:
@@ -192,10 +195,11 @@ class MPCPolicy(SampledPolicy):
 
         s = k // self.sample_steps
         u = np.empty(self.model.n_inputs)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         status = mpc_sample(*self._controller_args(), s, self.n_road, np.ascontiguousarray(z, dtype=float),
                             *self._plan, *self._work, self._state, u)
         self.solve_times[s] = time.perf_counter() - start
+        self.solve_cpu_times[s] = time.thread_time() - start_cpu
         self.gn_iterations[s] = status
         if status < 0:
             self._raise_failed(s, status)
@@ -219,7 +223,7 @@ class MPCPolicy(SampledPolicy):
             s1 = min(s0 + _CHUNK, self.n_samples)
             failed = mpc_closed_loop(*plant_args, s0, s1, *self._controller_args(), self.n_road,
                                      *self._plan, *self._work, self._state, Z, U, self.solve_times,
-                                     self.gn_iterations)
+                                     self.solve_cpu_times, self.gn_iterations)
             if failed >= 0:
                 if self.gn_iterations[failed] < 0:
                     self._raise_failed(failed, int(self.gn_iterations[failed]))
@@ -228,11 +232,12 @@ class MPCPolicy(SampledPolicy):
         return Trajectory(plant.model, plant.t, Z, U, plant.W[::2])
 
     def _summarise(self) -> None:
-        times = self.solve_times
+        wall, cpu = self.solve_times, self.solve_cpu_times
         self.info["solve_time"] = {
-            "median_s": float(np.median(times)), "p99_s": float(np.percentile(times, 99)),
-            "max_s": float(times.max()), "missed_samples": int(np.sum(times > self.Ts)),
-            "samples": int(times.size), "mean_gn_iterations": float(self.gn_iterations.mean()),
+            "median_s": float(np.median(wall)), "p99_s": float(np.percentile(wall, 99)), "max_s": float(wall.max()),
+            "missed_samples": int(np.sum(wall > self.Ts)), "samples": int(wall.size),
+            "cpu_median_s": float(np.median(cpu)), "cpu_p99_s": float(np.percentile(cpu, 99)),
+            "cpu_max_s": float(cpu.max()), "mean_gn_iterations": float(self.gn_iterations.mean()),
         }
 
 

@@ -10,10 +10,11 @@ from ..params import ConfigError
 from .common import add_config, add_output, load, output_dir
 
 DEFAULT_LENGTHS = "0.001,0.01,0.02,0.05,0.1,0.15,0.2,0.3,0.4,0.5,0.6,0.8,1.0"
-COLUMNS = ["road", "preview_s", "J", "wk_rms_body_acceleration", "solve_median_s", "solve_p99_s", "solve_max_s",
+_TIMES = ("median_s", "p99_s", "max_s", "cpu_median_s", "cpu_p99_s", "cpu_max_s")
+COLUMNS = ["road", "preview_s", "J", "wk_rms_body_acceleration", *(f"solve_{t}" for t in _TIMES),
            "solve_missed_samples", "solve_mean_gn_iterations"]
-UNITS = {"road": "name", "preview_s": "s", "J": "-", "wk_rms_body_acceleration": "m/s^2", "solve_median_s": "s",
-         "solve_p99_s": "s", "solve_max_s": "s", "solve_missed_samples": "-", "solve_mean_gn_iterations": "-"}
+UNITS = {"road": "name", "preview_s": "s", "J": "-", "wk_rms_body_acceleration": "m/s^2",
+         **{f"solve_{t}": "s" for t in _TIMES}, "solve_missed_samples": "-", "solve_mean_gn_iterations": "-"}
 STYLES = {"passive": ":", "lqr": "--", "optimal": "-."}
 
 

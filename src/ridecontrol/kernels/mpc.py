@@ -19,8 +19,8 @@ the rollouts (the sweep itself is unconstrained). The window's terminal weight i
 (e.g. the LQR value function), or ``QT`` when the window reaches the end of the road.
 
 :func:`mpc_closed_loop` runs a range of samples against a plant (its own model
-parameters and road) and times each sample's solve with the monotonic clock; it is plain
-compiled code, so the per-sample cost is the sweeps' alone.
+parameters and road) and times each sample's solve, in wall and in thread CPU time; it is
+plain compiled code, so the per-sample cost is the sweeps' alone.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from ..models.base import JAC_TYPE, RHS_TYPE
 from .riccati import riccati_sweep, step_jacobians
 from .rk4 import quadratic_cost, rk4_sweep
 
-__all__ = ["mpc_sample", "mpc_closed_loop", "clock_ns", "ROLLOUT_DIVERGED", "RICCATI_FAILED"]
+__all__ = ["mpc_sample", "mpc_closed_loop", "monotonic_ns", "thread_cpu_ns", "ROLLOUT_DIVERGED", "RICCATI_FAILED"]
 
 _i8 = types.int64
 _f8 = types.float64
@@ -51,24 +51,34 @@ _MIN_STEP = 1e-10
 _MU_START = 1e-8  # Levenberg-Marquardt regularisation, relative to Ts * max(Qu)
 
 
-@intrinsic
-def clock_ns(typingctx):
-    """``CLOCK_MONOTONIC`` in nanoseconds, from compiled code (libc ``clock_gettime``; no
-    Python object involved, so the functions that call it stay in numba's disk cache)."""
+def _clock(clock_id: int, what: str):
+    """An intrinsic reading the clock ``clock_id`` of libc ``clock_gettime`` in nanoseconds, from
+    compiled code (no Python object involved, so the functions calling it stay in numba's disk cache)."""
 
-    def codegen(context, builder, signature, args):
-        i64, i32 = ir.IntType(64), ir.IntType(32)
-        timespec = ir.LiteralStructType([i64, i64])
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(i32, [i32, timespec.as_pointer()]),
-                                            "clock_gettime")
-        ts = cgutils.alloca_once(builder, timespec)
-        builder.call(fn, [ir.Constant(i32, 1), ts])  # 1: CLOCK_MONOTONIC on Linux
-        zero = ir.Constant(i32, 0)
-        sec = builder.load(builder.gep(ts, [zero, zero]))
-        nsec = builder.load(builder.gep(ts, [zero, ir.Constant(i32, 1)]))
-        return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
+    @intrinsic
+    def read(typingctx):
+        def codegen(context, builder, signature, args):
+            i64, i32 = ir.IntType(64), ir.IntType(32)
+            timespec = ir.LiteralStructType([i64, i64])
+            fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(i32, [i32, timespec.as_pointer()]),
+                                                "clock_gettime")
+            ts = cgutils.alloca_once(builder, timespec)
+            builder.call(fn, [ir.Constant(i32, clock_id), ts])
+            zero = ir.Constant(i32, 0)
+            sec = builder.load(builder.gep(ts, [zero, zero]))
+            nsec = builder.load(builder.gep(ts, [zero, ir.Constant(i32, 1)]))
+            return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
 
-    return types.int64(), codegen
+        return types.int64(), codegen
+
+    read.__doc__ = f"{what} [ns], from compiled code."
+    return read
+
+
+#: Wall time (Linux ``CLOCK_MONOTONIC``) and the calling thread's CPU time (``CLOCK_THREAD_CPUTIME_ID``):
+#: the first is what a real-time loop sees, the second leaves out the time the thread was not running.
+monotonic_ns = _clock(1, "CLOCK_MONOTONIC")
+thread_cpu_ns = _clock(3, "CLOCK_THREAD_CPUTIME_ID")
 
 
 @njit(cache=True, nogil=True)
@@ -185,14 +195,14 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s
 _LOOP = _i8(RHS_TYPE, _vec, _mat, _vec, _f8, _i8, _i8, _i8,
             RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8, _i8,
             _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
-            _mat, _mat, _vec, _ivec)
+            _mat, _mat, _vec, _vec, _ivec)
 
 
 @njit(_LOOP, cache=True, nogil=True, error_model="numpy")
 def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_stop,
                     rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, n_road,
                     plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state,
-                    Zp, Up, seconds, iterations):
+                    Zp, Up, seconds, cpu_seconds, iterations):
     """Samples ``s_start`` to ``s_stop - 1`` of the closed loop: controller and plant.
 
     Parameters
@@ -204,7 +214,7 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_
     rhs ... state : as for :func:`mpc_sample`
     Zp : shape (N+1, nz), the plant's states (output from row ``m s_start + 1``)
     Up : shape (N, nu), output: the applied, saturated force
-    seconds : shape (n_samples,), output: each sample's solve time [s]
+    seconds, cpu_seconds : shape (n_samples,), output: each sample's solve time [s], wall and CPU
     iterations : shape (n_samples,), output: each sample's status (see :func:`mpc_sample`)
 
     Returns
@@ -224,10 +234,11 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_
         k = m * s
         for i in range(nz):
             z[i] = Zp[k, i]
-        start = clock_ns()
+        start, start_cpu = monotonic_ns(), thread_cpu_ns()
         status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_road, z,
                             plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u)
-        seconds[s] = 1e-9 * (clock_ns() - start)
+        seconds[s] = 1e-9 * (monotonic_ns() - start)
+        cpu_seconds[s] = 1e-9 * (thread_cpu_ns() - start_cpu)
         iterations[s] = status
         if status < 0:
             return s

@@ -18,7 +18,8 @@ that reaches ``T`` ends with ``QT``, as the problem does (with ``mpc_fixed_horiz
 every window is ``mpc_horizon`` long, past ``T`` on the previewed road, and ends with
 ``mpc_terminal``). With a force limit (``mpc_u_max``,
 or the actuator's ``u_max``) the plan's rollouts clip the force; the Riccati sweep itself
-is unconstrained.
+is unconstrained. The plan's cost is the problem's ``[weights]``; output terms of
+``[objective]`` are in the closed loop's score but not yet in the plan.
 
 Each run stores the solve time of every sample, wall and thread CPU time
 (:attr:`MPCPolicy.solve_times`, :attr:`MPCPolicy.solve_cpu_times`), and their median, 99th
@@ -253,5 +254,7 @@ class MPC(Controller):
                 "terminal": p.mpc_terminal, "preview_delay_s": p.preview_delay, "preview_noise": p.preview_noise}
         policy = MPCPolicy(problem, p, info)
         policy.info |= {"horizon_samples": policy.horizon_samples,
-                        "u_max": None if np.isinf(policy.u_max).all() else policy.u_max.tolist()}
+                        "u_max": None if np.isinf(policy.u_max).all() else policy.u_max.tolist(),
+                        "plan_cost": "[weights]" + (" ([objective] terms not planned on)"
+                                                    if getattr(problem, "output_cost", None) else "")}
         return policy

@@ -3,8 +3,8 @@
 For each preview length (``[controllers] mpc_horizon``, the other mpc settings as
 configured) the receding-horizon controller runs the configured plant; passive, LQR (no
 preview) and the open-loop optimum (the whole road, the bound no causal controller beats)
-are the references. Every run is scored on the problem's cost ``J`` and the ISO 2631-1
-Wk-weighted RMS body acceleration.
+are the references. Every run is scored on the problem's cost ``J`` (the whole horizon) and
+the ISO 2631-1 Wk-weighted RMS body acceleration (over ``t >= [analysis] metrics_from``).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def iso_variant(config, road_class: str = "C", speed: float = 20.0, seed: int = 
 def references(config, progress=None) -> dict:
     """Name -> :class:`ridecontrol.comparison.Evaluation` of :data:`REFERENCES` on ``config``."""
     controllers = build_controllers(config.sections["controllers"], REFERENCES)
-    return {e.name: e for e in compare(config.problem(), controllers, progress)}
+    return {e.name: e for e in compare(config.problem(), controllers, progress, config.metrics_from)}
 
 
 def value_of_preview(config, lengths):
@@ -55,5 +55,5 @@ def value_of_preview(config, lengths):
     params = config.sections["controllers"]
     for length in lengths:
         policy = MPC(dataclasses.replace(params, mpc_horizon=float(length))).design(problem)
-        e = evaluate(problem, policy)
+        e = evaluate(problem, policy, t_from=config.metrics_from)
         yield PreviewPoint(float(length), e.cost, e.metrics["wk_rms_body_acceleration"], policy.info["solve_time"])

@@ -16,4 +16,5 @@ SUMMARIES = {
     "robustness": "controllers designed on the nominal model, run on perturbed plants",
     "preview": "the value of preview: receding-horizon control against its preview length",
     "sweep": "run a scenario study (a sweep file) on Dask",
+    "identify": "fit model parameters to a measured record (exact RK4 sensitivities)",
 }

@@ -7,7 +7,7 @@ import numpy as np
 from . import SUMMARIES
 from ..io import save_figure, write_summary, write_table
 from ..params import ConfigError
-from .common import add_config, add_output, load, output_dir
+from .common import add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir
 
 DEFAULT_LENGTHS = "0.001,0.01,0.02,0.05,0.1,0.15,0.2,0.3,0.4,0.5,0.6,0.8,1.0"
 _TIMES = ("median_s", "p99_s", "max_s", "cpu_median_s", "cpu_p99_s", "cpu_max_s")
@@ -25,8 +25,11 @@ def register(sub) -> None:
                     "length on the configured road and on an ISO 8608 road, with passive, LQR (no preview) and "
                     "the open-loop optimum (the whole road known) as references. Writes preview.csv (one row "
                     "per road and length: J, Wk-weighted RMS body acceleration, per-sample solve times), "
-                    "references.csv, preview.png and summary.json.")
+                    "references.csv, preview.png and summary.json. The acceleration is taken over t >= --from; "
+                    "J over the whole horizon.")
     add_config(parser)
+    add_window(parser)
+    add_format(parser)
     parser.add_argument("--lengths", metavar="LIST", default=DEFAULT_LENGTHS,
                         help=f"preview lengths [s], comma-separated, each a whole number of mpc samples "
                              f"(default {DEFAULT_LENGTHS}; 0.001 s is one sample: no preview to speak of)")
@@ -117,10 +120,11 @@ def run(args) -> int:
     write_table(out / "references.csv", ["road", "controller", "J", "wk_rms_body_acceleration"], ref_rows,
                 units={"road": "name", "controller": "name", "J": "-", "wk_rms_body_acceleration": "m/s^2"})
     done = {road: points for road, points in curves.items() if points and road in refs}
+    name = figure_name(args, "preview")
     if done:
-        save_figure(figure(done, refs, {road: roads[road].road.title for road in done}), out / "preview.png")
+        save_figure(figure(done, refs, {road: roads[road].road.title for road in done}), out / name)
     write_summary(out / "summary.json", {
-        "complete": not interrupted, "rows": rows, "references": ref_rows,
+        "complete": not interrupted, "rows": rows, "references": ref_rows, "metrics_window": metrics_window(config),
         "roads": {road: case.road.describe() for road, case in roads.items()}, "config": config.to_dict()})
-    print(f"wrote {args.out}/preview.csv, references.csv, preview.png, summary.json")
+    print(f"wrote {args.out}/preview.csv, references.csv, {name}, summary.json")
     return 130 if interrupted else 0

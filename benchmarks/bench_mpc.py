@@ -228,7 +228,7 @@ def main(argv=None) -> int:
         print(f"acados: {why}; printing ridecontrol's numbers only")
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"{'N':>4} {'|u| <=':>7} {'solver':>11} {'median':>8} {'p99':>8} {'max':>8} {'>1 ms':>6} "
-          f"{'J (5 s)':>11}   [times in ms]")
+          f"{f'J ({args.T:g} s)':>11}   [times in ms]")
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_mpc_") as folder:
         for N in horizons:

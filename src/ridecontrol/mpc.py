@@ -161,7 +161,7 @@ class MPCPolicy(SampledPolicy):
         self._plan = (e((N, nu)), e((N, nu, nz)), e((N, nz)))
         self._work = (e((N + 1, nz)), e((N, 3, nz)), e((N, nu)), e((N, nz, nz)), e((N, nz, nu)), e((N, nu)),
                       e((N, nu, nz)), e(2), e((N + 1, nz)), e((N, 3, nz)), e((N, nu)), e((N, nu)))
-        self._state = np.zeros(2, dtype=np.int64)
+        self._state = np.zeros(1, dtype=np.int64)
         self.solve_times = np.zeros(self.n_samples)
         self.solve_cpu_times = np.zeros(self.n_samples)
         self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)

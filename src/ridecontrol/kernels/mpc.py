@@ -126,9 +126,9 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s
         end, and with ``QT`` there (past the plant's end: every window ends with ``P``)
     z : shape (nz,), the measured state
     plan_u, plan_K, plan_z : shapes (N, nu), (N, nu, nz), (N, nz): the plan, kept between
-        samples (``state[0] = 0`` before the first sample); ``N`` is the horizon in samples
+        samples; ``N`` is the horizon in samples
     Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff : work arrays of the window sizes
-    state : shape (2,) int64: the previous window's length, and 0
+    state : shape (1,) int64: the previous window's length (0 before the first sample)
     u_out : shape (nu,), output: the force to hold over this sample
 
     Returns

@@ -75,7 +75,7 @@ class ControllerParams:
     lqr_R: Positive | None = None
     """LQR input weight [1/(N**2 s)], like Qu; the cost's Qu when omitted."""
     method: Method = None
-    """Optimiser of the open-loop optimum (optimal, tracking); when omitted, the default (gn, or lbfgs with u_max)."""
+    """Optimiser of the open-loop optimum (optimal, tracking); when omitted, gn (lbfgs with u_max and objective terms)."""
     max_iter: MaxIter = DEFAULT_MAX_ITER
     """Iteration limit of that optimiser."""
     tol: Tol = 1e-12
@@ -91,7 +91,7 @@ class ControllerParams:
     mpc_fixed_horizon: Annotated[bool, Strict()] = False
     """Keep every mpc window mpc_horizon long, past T on the previewed road, ending with mpc_terminal (by default windows end at T, with QT)."""
     mpc_u_max: Positive | None = None
-    """Force limit mpc plans with [N] (its rollouts clip the force); the actuator's u_max when omitted."""
+    """Force limit mpc plans with [N] (a box-constrained QP per stage of its Riccati sweep); the actuator's u_max when omitted."""
     preview_delay: NonNegative = 0.0
     """Lateness of mpc's road preview [s]: it reports h(t - preview_delay); the plant always meets the true road."""
     preview_noise: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = None

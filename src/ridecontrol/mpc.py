@@ -16,9 +16,9 @@ terminal weight ``mpc_terminal``: the value function of the discrete-time LQR of
 model's reduced linearisation (``"lqr"``, the default) or the cost's ``QT``; a window
 that reaches ``T`` ends with ``QT``, as the problem does (with ``mpc_fixed_horizon``
 every window is ``mpc_horizon`` long, past ``T`` on the previewed road, and ends with
-``mpc_terminal``). With a force limit (``mpc_u_max``,
-or the actuator's ``u_max``) the plan's rollouts clip the force; the Riccati sweep itself
-is unconstrained. The plan's cost is the problem's ``[weights]``; output terms of
+``mpc_terminal``). With a force limit (``mpc_u_max``, or the actuator's ``u_max``) each
+stage of the Riccati sweep solves a box-constrained QP (control-limited Gauss-Newton, as
+the open-loop ``gn``) and the rollouts clip the force. The plan's cost is the problem's ``[weights]``; output terms of
 ``[objective]`` are in the closed loop's score but not yet in the plan.
 
 Each run stores the solve time of every sample, wall and thread CPU time
@@ -149,6 +149,8 @@ class MPCPolicy(SampledPolicy):
         bound = params.mpc_u_max if params.mpc_u_max is not None else problem.u_max
         self.u_max = np.full(model.n_inputs, np.inf) if bound is None else \
             np.broadcast_to(np.asarray(bound, dtype=float), (model.n_inputs,)).copy()
+        self.upper = np.empty((0, model.n_inputs)) if bound is None else self.u_max[None, :].copy()
+        self.lower = -self.upper
         self.n_iter = params.mpc_iterations
         self.solve_times = self.solve_cpu_times = np.empty(0)
         self.gn_iterations = np.empty(0, dtype=np.int64)
@@ -169,7 +171,7 @@ class MPCPolicy(SampledPolicy):
     def _controller_args(self) -> tuple:
         m = self.model
         return (m.rhs, m.jac, m.p, self.Wc, self.Ts, self.Qz, self.Qu, self.QT, self.P, self.K_tail, self.u_max,
-                self.n_iter, TOL)
+                self.lower, self.upper, self.n_iter, TOL)
 
     def _check_plant(self, plant) -> None:
         if (plant.n_steps, plant.dt, plant.t0) != (self.n_steps, self.dt, self.t0) \

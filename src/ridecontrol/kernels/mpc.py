@@ -10,12 +10,13 @@ over each interval (as the plant receives it), with the RK4 step of docs/method.
    measured state with its feedback, ``u_j = u_plan_j - K_j (z_j - z_plan_j)`` (iLQR's
    forward pass, from the new state), which gives a feasible trajectory and its stages;
 2. linearises the RK4 map along it and solves the window's linear-quadratic problem by one
-   backward Riccati sweep (:func:`ridecontrol.kernels.riccati_sweep`);
+   backward Riccati sweep, with the force limit a box-constrained QP at each stage
+   (:func:`ridecontrol.kernels.riccati_sweep_boxed`, control-limited DDP);
 3. applies ``u_0 + kff_0`` and keeps ``(u + kff, K, z)`` as the plan of the next sample.
 
 With ``n_iter > 1`` steps 2-3 repeat within the sample, each new step taken by a rollout
-with the step halved until the window's cost falls. The force limit is met by clipping in
-the rollouts (the sweep itself is unconstrained). The window's terminal weight is ``P``
+with the step halved until the window's cost falls. The rollouts clip the force to the limit too
+(a clamped control gets no feedback from the sweep). The window's terminal weight is ``P``
 (e.g. the LQR value function), or ``QT`` when the window reaches the end of the road.
 
 :func:`mpc_closed_loop` runs a range of samples against a plant (its own model
@@ -32,7 +33,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from ..models.base import JAC_TYPE, RHS_TYPE
-from .riccati import riccati_sweep, step_jacobians
+from .riccati import riccati_sweep_boxed, step_jacobians
 from .rk4 import quadratic_cost, rk4_sweep
 
 __all__ = ["mpc_sample", "mpc_closed_loop", "monotonic_ns", "thread_cpu_ns", "ROLLOUT_DIVERGED", "RICCATI_FAILED"]
@@ -102,13 +103,14 @@ def _shift(plan_u, plan_K, plan_z, K_tail, n, n_prev):
                 plan_z[j, c] = 0.0
 
 
-_SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8, _i8, _i8, _vec,
+_SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _mat, _mat, _i8, _f8, _i8, _i8,
+              _vec,
               _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
               _vec)
 
 
 @njit(_SAMPLE, cache=True, nogil=True, error_model="numpy")
-def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_road, z,
+def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, n_iter, tol, s, n_road, z,
                plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u_out):
     """One sample of the receding-horizon controller (see the module docstring).
 
@@ -120,6 +122,8 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s
     Qz, Qu, QT : the cost; P : terminal weight of a window that ends before the road
     K_tail : shape (nu, nz), feedback of a plan's new last interval
     u_max : shape (nu,), the force limit the plan keeps (``inf``: none)
+    lower, upper : ``-u_max`` and ``u_max`` as shape (1, nu), for the box-constrained QP of each
+        stage; shape (0, nu) without a limit (see :func:`ridecontrol.kernels.riccati_sweep_boxed`)
     n_iter : Gauss-Newton iterations, >= 1; tol : stop earlier when the predicted decrease
         is below ``tol`` times the window's cost
     s, n_road : this sample and the samples of previewed road; a window ends at the road's
@@ -153,7 +157,8 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s
     while True:
         step_jacobians(jac, Z[:n + 1], Y[:n], U[:n], W, p, Ts, A[:n], B[:n])
         mu = 0.0
-        while not riccati_sweep(A[:n], B[:n], Z[:n + 1], U[:n], Ts, terminal, Qz, Qu, mu, kff[:n], K[:n], expected):
+        while not riccati_sweep_boxed(A[:n], B[:n], Z[:n + 1], U[:n], Ts, terminal, Qz, Qu, mu, lower, upper, kff[:n],
+                                      K[:n], expected):
             mu = max(10.0 * mu, _MU_START * mu_scale)
             if mu > 1e6 * mu_scale:
                 return RICCATI_FAILED
@@ -193,14 +198,14 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s
 
 
 _LOOP = _i8(RHS_TYPE, _vec, _mat, _vec, _f8, _i8, _i8, _i8,
-            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8, _i8,
+            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _mat, _mat, _i8, _f8, _i8,
             _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
             _mat, _mat, _vec, _vec, _ivec)
 
 
 @njit(_LOOP, cache=True, nogil=True, error_model="numpy")
 def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_stop,
-                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, n_road,
+                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, n_iter, tol, n_road,
                     plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state,
                     Zp, Up, seconds, cpu_seconds, iterations):
     """Samples ``s_start`` to ``s_stop - 1`` of the closed loop: controller and plant.
@@ -235,7 +240,7 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_
         for i in range(nz):
             z[i] = Zp[k, i]
         start, start_cpu = monotonic_ns(), thread_cpu_ns()
-        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, n_iter, tol, s, n_road, z,
+        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, n_iter, tol, s, n_road, z,
                             plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u)
         seconds[s] = 1e-9 * (monotonic_ns() - start)
         cpu_seconds[s] = 1e-9 * (thread_cpu_ns() - start_cpu)

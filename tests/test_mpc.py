@@ -40,6 +40,18 @@ def test_a_horizon_over_the_whole_road_with_converged_iterations_is_the_open_loo
     assert policy.gn_iterations[0] > 2 and np.median(policy.gn_iterations) == 1
 
 
+def test_with_a_force_limit_it_reproduces_the_control_limited_optimum():
+    """The box-constrained QP per stage: the bounded optimum's J to 1e-6 (the sign() kinks leave
+    each solver at a stationary point of its own, here in the last windows: 2.6e-7 relative)."""
+    problem = short(actuator=Actuator(u_max=3000.0)).problem()
+    optimum = problem.solve()
+    assert np.abs(optimum.u).max() == 3000.0  # the limit binds
+    trajectory = mpc(problem, mpc_horizon=0.5, mpc_iterations=30).run(problem)
+    assert problem.trajectory_cost(trajectory) == pytest.approx(optimum.cost, rel=1e-6)
+    assert np.abs(trajectory.u[:450] - optimum.u[:450]).max() < 1e-3 * 3000.0
+    assert np.abs(trajectory.u).max() <= 3000.0
+
+
 def _affine_rk4_step(model, Ts):
     """``z+ = Ad z + Bd u + E0 w0 + E1 w1 + E2 w2``: the RK4 step of a linear model, from numpy."""
     A, B = model.linearise()
@@ -272,3 +284,12 @@ def test_the_preview_command_writes_the_curves_and_references(tmp_path, capsys):
     assert (out / "preview.png").stat().st_size > 10000
     assert main(["preview", "--config", str(config), "--lengths", "0.0015", "--out", str(tmp_path / "x")]) == 2
     assert "--lengths" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+def test_the_mpc_module_imports_first_in_a_fresh_process():
+    import subprocess
+    import sys
+
+    code = "import ridecontrol.mpc; from ridecontrol.controllers import CONTROLLERS; print(list(CONTROLLERS))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['passive', 'skyhook', 'lqr', 'optimal', 'tracking', 'mpc']"

@@ -347,10 +347,10 @@ CONTROLLERS = Registry("controller", Controller)
 register_controller = CONTROLLERS.register
 
 
-from .mpc import MPC  # noqa: E402  (its own module; it builds on the classes above)
-
-for _cls in (Passive, Skyhook, LQR, OpenLoopOptimal, Tracking, MPC):
+for _cls in (Passive, Skyhook, LQR, OpenLoopOptimal, Tracking):
     register_controller(_cls)
+
+from . import mpc  # noqa: E402,F401  (registers mpc; its module builds on the classes above)
 
 
 def build_controllers(params: ControllerParams | None = None, names=None, model=None) -> list[Controller]:

@@ -34,7 +34,7 @@ import time
 import numpy as np
 import scipy.linalg
 
-from .controllers import Controller, SampledPolicy
+from .controllers import Controller, SampledPolicy, register_controller
 from .params import ConfigError
 from .results import SimulationDiverged, Trajectory
 from .roads import DelayedRoad, ISO8608Road, SumRoad
@@ -260,3 +260,6 @@ class MPC(Controller):
                         "plan_cost": "[weights]" + (" ([objective] terms not planned on)"
                                                     if getattr(problem, "output_cost", None) else "")}
         return policy
+
+
+register_controller(MPC)

@@ -1,6 +1,8 @@
 """Output objectives: exact gradients of every term, the Wk filter as a state-space system,
 the Gauss-Newton model against the adjoint, and the same optimum from every method."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy import signal
@@ -14,6 +16,8 @@ from ridecontrol.optimizers import solve
 from ridecontrol.params import ConfigError, Horizon, ObjectiveParams, Weights
 
 from .test_half_car import EXAMPLE
+
+EXAMPLES = Path(__file__).parent.parent / "examples"
 
 TERMS = {
     "body_acceleration": ObjectiveParams(body_acceleration=1.0),
@@ -112,3 +116,22 @@ def test_bad_objectives_name_the_key(values, key):
     with pytest.raises(ConfigError) as error:
         Config.from_dict({"model": {"kind": "half_car"}, "objective": values})
     assert error.value.key == key
+
+
+def test_the_comfort_optimum_is_more_comfortable_than_passive_and_skyhook():
+    """examples/comfort_iso_c.toml on its first second: the optimum within the force limit lowers the
+    Wk-weighted acceleration below passive's and skyhook's (the paper's cost raises it, README)."""
+    from ridecontrol.analysis.ride import ride_metrics
+    from ridecontrol.comparison import compare
+    from ridecontrol.controllers import build_controllers
+
+    config = load_config(EXAMPLES / "comfort_iso_c.toml").replace(horizon=Horizon(T=1.0))
+    problem = config.problem()
+    passive, skyhook = compare(problem, build_controllers(config.sections["controllers"], ["passive", "skyhook"]))
+    optimum = problem.solve()
+    assert optimum.success and optimum.method == "gn"
+    metrics = ride_metrics(optimum.trajectory, problem.u_max)
+    wk = "wk_rms_body_acceleration"
+    assert metrics[wk] < 0.7 * passive.metrics[wk] and metrics[wk] < 0.7 * skyhook.metrics[wk]
+    assert np.abs(optimum.u).max() <= problem.u_max[0]
+    assert metrics["max_suspension_travel"] <= config.sections["objective"].travel_max * 1.01

@@ -19,8 +19,7 @@ import numpy as np
 from numba import njit, types
 
 from ..models.base import JAC_TYPE, RHS_TYPE
-from .boxqp import box_qp_gains
-from .riccati import _cholesky_solve
+from .riccati import stage_policy
 
 __all__ = ["output_signals", "lq_sweep", "lq_direction"]
 
@@ -125,6 +124,8 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, kff, K, e
     Qu = np.empty(nu)
     Quu = np.empty((nu, nu))
     Qux = np.empty((nu, nx))
+    m = np.empty(nu)
+    M = np.empty((nu, nx))
     rhs = np.empty((nu, nx + 1))
     sol = np.empty((nu, nx + 1))
     L = np.zeros((nu, nu))
@@ -138,8 +139,8 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, kff, K, e
         Vx[i] = lxN[i]
         for j in range(nx):
             Vxx[i, j] = LxxN[i, j]
-    e0 = 0.0
-    e1 = 0.0
+    expected[0] = 0.0
+    expected[1] = 0.0
     for k in range(n - 1, -1, -1):
         Ak = A[k]
         Bk = B[k]
@@ -185,49 +186,9 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, kff, K, e
             for i in range(nu):
                 lo[i] = lower[b, i]
                 hi[i] = upper[b, i]
-                kff[k, i] = 0.0
-            if not box_qp_gains(Quu, Qu, Qux, lo, hi, kff[k], K[k], free, L, work):
-                return False
-        else:
-            for i in range(nu):
-                rhs[i, 0] = -Qu[i]
-                for j in range(nx):
-                    rhs[i, j + 1] = -Qux[i, j]
-            if not _cholesky_solve(Quu, rhs, sol, nu, nx + 1, L):
-                return False
-            for i in range(nu):
-                kff[k, i] = sol[i, 0]
-                for j in range(nx):
-                    K[k, i, j] = sol[i, j + 1]
-        for i in range(nu):
-            Quu[i, i] -= mu  # the value function uses the model's own Q_uu
-        for i in range(nx):
-            acc = Qx[i]
-            for q in range(nu):
-                quk = 0.0
-                for r in range(nu):
-                    quk += Quu[q, r] * kff[k, r]
-                acc += K[k, q, i] * (quk + Qu[q]) + Qux[q, i] * kff[k, q]
-            Vx[i] = acc
-            for j in range(nx):
-                acc = Qxx[i, j]
-                for q in range(nu):
-                    quK = 0.0
-                    for r in range(nu):
-                        quK += Quu[q, r] * K[k, r, j]
-                    acc += K[k, q, i] * (quK + Qux[q, j]) + Qux[q, i] * K[k, q, j]
-                Vxx[i, j] = acc
-        for i in range(nx):  # keep V_xx symmetric against round-off
-            for j in range(i):
-                s = 0.5 * (Vxx[i, j] + Vxx[j, i])
-                Vxx[i, j] = s
-                Vxx[j, i] = s
-        for i in range(nu):
-            e0 += kff[k, i] * Qu[i]
-            for j in range(nu):
-                e1 += kff[k, i] * Quu[i, j] * kff[k, j]
-    expected[0] = e0
-    expected[1] = e1
+        if not stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff[k], K[k], Vx, Vxx, m, M, rhs, sol, L,
+                            free, work, expected):
+            return False
     return True
 
 

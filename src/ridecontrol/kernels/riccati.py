@@ -137,6 +137,71 @@ def _cholesky_solve(M, rhs, out, nu, ncol, L):
     return True
 
 
+@njit(cache=True, nogil=True)
+def stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff, K, Vx, Vxx, m, M, rhs, sol, L, free, work,
+                 expected) -> bool:
+    """One stage of a backward sweep: its step ``du = kff + K dx`` and the value function before it.
+
+    From the stage's quadratic model ``Qx, Qxx, Qu, Quu`` (``mu`` already on its diagonal) and
+    ``Qux``: ``kff``, ``K`` (one stage's rows) by the Cholesky solve, or with ``bounded`` the
+    box-QP of ``lo <= du <= hi`` (:func:`ridecontrol.kernels.boxqp.box_qp_gains`); then ``Vx``,
+    ``Vxx`` in place and the predicted change added to ``expected``. ``m, M, rhs, sol, L, free,
+    work`` are scratch. False if ``Quu`` is not positive definite.
+    """
+    nu, nz = K.shape
+    if bounded:
+        for i in range(nu):
+            kff[i] = 0.0
+        if not box_qp_gains(Quu, Qu, Qux, lo, hi, kff, K, free, L, work):
+            return False
+    else:
+        for i in range(nu):
+            rhs[i, 0] = -Qu[i]
+            for j in range(nz):
+                rhs[i, j + 1] = -Qux[i, j]
+        if not _cholesky_solve(Quu, rhs, sol, nu, nz + 1, L):
+            return False
+        for i in range(nu):
+            kff[i] = sol[i, 0]
+            for j in range(nz):
+                K[i, j] = sol[i, j + 1]
+    for i in range(nu):
+        Quu[i, i] -= mu  # the value function uses the model's own Q_uu
+    # V_x = Q_x + K' (Q_uu kff + Q_u) + Q_ux' kff ; V_xx = Q_xx + K' (Q_uu K + Q_ux) + Q_ux' K
+    for q in range(nu):
+        acc = 0.0
+        for r in range(nu):
+            acc += Quu[q, r] * kff[r]
+        m[q] = acc + Qu[q]
+        for j in range(nz):
+            acc = 0.0
+            for r in range(nu):
+                acc += Quu[q, r] * K[r, j]
+            M[q, j] = acc + Qux[q, j]
+    for i in range(nz):
+        acc = Qx[i]
+        for q in range(nu):
+            acc += K[q, i] * m[q] + Qux[q, i] * kff[q]
+        Vx[i] = acc
+        for j in range(nz):
+            Vxx[i, j] = Qxx[i, j]
+        for q in range(nu):
+            a = K[q, i]
+            c = Qux[q, i]
+            for j in range(nz):
+                Vxx[i, j] += a * M[q, j] + c * K[q, j]
+    for i in range(nz):  # keep V_xx symmetric against round-off
+        for j in range(i):
+            s = 0.5 * (Vxx[i, j] + Vxx[j, i])
+            Vxx[i, j] = s
+            Vxx[j, i] = s
+    for i in range(nu):
+        expected[0] += kff[i] * Qu[i]
+        for j in range(nu):
+            expected[1] += kff[i] * Quu[i, j] * kff[j]
+    return True
+
+
 @njit(
     types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _mat, _mat, _cube, _vec),
     cache=True, nogil=True, error_model="numpy",
@@ -186,8 +251,8 @@ def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, ex
             acc += QT[i, j] * Z[n, j]
             Vxx[i, j] = QT[i, j]
         Vx[i] = acc
-    e0 = 0.0
-    e1 = 0.0
+    expected[0] = 0.0
+    expected[1] = 0.0
     for k in range(n - 1, -1, -1):
         Ak = A[k]
         Bk = B[k]
@@ -244,56 +309,9 @@ def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, ex
             for i in range(nu):
                 lo[i] = lower[b, i] - u[i]
                 hi[i] = upper[b, i] - u[i]
-                kff[k, i] = 0.0
-            if not box_qp_gains(Quu, Qu_, Qux, lo, hi, kff[k], K[k], free, L, work):
-                return False
-        else:
-            for i in range(nu):
-                rhs[i, 0] = -Qu_[i]
-                for j in range(nz):
-                    rhs[i, j + 1] = -Qux[i, j]
-            if not _cholesky_solve(Quu, rhs, sol, nu, nz + 1, L):
-                return False
-            for i in range(nu):
-                kff[k, i] = sol[i, 0]
-                for j in range(nz):
-                    K[k, i, j] = sol[i, j + 1]
-        for i in range(nu):
-            Quu[i, i] -= mu  # the value function uses the model's own Q_uu
-        # V_x = Q_x + K' (Q_uu kff + Q_u) + Q_ux' kff ; V_xx = Q_xx + K' (Q_uu K + Q_ux) + Q_ux' K
-        for q in range(nu):
-            acc = 0.0
-            for r in range(nu):
-                acc += Quu[q, r] * kff[k, r]
-            m[q] = acc + Qu_[q]
-            for j in range(nz):
-                acc = 0.0
-                for r in range(nu):
-                    acc += Quu[q, r] * K[k, r, j]
-                M[q, j] = acc + Qux[q, j]
-        for i in range(nz):
-            acc = Qx[i]
-            for q in range(nu):
-                acc += K[k, q, i] * m[q] + Qux[q, i] * kff[k, q]
-            Vx[i] = acc
-            for j in range(nz):
-                Vxx[i, j] = Qxx[i, j]
-            for q in range(nu):
-                a = K[k, q, i]
-                c = Qux[q, i]
-                for j in range(nz):
-                    Vxx[i, j] += a * M[q, j] + c * K[k, q, j]
-        for i in range(nz):  # keep V_xx symmetric against round-off
-            for j in range(i):
-                s = 0.5 * (Vxx[i, j] + Vxx[j, i])
-                Vxx[i, j] = s
-                Vxx[j, i] = s
-        for i in range(nu):
-            e0 += kff[k, i] * Qu_[i]
-            for j in range(nu):
-                e1 += kff[k, i] * Quu[i, j] * kff[k, j]
-    expected[0] = e0
-    expected[1] = e1
+        if not stage_policy(Qx, Qxx, Qu_, Quu, Qux, mu, bounded, lo, hi, kff[k], K[k], Vx, Vxx, m, M, rhs, sol, L,
+                            free, work, expected):
+            return False
     return True
 
 

@@ -8,9 +8,9 @@ import pytest
 
 from ridecontrol.cli import main
 from ridecontrol.comparison import compare
-from ridecontrol.config import Config
+from ridecontrol.config import Config, load_config
 from ridecontrol.controllers import ControllerParams, SampledPolicy, build_controllers
-from ridecontrol.mpc import MPC, MPCPolicy, lqr_terminal
+from ridecontrol.mpc import MPC, MPCPolicy, ObjectiveMPCPolicy, lqr_terminal
 from ridecontrol.params import Actuator, BoucWenParams, ConfigError, Horizon
 from ridecontrol.robustness import RobustnessParams, robustness_study
 from ridecontrol.roads import DelayedRoad, ISO8608Road
@@ -50,6 +50,43 @@ def test_with_a_force_limit_it_reproduces_the_control_limited_optimum():
     assert problem.trajectory_cost(trajectory) == pytest.approx(optimum.cost, rel=1e-6)
     assert np.abs(trajectory.u[:450] - optimum.u[:450]).max() < 1e-3 * 3000.0
     assert np.abs(trajectory.u).max() <= 3000.0
+
+
+
+def comfort(T):
+    """examples/comfort_iso_c.toml (Wk-weighted comfort, soft travel limit, tyre load, 3 kN) over ``T``."""
+    from .test_objectives import EXAMPLES
+
+    return load_config(EXAMPLES / "comfort_iso_c.toml").replace(horizon=Horizon(T=T, dt=0.001)).problem()
+
+
+def test_with_output_terms_a_window_over_the_whole_road_is_the_open_loop_optimum_of_the_objective():
+    """Every sample re-plans on the whole objective (Wk filters carried from the closed loop so far):
+    from the first sample's converged plan on, the closed loop is the open-loop optimum."""
+    problem = comfort(0.3)
+    optimum = problem.solve()
+    policy = mpc(problem, mpc_horizon=0.3, mpc_iterations=50, mpc_sample_time=0.01)
+    assert isinstance(policy, ObjectiveMPCPolicy) and policy.info["plan_cost"] == "[weights] + [objective]"
+    trajectory = policy.run(problem)
+    assert problem.trajectory_cost(trajectory) == pytest.approx(optimum.cost, rel=1e-9)
+    assert np.abs(trajectory.u - optimum.u).max() < 1e-6 * np.abs(optimum.u).max()
+    assert policy.gn_iterations[0] > 2 and policy.info["solve_time"]["samples"] == 30
+
+
+def test_with_a_short_preview_the_comfort_mpc_lowers_the_weighted_acceleration_below_passive():
+    from ridecontrol.analysis.ride import ride_metrics
+
+    problem = comfort(1.0)
+    passive, = compare(problem, build_controllers(ControllerParams(names=("passive",))))
+    policy = mpc(problem, mpc_horizon=0.2, mpc_sample_time=0.01)
+    trajectory = policy.run(problem)
+    metrics = ride_metrics(trajectory, problem.u_max)
+    wk = "wk_rms_body_acceleration"
+    assert metrics[wk] < 0.6 * passive.metrics[wk]
+    assert np.abs(trajectory.u).max() <= 3000.0
+    assert policy.info["solve_time"]["samples"] == 100 and policy.info["solve_time"]["median_s"] > 0
+    # the paper's cost alone keeps the compiled loop
+    assert type(mpc(short().problem(), mpc_horizon=0.1)) is MPCPolicy
 
 
 def _affine_rk4_step(model, Ts):

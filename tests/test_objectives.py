@@ -135,3 +135,24 @@ def test_the_comfort_optimum_is_more_comfortable_than_passive_and_skyhook():
     assert metrics[wk] < 0.7 * passive.metrics[wk] and metrics[wk] < 0.7 * skyhook.metrics[wk]
     assert np.abs(optimum.u).max() <= problem.u_max[0]
     assert metrics["max_suspension_travel"] <= config.sections["objective"].travel_max * 1.01
+
+
+def test_a_window_whose_filters_start_from_the_past_continues_the_whole_record():
+    """OutputCost.starting_from: the Wk residuals of a window from the filter state after the
+    first part are the whole record's (the window's cost adds up to the whole cost), and its
+    gradient stays exact (the state is a constant of the window)."""
+    objective = ObjectiveParams(wk_body_acceleration=10.0)
+    problem = comfort_problem(CARS["quarter_car"], objective)
+    u = np.random.default_rng(7).normal(0, 300, problem.control_shape)
+    whole = problem.simulate(u)
+    cost, k = problem.output_cost, 150
+    Y = cost.outputs(problem.model, np.array(whole.z), problem.as_control(u), problem.W)[0]
+    head = problem.window(n_steps=k)
+    tail = problem.window(problem.t[k], problem.n_steps - k, whole.z[k])
+    tail.output_cost = cost.starting_from(cost.filter_state_after(Y[:k]))
+    assert head.cost(u[:k]) + tail.cost(u[k:]) == pytest.approx(problem.cost(u), rel=1e-12)
+    from_rest = problem.window(problem.t[k], problem.n_steps - k, whole.z[k])
+    assert abs(from_rest.cost(u[k:]) - tail.cost(u[k:])) > 1e-3 * tail.cost(u[k:])  # the memory matters
+    check = check_gradient(tail, u[k:])
+    assert check.relative_error < 1e-6
+    assert check.order == pytest.approx(2.0, abs=0.3)

@@ -22,6 +22,7 @@ Riccati sweep sees the weighting exactly.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,6 +80,10 @@ class OutputCost:
     dt : float
         Step of the grid [s] (the Wk filter is designed for it).
     """
+
+    #: State of the Wk filters at the first step, as ``scipy.signal.sosfilt``'s ``zi`` of shape
+    #: (sections, 2, filtered rows); ``None``: at rest. See :meth:`starting_from`.
+    filter_zi = None
 
     def __init__(self, model, objective: ObjectiveParams, dt: float):
         self.objective = objective
@@ -141,6 +146,24 @@ class OutputCost:
                     rows.append(_Row(label, POWER, q, zero_z, zero_u, D[c], zero_w, u_index=c))
         return rows
 
+    # --- a window that starts with the filters' memory of the past ---------------------
+
+    def filter_state_after(self, Y, zi=None) -> np.ndarray:
+        """The Wk filters' state (``sosfilt``'s ``zi``, see :attr:`filter_zi`) after the outputs
+        ``Y`` (N, m) of :meth:`outputs`, from ``zi`` (``None``: at rest)."""
+        x = Y[:, self.filtered]
+        if zi is None:
+            zi = np.zeros((len(self.sos), 2, x.shape[1]))
+        return signal.sosfilt(self.sos, x, axis=0, zi=zi)[1]
+
+    def starting_from(self, zi) -> "OutputCost":
+        """A copy whose Wk-filtered residuals start from the filter state ``zi`` instead of rest
+        (a re-planning window after the road so far). The state is a constant of the window:
+        the gradients and the Gauss-Newton model keep their form."""
+        other = copy.copy(self)
+        other.filter_zi = np.array(zi, dtype=float)
+        return other
+
     # --- evaluation ----------------------------------------------------------------------
 
     def outputs(self, model, Z, U, W, jacobians: bool = False):
@@ -156,7 +179,10 @@ class OutputCost:
         """``(R, S)``: residuals (N, m) and ``dR/dY`` on the diagonal (N, m; filtered rows: 1)."""
         R, S = Y.copy(), np.ones_like(Y)
         if len(self.filtered):
-            R[:, self.filtered] = signal.sosfilt(self.sos, Y[:, self.filtered], axis=0)
+            if self.filter_zi is None:
+                R[:, self.filtered] = signal.sosfilt(self.sos, Y[:, self.filtered], axis=0)
+            else:
+                R[:, self.filtered] = signal.sosfilt(self.sos, Y[:, self.filtered], axis=0, zi=self.filter_zi)[0]
         for i, row in enumerate(self.rows):
             if row.kind == EXCESS:
                 excess = np.abs(Y[:, i]) - self.travel_max

@@ -18,8 +18,18 @@ that reaches ``T`` ends with ``QT``, as the problem does (with ``mpc_fixed_horiz
 every window is ``mpc_horizon`` long, past ``T`` on the previewed road, and ends with
 ``mpc_terminal``). With a force limit (``mpc_u_max``, or the actuator's ``u_max``) each
 stage of the Riccati sweep solves a box-constrained QP (control-limited Gauss-Newton, as
-the open-loop ``gn``) and the rollouts clip the force. The plan's cost is the problem's ``[weights]``; output terms of
-``[objective]`` are in the closed loop's score but not yet in the plan.
+the open-loop ``gn``) and the rollouts clip the force.
+
+With output terms in ``[objective]`` (``problem.output_cost``) the plan is on the whole cost
+(:class:`ObjectiveMPCPolicy`): each sample solves its window with the problem's own
+machinery, ``window(t0, n, z).solve("gn", ...)``, ``mpc_iterations`` Gauss-Newton iterations
+warm-started from the previous plan shifted by one sample. That plan lives on the problem's
+grid ``dt`` (the Wk filter needs ``dt <= 5 ms``), one force per step, and the plant receives
+the plan's forces until the next sample (with ``mpc_sample_time = dt``: its first force).
+The window's Wk filters start from the state they reached on the closed loop so far (body
+accelerations from the measured states and the applied forces, on the plan's model), not
+from rest; the terminal weight is as above (the output terms have no terminal part). The
+paper's cost alone keeps the compiled loop.
 
 Each run stores the solve time of every sample, wall and thread CPU time
 (:attr:`MPCPolicy.solve_times`, :attr:`MPCPolicy.solve_cpu_times`), and their median, 99th
@@ -35,11 +45,11 @@ import numpy as np
 import scipy.linalg
 
 from .controllers import Controller, SampledPolicy, register_controller
-from .params import ConfigError
+from .params import ConfigError, Horizon
 from .results import SimulationDiverged, Trajectory
 from .roads import DelayedRoad, ISO8608Road, SumRoad
 
-__all__ = ["MPC", "MPCPolicy", "PlanFailed", "preview_road", "lqr_terminal", "NOISE_SPEED"]
+__all__ = ["MPC", "MPCPolicy", "ObjectiveMPCPolicy", "PlanFailed", "preview_road", "lqr_terminal", "NOISE_SPEED"]
 
 #: Speed of the preview error's ISO 8608 roughness when the road has no speed of its own [m/s].
 NOISE_SPEED = 20.0
@@ -244,6 +254,77 @@ class MPCPolicy(SampledPolicy):
         }
 
 
+class ObjectiveMPCPolicy(MPCPolicy):
+    """mpc on a cost with ``[objective]`` output terms: every sample solves its window with the
+    problem's Gauss-Newton (see the module docstring); the plant gets the plan's force of every step.
+
+    The plan's model and previewed road are an :class:`~ridecontrol.problem.OptimalControlProblem`
+    over the whole previewed road (:attr:`planner`); each sample plans on its :meth:`window`.
+    """
+
+    def __init__(self, problem, params, info: dict):
+        from .problem import OptimalControlProblem
+
+        super().__init__(problem, params, info)
+        self.replan_steps, self.sample_steps = self.sample_steps, 1  # act() every step, re-plan every sample
+        n = self.n_road * self.replan_steps
+        bound = None if np.isinf(self.u_max).all() else self.u_max
+        self.planner = OptimalControlProblem(self.model, preview_road(problem.road, params), problem.z0,
+                                             Horizon(T=n * self.dt, dt=self.dt), problem.weights, u_max=bound,
+                                             t0=problem.t0, objective=problem.objective)
+
+    def reset(self, plant) -> None:
+        self._check_plant(plant)
+        nz, nu = self.model.n_states, self.model.n_inputs
+        self._Z = np.empty((self.n_steps + 1, nz))  # the closed loop so far: for the filters' state
+        self._U = np.empty((self.n_steps, nu))
+        self._plant_u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
+        self._plan = np.zeros((0, nu))
+        self._filter_zi = None
+        self.solve_times = np.zeros(self.n_samples)
+        self.solve_cpu_times = np.zeros(self.n_samples)
+        self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)
+
+    def act(self, k, t, z):
+        s, j = divmod(k, self.replan_steps)
+        self._Z[k] = z
+        if j == 0:
+            start, start_cpu = time.perf_counter(), time.thread_time()
+            self._replan(s, k, z)
+            self.solve_times[s] = time.perf_counter() - start
+            self.solve_cpu_times[s] = time.thread_time() - start_cpu
+        self._U[k] = np.clip(self._plan[j], -self._plant_u_max, self._plant_u_max)
+        return self._U[k]
+
+    def _replan(self, s: int, k: int, z) -> None:
+        planner, m = self.planner, self.replan_steps
+        cost = planner.output_cost
+        if len(cost.filtered) and s > 0:  # the filters over the last sample, from their state before it
+            Y = cost.outputs(self.model, self._Z[k - m:k + 1], self._U[k - m:k], planner.W[2 * (k - m): 2 * k + 1])[0]
+            self._filter_zi = cost.filter_state_after(Y, self._filter_zi)
+        n = min(self.horizon_samples * m, planner.n_steps - k)
+        window = planner.window(planner.t[k], n, z)
+        if k + n < planner.n_steps:  # a window that ends before the road does
+            window.QT = self.P
+        if self._filter_zi is not None:
+            window.output_cost = cost.starting_from(self._filter_zi)
+        u0 = np.zeros((n, self.model.n_inputs))
+        shifted = self._plan[m:m + n]
+        u0[:len(shifted)] = shifted
+        try:
+            result = window.solve("gn", u0=u0, max_iter=self.n_iter)
+        except SimulationDiverged:
+            raise PlanFailed(float(planner.t[k]), "the plan's rollout diverged") from None
+        self._plan = np.array(result.u)
+        self.gn_iterations[s] = result.nit
+
+    def run(self, plant) -> Trajectory:
+        """The closed loop on ``plant``, step by step (:meth:`SampledPolicy.run`), re-planning every sample."""
+        trajectory = SampledPolicy.run(self, plant)
+        self._summarise()
+        return trajectory
+
+
 class MPC(Controller):
     """Receding-horizon control with road preview (settings ``mpc_*`` and ``preview_*`` of ``[controllers]``)."""
 
@@ -254,11 +335,12 @@ class MPC(Controller):
         Ts = problem.dt if p.mpc_sample_time is None else p.mpc_sample_time
         info = {"horizon_s": p.mpc_horizon, "sample_time_s": Ts, "iterations_per_sample": p.mpc_iterations,
                 "terminal": p.mpc_terminal, "preview_delay_s": p.preview_delay, "preview_noise": p.preview_noise}
-        policy = MPCPolicy(problem, p, info)
+        planned_on_outputs = getattr(problem, "output_cost", None) is not None
+        policy = (ObjectiveMPCPolicy if planned_on_outputs else MPCPolicy)(problem, p, info)
         policy.info |= {"horizon_samples": policy.horizon_samples,
                         "u_max": None if np.isinf(policy.u_max).all() else policy.u_max.tolist(),
-                        "plan_cost": "[weights]" + (" ([objective] terms not planned on)"
-                                                    if getattr(problem, "output_cost", None) else "")}
+                        "plan_cost": "[weights] + [objective]" if planned_on_outputs else "[weights]",
+                        "plan_step_s": problem.dt if planned_on_outputs else Ts}
         return policy
 
 

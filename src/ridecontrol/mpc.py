@@ -45,6 +45,7 @@ import numpy as np
 import scipy.linalg
 
 from .controllers import Controller, SampledPolicy, register_controller
+from .optimizers import GaussNewton
 from .params import ConfigError, Horizon
 from .results import SimulationDiverged, Trajectory
 from .roads import DelayedRoad, ISO8608Road, SumRoad
@@ -254,6 +255,15 @@ class MPCPolicy(SampledPolicy):
         }
 
 
+class _WindowGaussNewton(GaussNewton):
+    """``gn`` for a window of mpc: a step predicted to lower the cost by less than :data:`TOL`
+    of it is not searched (the warm start is converged to rounding: without this test the step
+    would be retried at every regularisation before Gauss-Newton gives up)."""
+
+    def _lq_line_search(self, f):
+        return None if -self.expected[0] <= TOL * abs(f) else super()._lq_line_search(f)
+
+
 class ObjectiveMPCPolicy(MPCPolicy):
     """mpc on a cost with ``[objective]`` output terms: every sample solves its window with the
     problem's Gauss-Newton (see the module docstring); the plant gets the plan's force of every step.
@@ -312,7 +322,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
         shifted = self._plan[m:m + n]
         u0[:len(shifted)] = shifted
         try:
-            result = window.solve("gn", u0=u0, max_iter=self.n_iter)
+            result = window.solve(_WindowGaussNewton, u0=u0, max_iter=self.n_iter)
         except SimulationDiverged:
             raise PlanFailed(float(planner.t[k]), "the plan's rollout diverged") from None
         self._plan = np.array(result.u)

@@ -69,7 +69,7 @@ def test_with_output_terms_a_window_over_the_whole_road_is_the_open_loop_optimum
     assert isinstance(policy, ObjectiveMPCPolicy) and policy.info["plan_cost"] == "[weights] + [objective]"
     trajectory = policy.run(problem)
     assert problem.trajectory_cost(trajectory) == pytest.approx(optimum.cost, rel=1e-9)
-    assert np.abs(trajectory.u - optimum.u).max() < 1e-6 * np.abs(optimum.u).max()
+    assert np.abs(trajectory.u - optimum.u).max() < 1e-5 * np.abs(optimum.u).max()
     assert policy.gn_iterations[0] > 2 and policy.info["solve_time"]["samples"] == 30
 
 

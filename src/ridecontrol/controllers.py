@@ -83,7 +83,7 @@ class ControllerParams:
     mpc_horizon: Positive = 0.5
     """Preview horizon of mpc [s]: it plans over this much road ahead (less near the end of the road), a whole number of sample times."""
     mpc_sample_time: Positive | None = None
-    """Sample time of mpc [s], a multiple of dt dividing T: it re-plans this often and holds the force in between; dt when omitted."""
+    """Sample time of mpc [s], a multiple of dt dividing T: it re-plans this often and holds the force in between (with [objective] output terms the plan has a force per step dt, applied in between); dt when omitted."""
     mpc_iterations: Annotated[int, Strict(), Field(ge=1)] = 1
     """Gauss-Newton iterations of mpc per sample; 1 is the real-time iteration (one linearisation and Riccati sweep along the shifted previous plan)."""
     mpc_terminal: Literal["lqr", "QT"] = "lqr"

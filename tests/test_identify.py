@@ -114,17 +114,26 @@ def test_sensitivity_taylor_remainder_is_second_order():
 
 
 def test_sensitivity_sweep_is_the_rk4_forward_sweep():
-    """Without sensitivities the kernel reproduces the problem's simulation at the samples, bit for bit."""
+    """With and without sensitivities the states and signals are the problem's simulation at the samples,
+    bit for bit."""
     config = Config().replace(horizon=Horizon(T=1.0, dt=0.001))
     problem = config.problem()
     trajectory = problem.simulate()
     t = trajectory.t[::2]
     w = problem.model.road_inputs(config.road, t)
-    record = Record(t=t, u=np.zeros((t.size, 1)), road={"h": w[:, 0], "hdot": w[:, 1]}, signals={"x1": t})
-    sim = RecordSimulator(problem.model, record, 0.001, ())
+    signals = ["x1", "deflection", "body_acceleration"]
+    record = Record(t=t, u=np.zeros((t.size, 1)), road={"h": w[:, 0], "hdot": w[:, 1]},
+                    signals={n: t for n in signals})
+    sim = RecordSimulator(problem.model, record, 0.001, ("vehicle.k2", "initial_state.s"))
     sim.W[:] = problem.W  # the same road inputs: the comparison is of the steps alone
-    Z = sim.states(problem.model, problem.z0, False)[0]
+    Z, y, _ = sim.states(problem.model, problem.z0, False)
+    Z_sens, y_sens, _ = sim.states(problem.model, problem.z0, True)
     np.testing.assert_array_equal(Z, trajectory.z[::2])
+    np.testing.assert_array_equal(Z_sens, Z)
+    np.testing.assert_array_equal(y_sens, y)
+    outputs = trajectory.outputs
+    np.testing.assert_allclose(y[:, 1], trajectory.z[::2, 1] - trajectory.z[::2, 0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(y[:, 2], outputs["body_acceleration"][::2], rtol=1e-12, atol=1e-12)
 
 
 def test_every_model_that_declares_parameters_has_their_derivative():
@@ -137,6 +146,11 @@ def test_every_model_that_declares_parameters_has_their_derivative():
                        model.p, out)
             assert np.all(np.isfinite(out))
             assert set(model.parameter_values()) == set(model.parameters)
+            # a fit that leaves the last parameter (the costly exponent) alone asks for a column fewer
+            fewer = np.full((model.n_states, len(model.parameters) - 1), np.nan)
+            model.dfdp(np.full(model.n_states, 0.01), np.ones(model.n_inputs), np.zeros(len(model.road_input_names)),
+                       model.p, fewer)
+            np.testing.assert_array_equal(fewer, out[:, :-1])
 
 
 # --- the benchmark system -------------------------------------------------------------

@@ -40,7 +40,7 @@ def fit_figure(result, model):
 def _loop(model, record, dt, z0, names):
     """The loop signals of ``model`` simulated along ``record`` (states or ``model.outputs``)."""
     sim = RecordSimulator(model, record, dt, (), [next(iter(record.signals))])
-    Z, _, _, _ = sim.states(model, z0, False)
+    Z = sim.states(model, z0, False)[0]
     W = sim.W[:: 2 * sim.substeps]
     values = dict(zip(model.state_names, Z.T)) | model.outputs(Z, record.u, W)
     return values[names[0]], values[names[1]]

@@ -176,9 +176,10 @@ class _Problem:
             else:
                 r = ((y - self.measured) * self.scale).ravel(order="F")
                 J = None
-                if sensitivities:
-                    J = (dy * self.scale[None, :, None]).transpose(1, 0, 2).reshape(-1, len(phi)) \
-                        * self.dtheta_dphi(theta)
+                if sensitivities:  # rows signal by signal, as in r: the kernel's own layout, scaled in place
+                    J = dy.transpose(1, 0, 2)
+                    J *= self.scale[:, None, None] * self.dtheta_dphi(theta)
+                    J = J.reshape(-1, len(phi))
             if len(self._cache) > 8:
                 self._cache.clear()
             self._cache[key] = (r, J)

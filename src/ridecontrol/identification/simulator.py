@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels.sensitivity import no_dfdp, sensitivity_sweep
+from ..kernels.rk4 import forward
+from ..kernels.sensitivity import no_dfdp, sampled_signals, sensitivity_sweep
 from ..params import ConfigError
 from ..results import SimulationDiverged
 from .record import Record, simulation_inputs
@@ -67,32 +68,42 @@ class RecordSimulator:
             if name not in measurable:
                 raise ConfigError("identify.signals", f"{name!r} is not a signal of {model.name}; "
                                                       f"choose from {list(measurable)}")
-        self.C = np.array([measurable[n][0] for n in self.signals]).reshape(len(self.signals), model.n_states)
-        self.D = np.array([measurable[n][1] for n in self.signals]).reshape(len(self.signals), model.n_states)
+        shape = (len(self.signals), model.n_states)
+        self.C = np.array([measurable[n][0] for n in self.signals], dtype=float).reshape(shape)
+        self.D = np.array([measurable[n][1] for n in self.signals], dtype=float).reshape(shape)
         self.n_runs = 0
 
     def states(self, model, z0, sensitivities: bool = True):
-        """``(Z, S, F, dF)`` at the samples (see :func:`ridecontrol.kernels.sensitivity.sensitivity_sweep`)."""
-        n, nz = self.record.n, model.n_states
-        nt = len(self.keys) if sensitivities else 0
-        Z, F = np.empty((n, nz)), np.empty((n, nz))
-        S, dF = np.empty((n, nz, nt)), np.empty((n, nz, nt))
-        uses_dfdp = sensitivities and bool(np.any(self.cols >= 0))
-        dfdp = model.dfdp if uses_dfdp else no_dfdp
-        n_dfdp = len(model.parameters) if uses_dfdp else 0
+        """``(Z, y, dy)`` at the samples: states (n, nz), signals (n, nsignals) and, with ``sensitivities``,
+        ``dy/dtheta`` (nsignals, n, ntheta) (see :func:`ridecontrol.kernels.sensitivity.sensitivity_sweep`).
+
+        Without sensitivities this is :func:`ridecontrol.kernels.forward`, the one definition of the step,
+        and the signals at its samples."""
+        n, nz, nsig = self.record.n, model.n_states, len(self.signals)
+        z0 = np.ascontiguousarray(z0, dtype=float)
+        y = np.empty((n, nsig))
         self.n_runs += 1
-        failed = sensitivity_sweep(model.rhs, model.jac, dfdp, np.ascontiguousarray(z0, dtype=float),
-                                   np.ascontiguousarray(self.S0[:, :nt]), self.U, self.W, model.p, self.dt,
-                                   self.cols[:nt], n_dfdp, self.substeps, Z, S, F, dF)
+        if not sensitivities:
+            Z = np.empty((self.U.shape[0], nz))
+            failed = forward(model.rhs, z0, self.U[:-1], self.W, model.p, self.dt, Z, np.empty((0, 3, nz)))
+            if failed < 0:
+                sampled_signals(model.rhs, Z, self.U, self.W, model.p, self.substeps, self.C, self.D, y)
+            Z, dy = Z[::self.substeps], None
+        else:
+            nt = len(self.keys)
+            Z, dy = np.empty((n, nz)), np.empty((nsig, n, nt))
+            n_dfdp = 0  # dfdp's columns: none, all, or all but the last (Model.dfdp) when the fit leaves it alone
+            if np.any(self.cols >= 0):
+                n_dfdp = len(model.parameters) - (len(model.parameters) - 1 not in self.cols)
+            failed = sensitivity_sweep(model.rhs, model.jac, model.dfdp if n_dfdp else no_dfdp, z0, self.S0, self.U,
+                                       self.W, model.p, self.dt, self.cols, n_dfdp, self.substeps, self.C, self.D,
+                                       Z, y, dy)
         if failed >= 0:
             raise SimulationDiverged(float(self.record.t[0] + (failed + 1) * self.dt))
-        return Z, S, F, dF
+        return Z, y, dy
 
     def run(self, model, z0, sensitivities: bool = True):
-        """Simulated signals ``y`` (n, nsignals) and, with ``sensitivities``, ``dy/dtheta`` (n, nsignals, ntheta)."""
-        Z, S, F, dF = self.states(model, z0, sensitivities)
-        y = Z @ self.C.T + F @ self.D.T
-        if not sensitivities:
-            return y, None
-        dy = np.einsum("nit,si->nst", S, self.C) + np.einsum("nit,si->nst", dF, self.D)
-        return y, dy
+        """Simulated signals ``y`` (n, nsignals) and, with ``sensitivities``, ``dy/dtheta`` (n, nsignals, ntheta)
+        (a view of the kernel's signal-by-signal array)."""
+        _, y, dy = self.states(model, z0, sensitivities)
+        return y, None if dy is None else dy.transpose(1, 0, 2)

@@ -14,9 +14,15 @@ least-squares fit gets the exact Jacobian of its residuals. A column of ``theta`
 a physical parameter (column ``cols[j]`` of the model's ``dfdp``) or, with ``cols[j] = -1``,
 a component of the initial state (no forcing term; ``S_0`` carries its unit column).
 
-The kernel keeps only every ``every``-th grid point (the record's samples) and there also
-``f`` and its derivative ``dk_1`` (which the first stage computes anyway), so that signals
-``c @ z + d @ f`` and their sensitivities follow without another call.
+Only what a fit needs leaves the kernel: at every ``every``-th grid point (the record's
+samples) the states and the measured signals ``y = C z + D f(z)`` with their derivatives
+``C S_k + D dk_1`` (``dk_1`` is the first stage's, computed anyway).
+
+Speed (docs/identification.md, section 6): the sweep is one loop over the four stages with
+no helper call taking arrays (a numba call or inlined helper with array arguments costs a
+pair of atomic reference-count updates per array, which made the stage products cost more
+than the model), the zero entries of ``f_z`` are skipped, and ``dfdp`` is not asked for its
+last column, the Bouc-Wen exponent's (a ``log``), unless it is fitted.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ from numba import njit, types
 
 from ..models.base import DFDP_TYPE, JAC_TYPE, RHS_TYPE
 
-__all__ = ["sensitivity_sweep", "no_dfdp"]
+__all__ = ["sensitivity_sweep", "sampled_signals", "no_dfdp"]
 
 _f8 = types.float64
 _i8 = types.int64
@@ -36,45 +42,28 @@ _cube = types.float64[:, :, ::1]
 _ivec = types.int64[::1]
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _stage(jac, dfdp, y, u, w, p, cols, dY, A, B, P, dK):
-    """``dK = f_z(y) dY + f_theta(y)[:, cols]`` (columns with ``cols < 0`` get no forcing term).
-
-    The Jacobians of mechanical models are mostly zeros: their zero entries are skipped.
-    """
-    nz, nt = dY.shape
-    jac(y, u, w, p, A, B)
-    if P.shape[1] > 0:
-        dfdp(y, u, w, p, P)
-    for i in range(nz):
-        for j in range(nt):
-            dK[i, j] = P[i, cols[j]] if cols[j] >= 0 else 0.0
-        for m in range(nz):
-            a = A[i, m]
-            if a != 0.0:
-                for j in range(nt):
-                    dK[i, j] += a * dY[m, j]
-
-
 @njit(
-    _i8(RHS_TYPE, JAC_TYPE, DFDP_TYPE, _vec, _mat, _mat, _mat, _vec, _f8, _ivec, _i8, _i8, _mat, _cube, _mat, _cube),
+    _i8(RHS_TYPE, JAC_TYPE, DFDP_TYPE, _vec, _mat, _mat, _mat, _vec, _f8, _ivec, _i8, _i8, _mat, _mat, _mat, _mat,
+        _cube),
     cache=True, nogil=True, error_model="numpy",
 )
-def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, Z, S, F, dF):
-    """RK4 sweep with forward sensitivities, kept at every ``every``-th grid point.
+def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, C, D, Z, Y, dY):
+    """RK4 sweep with forward sensitivities; states, signals and their derivatives at every ``every``-th point.
 
     Parameters
     ----------
     rhs, jac, dfdp : the model's compiled functions
     z0 : shape (nz,); S0 : shape (nz, ntheta), ``dz0/dtheta``
-    U : shape (N+1, nu), the control held on each step (row N: at the last instant, for ``F``)
+    U : shape (N+1, nu), the control held on each step (row N: at the last instant, for ``f``)
     W : shape (2N+1, nw), road inputs on the half-step grid
     p : packed parameters; dt : step [s]
     cols : shape (ntheta,), column of ``dfdp`` for each ``theta``, -1 for an initial state
-    n_dfdp : columns ``dfdp`` writes (``len(model.parameters)``); 0 when no ``cols >= 0``
+    n_dfdp : columns ``dfdp`` writes (all, or all but the last: :attr:`Model.dfdp`); 0 when no ``cols >= 0``
     every : keep grid points ``0, every, 2 every, ...``; ``N`` must be a multiple of it
-    Z : shape (n, nz), F : shape (n, nz), outputs: states and ``f`` at the kept points
-    S, dF : shape (n, nz, ntheta), outputs: their derivatives (``ntheta = 0``: plain sweep)
+    C, D : shape (nsig, nz), the signals ``y = C z + D f(z, u, w)``
+    Z : shape (n, nz), output: the states at the kept points
+    Y : shape (n, nsig), output: the signals there
+    dY : shape (nsig, n, ntheta), output: their derivatives, signal by signal (``ntheta = 0``: plain sweep)
 
     Returns
     -------
@@ -82,85 +71,110 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
         ``-1`` on success, else the first step whose result is not finite.
     """
     n_steps, nu = U.shape[0] - 1, U.shape[1]
-    nz, nw, nt = z0.shape[0], W.shape[1], S0.shape[1]
+    nz, nw, nt, nsig = z0.shape[0], W.shape[1], S0.shape[1], C.shape[0]
     sens = nt > 0
+    forced = n_dfdp > 0
     z = z0.copy()
-    Sk = S0.copy()
     y = np.empty(nz)
     u = np.empty(nu)
-    w0 = np.empty(nw)
-    w1 = np.empty(nw)
-    w2 = np.empty(nw)
-    k1 = np.empty(nz)
-    k2 = np.empty(nz)
-    k3 = np.empty(nz)
-    k4 = np.empty(nz)
+    w = np.empty(nw)
+    k = np.empty(nz)
+    K = np.empty((4, nz))  # the stages k_1 .. k_4
     A = np.empty((nz, nz))
     B = np.empty((nz, nu))
-    P = np.empty((nz, n_dfdp))
-    dY = np.empty((nz, nt))
-    d1 = np.empty((nz, nt))
-    d2 = np.empty((nz, nt))
-    d3 = np.empty((nz, nt))
-    d4 = np.empty((nz, nt))
-    half = 0.5 * dt
+    P = np.zeros((nz, n_dfdp))
+    Sk = S0.copy()
+    dy = np.empty((nz, nt))  # the stage state's derivative dy_i
+    dK = np.empty((4, nz, nt))  # the stages' derivatives dk_1 .. dk_4
+    c_dt = (0.0, 0.5 * dt, 0.5 * dt, dt)  # stage i is at z + c_i dt k_{i-1}
     sixth = dt / 6.0
-    for k in range(n_steps + 1):
+    for step in range(n_steps + 1):
         for j in range(nu):
-            u[j] = U[k, j]
-        for j in range(nw):
-            w0[j] = W[2 * k, j]
-        rhs(z, u, w0, p, k1)
-        if sens:
-            _stage(jac, dfdp, z, u, w0, p, cols, Sk, A, B, P, d1)
-        if k % every == 0:
-            r = k // every
+            u[j] = U[step, j]
+        last = step == n_steps
+        for s in range(4):
+            c = c_dt[s]
             for i in range(nz):
-                Z[r, i] = z[i]
-                F[r, i] = k1[i]
-                for j in range(nt):
-                    S[r, i, j] = Sk[i, j]
-                    dF[r, i, j] = d1[i, j]
-        if k == n_steps:
+                y[i] = z[i] + c * K[s - 1, i] if s > 0 else z[i]
+            for j in range(nw):
+                w[j] = W[2 * step + (s + 1) // 2, j]
+            rhs(y, u, w, p, k)
+            for i in range(nz):
+                K[s, i] = k[i]
+            if sens:
+                jac(y, u, w, p, A, B)
+                if forced:
+                    dfdp(y, u, w, p, P)
+                for i in range(nz):
+                    for j in range(nt):
+                        dy[i, j] = Sk[i, j] + c * dK[s - 1, i, j] if s > 0 else Sk[i, j]
+                for i in range(nz):
+                    for j in range(nt):
+                        col = cols[j]
+                        dK[s, i, j] = P[i, col] if col >= 0 else 0.0
+                    for m in range(nz):
+                        a = A[i, m]
+                        if a != 0.0:  # most of a mechanical model's f_z
+                            for j in range(nt):
+                                dK[s, i, j] += a * dy[m, j]
+            if s == 0 and step % every == 0:
+                r = step // every
+                for i in range(nz):
+                    Z[r, i] = z[i]
+                for q in range(nsig):
+                    cz, df = 0.0, 0.0
+                    for i in range(nz):
+                        cz += C[q, i] * z[i]
+                        df += D[q, i] * k[i]
+                    Y[r, q] = cz + df
+                    for j in range(nt):
+                        cz, df = 0.0, 0.0
+                        for i in range(nz):
+                            cz += C[q, i] * Sk[i, j]
+                            df += D[q, i] * dK[0, i, j]
+                        dY[q, r, j] = cz + df
+            if last:
+                break
+        if last:
             break
-        for j in range(nw):
-            w1[j] = W[2 * k + 1, j]
-            w2[j] = W[2 * k + 2, j]
-        for i in range(nz):
-            y[i] = z[i] + half * k1[i]
-        rhs(y, u, w1, p, k2)
-        if sens:
-            for i in range(nz):
-                for j in range(nt):
-                    dY[i, j] = Sk[i, j] + half * d1[i, j]
-            _stage(jac, dfdp, y, u, w1, p, cols, dY, A, B, P, d2)
-        for i in range(nz):
-            y[i] = z[i] + half * k2[i]
-        rhs(y, u, w1, p, k3)
-        if sens:
-            for i in range(nz):
-                for j in range(nt):
-                    dY[i, j] = Sk[i, j] + half * d2[i, j]
-            _stage(jac, dfdp, y, u, w1, p, cols, dY, A, B, P, d3)
-        for i in range(nz):
-            y[i] = z[i] + dt * k3[i]
-        rhs(y, u, w2, p, k4)
-        if sens:
-            for i in range(nz):
-                for j in range(nt):
-                    dY[i, j] = Sk[i, j] + dt * d3[i, j]
-            _stage(jac, dfdp, y, u, w2, p, cols, dY, A, B, P, d4)
         finite = True
         for i in range(nz):
-            zi = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            zi = z[i] + sixth * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
             z[i] = zi
             if not (abs(zi) < 1e300):
                 finite = False
             for j in range(nt):
-                Sk[i, j] += sixth * (d1[i, j] + 2.0 * d2[i, j] + 2.0 * d3[i, j] + d4[i, j])
+                Sk[i, j] += sixth * (dK[0, i, j] + 2.0 * dK[1, i, j] + 2.0 * dK[2, i, j] + dK[3, i, j])
         if not finite:
-            return k
+            return step
     return -1
+
+
+@njit(types.void(RHS_TYPE, _mat, _mat, _mat, _vec, _i8, _mat, _mat, _mat), cache=True, nogil=True,
+      error_model="numpy")
+def sampled_signals(rhs, Z, U, W, p, every, C, D, Y):
+    """The signals ``Y = C z + D f(z)`` (n, nsig) at every ``every``-th point of the states ``Z`` (N+1, nz)
+    of :func:`ridecontrol.kernels.forward` (``U`` (N+1, nu), ``W`` as there): the plain sweep's outputs."""
+    nz, nu, nw, nsig = Z.shape[1], U.shape[1], W.shape[1], C.shape[0]
+    z = np.empty(nz)
+    u = np.empty(nu)
+    w = np.empty(nw)
+    f = np.empty(nz)
+    for r in range(Y.shape[0]):
+        step = r * every
+        for i in range(nz):
+            z[i] = Z[step, i]
+        for j in range(nu):
+            u[j] = U[step, j]
+        for j in range(nw):
+            w[j] = W[2 * step, j]
+        rhs(z, u, w, p, f)
+        for q in range(nsig):
+            cz, df = 0.0, 0.0
+            for i in range(nz):
+                cz += C[q, i] * z[i]
+                df += D[q, i] * f[i]
+            Y[r, q] = cz + df
 
 
 @njit(types.void(_vec, _vec, _vec, _vec, _mat), cache=True)

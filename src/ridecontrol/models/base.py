@@ -18,6 +18,9 @@ keeps it between processes):
     the physical parameters :attr:`Model.parameters` (configuration keys), in that order.
     The packed ``p`` may hold coefficients derived from them; ``dfdp`` differentiates
     through that packing (the chain rule is the model's business, not the kernel's).
+    ``out`` may have one column fewer: a fit that leaves the last parameter alone does not
+    want it (declare a costly derivative last: the Bouc-Wen exponent's ``log`` costs as much
+    as the rest of ``dfdp``).
 
 ``z`` is the state, ``u`` the control, ``w`` the road inputs at that instant (for the
 quarter-car ``(h, hdot)``).

@@ -92,7 +92,8 @@ def benchmark_jac(z, u, w, p, dfdz, dfdu):
 
 @njit(DFDP_SIGNATURE, cache=True, error_model="numpy")
 def benchmark_dfdp(z, u, w, p, out):
-    """``df/dtheta`` for ``theta = (mL, cL, kL, alpha, beta, gamma, delta, nu)``."""
+    """``df/dtheta`` for ``theta = (mL, cL, kL, alpha, beta, gamma, delta, nu)`` (without ``nu`` when ``out``
+    has a column fewer)."""
     y, v, force = z[0], z[1], z[2]
     inv_m = p[_INV_ML]
     out[:, :] = 0.0
@@ -105,7 +106,8 @@ def benchmark_dfdp(z, u, w, p, out):
     out[2, _BETA] = -shape
     out[2, _GAMMA] = -p[_BETA] * sign(force) * abs(v) * z_pow
     out[2, _DELTA] = -p[_BETA] * v * z_pow
-    out[2, _NU] = -p[_BETA] * shape * np.log(abs(force)) if force != 0.0 else 0.0
+    if out.shape[1] > _NU:  # the exponent's column, last: its log costs as much as the rest
+        out[2, _NU] = -p[_BETA] * shape * np.log(abs(force)) if force != 0.0 else 0.0
 
 
 class BoucWenBenchmark(Model):

@@ -199,7 +199,8 @@ _D_A, _D_BETA, _D_GAMMA, _D_P = 13, 14, 15, 16
 
 @njit(DFDP_SIGNATURE, cache=True)
 def half_car_dfdp(z, u, w, p, out):
-    """``df/dtheta`` for ``theta`` = :attr:`HalfCar.parameters` (the derivative of ``sign()`` taken as zero)."""
+    """``df/dtheta`` for ``theta`` = :attr:`HalfCar.parameters` (the derivative of ``sign()`` taken as zero;
+    without the last, the exponent ``p``, when ``out`` has a column fewer)."""
     zb, th, vb, om = z[_ZB], z[_TH], z[_VB], z[_OM]
     alpha, m2, iyy = p[_ALPHA], p[_M2], p[_IYY]
     out[:, :] = 0.0
@@ -244,7 +245,8 @@ def half_car_dfdp(z, u, w, p, out):
         out[i_s, _D_A] = dd
         out[i_s, _D_BETA] = -sg * s_pow * dd
         out[i_s, _D_GAMMA] = -s_pow * dd
-        out[i_s, _D_P] = -(p[_BETA] * sg + p[_GAMMA]) * s_pow * np.log(abs(s)) * dd if s != 0.0 else 0.0
+        if out.shape[1] > _D_P:  # the exponent's column, last: its log costs as much as the rest
+            out[i_s, _D_P] = -(p[_BETA] * sg + p[_GAMMA]) * s_pow * np.log(abs(s)) * dd if s != 0.0 else 0.0
     out[_VB, _D_M2] = -force / (m2 * m2)
     out[_OM, _D_IYY] = -moment / (iyy * iyy)
 

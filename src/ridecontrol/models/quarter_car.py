@@ -105,7 +105,8 @@ def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
 
 @njit(DFDP_SIGNATURE, cache=True, error_model="numpy")
 def quarter_car_dfdp(z, u, w, p, out):
-    """``df/dtheta`` for ``theta`` = :attr:`QuarterCar.parameters` (the packed ``p[0:11]``).
+    """``df/dtheta`` for ``theta`` = :attr:`QuarterCar.parameters` (the packed ``p[0:11]``; without the
+    last, the exponent ``p``, when ``out`` has a column fewer).
 
     The derived coefficients (``1/m1``, ``alpha k2``, ...) are differentiated through; the
     derivative of ``sign()`` is taken as zero, as in the Jacobian.
@@ -136,7 +137,8 @@ def quarter_car_dfdp(z, u, w, p, out):
     out[4, _A] = dd
     out[4, _BETA] = -sg * s_pow * dd
     out[4, _GAMMA] = -s_pow * dd
-    out[4, _P] = -(p[_BETA] * sg + p[_GAMMA]) * s_pow * np.log(abs(s)) * dd if s != 0.0 else 0.0
+    if out.shape[1] > _P:  # the exponent's column, last: its log costs as much as the rest
+        out[4, _P] = -(p[_BETA] * sg + p[_GAMMA]) * s_pow * np.log(abs(s)) * dd if s != 0.0 else 0.0
 
 
 # The physical limits: a unilateral tyre (``tyre = "unilateral"``), whose total force, static

@@ -138,6 +138,10 @@ class _Problem:
         self.start = _start_values(config, self.model, self.keys)
         self.ref = np.array([abs(self.start[k]) or 1.0 for k in self.keys])
         self._cache = {}
+        #: compute the sensitivities with every residual (the exact fit: least_squares asks for the
+        #: Jacobian at each accepted point, and one sensitivity sweep is cheaper than a plain sweep and
+        #: another sensitivity sweep; a rejected trial point then costs a sensitivity sweep)
+        self.jacobian_with_residuals = False
 
     # coordinates: log theta for positive parameters, theta / |start| otherwise
     def theta(self, phi):
@@ -165,8 +169,9 @@ class _Problem:
         return self.sim.run(model, z0, sensitivities)
 
     def _evaluate(self, phi, sensitivities: bool):
-        key = (phi.tobytes(), sensitivities)
-        if key not in self._cache:
+        key = phi.tobytes()
+        found = self._cache.get(key)
+        if found is None or (sensitivities and found[1] is None):
             theta = self.theta(phi)
             try:
                 y, dy = self.simulate(theta, sensitivities)
@@ -182,11 +187,13 @@ class _Problem:
                     J = J.reshape(-1, len(phi))
             if len(self._cache) > 8:
                 self._cache.clear()
-            self._cache[key] = (r, J)
-        return self._cache[key]
+            found = self._cache[key] = (r, J)
+        return found
 
     def residuals(self, phi):
-        return self._evaluate(phi, False)[0]
+        """``r(phi)``; with :attr:`jacobian_with_residuals` the sensitivities come along, for the Jacobian
+        call that ``least_squares`` makes next at an accepted point."""
+        return self._evaluate(phi, self.jacobian_with_residuals)[0]
 
     def jacobian(self, phi):
         return self._evaluate(phi, True)[1]
@@ -265,6 +272,7 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
     split_keys(model, parameters)
     params = _parameters(config, model, dict(parameters))
     problem = _Problem(config, record, params, signals, weights)
+    problem.jacobian_with_residuals = jacobian == "exact"
     if record.n * len(problem.sim.signals) <= len(params):
         raise ConfigError("record", f"{record.n} samples of {len(problem.sim.signals)} signals cannot determine "
                                     f"{len(params)} parameters")

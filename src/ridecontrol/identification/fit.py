@@ -69,6 +69,9 @@ class IdentificationResult:
     jacobian: str
     time_s: float
     n_simulations: int
+    """Sweeps along the record (plain and with sensitivities), validation not included."""
+    n_sensitivity_simulations: int
+    """Those of them with sensitivities."""
     simulated: dict = field(default_factory=dict)
     interrupted: bool = False
     """An interrupt (Ctrl-C) stopped the multi-start; the result is the best of the starts that finished."""
@@ -79,6 +82,7 @@ class IdentificationResult:
                 "ci95": self.ci95, "correlation": self.correlation.tolist(), "warnings": self.warnings,
                 "fit": self.fit, "validation": self.validation, "starts": self.starts, "cost": self.cost,
                 "jacobian": self.jacobian, "time_s": self.time_s, "simulations": self.n_simulations,
+                "sensitivity_simulations": self.n_sensitivity_simulations,
                 "interrupted": self.interrupted}
 
 
@@ -338,4 +342,5 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
         correlation=corr, warnings=warnings,
         fit=signal_fit(y_fit, {s: record.signals[s] for s in problem.sim.signals}), validation=validation_fit,
         starts=starts, config=fitted_config, cost=float(best.cost), jacobian=jacobian, time_s=elapsed,
-        n_simulations=problem.sim.n_runs, simulated=simulated, interrupted=interrupted)
+        n_simulations=problem.sim.n_runs, n_sensitivity_simulations=problem.sim.n_sensitivity_runs,
+        simulated=simulated, interrupted=interrupted)

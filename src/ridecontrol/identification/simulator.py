@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels.rk4 import forward
-from ..kernels.sensitivity import no_dfdp, sampled_signals, sensitivity_sweep
+from ..kernels.sensitivity import no_dfdp, sampled_sweep, sensitivity_sweep
 from ..params import ConfigError
 from ..results import SimulationDiverged
 from .record import Record, simulation_inputs
@@ -72,26 +71,21 @@ class RecordSimulator:
         self.C = np.array([measurable[n][0] for n in self.signals], dtype=float).reshape(shape)
         self.D = np.array([measurable[n][1] for n in self.signals], dtype=float).reshape(shape)
         self.n_runs = 0
+        self.n_sensitivity_runs = 0
 
     def states(self, model, z0, sensitivities: bool = True):
         """``(Z, y, dy)`` at the samples: states (n, nz), signals (n, nsignals) and, with ``sensitivities``,
-        ``dy/dtheta`` (nsignals, n, ntheta) (see :func:`ridecontrol.kernels.sensitivity.sensitivity_sweep`).
-
-        Without sensitivities this is :func:`ridecontrol.kernels.forward`, the one definition of the step,
-        and the signals at its samples."""
+        ``dy/dtheta`` (nsignals, n, ntheta) (:func:`ridecontrol.kernels.sensitivity.sensitivity_sweep`, or
+        without sensitivities :func:`~ridecontrol.kernels.sensitivity.sampled_sweep`)."""
         n, nz, nsig = self.record.n, model.n_states, len(self.signals)
         z0 = np.ascontiguousarray(z0, dtype=float)
-        y = np.empty((n, nsig))
+        Z, y, dy = np.empty((n, nz)), np.empty((n, nsig)), None
         self.n_runs += 1
         if not sensitivities:
-            Z = np.empty((self.U.shape[0], nz))
-            failed = forward(model.rhs, z0, self.U[:-1], self.W, model.p, self.dt, Z, np.empty((0, 3, nz)))
-            if failed < 0:
-                sampled_signals(model.rhs, Z, self.U, self.W, model.p, self.substeps, self.C, self.D, y)
-            Z, dy = Z[::self.substeps], None
+            failed = sampled_sweep(model.rhs, z0, self.U, self.W, model.p, self.dt, self.substeps, self.C, self.D, Z, y)
         else:
-            nt = len(self.keys)
-            Z, dy = np.empty((n, nz)), np.empty((nsig, n, nt))
+            self.n_sensitivity_runs += 1
+            dy = np.empty((nsig, n, len(self.keys)))
             n_dfdp = 0  # dfdp's columns: none, all, or all but the last (Model.dfdp) when the fit leaves it alone
             if np.any(self.cols >= 0):
                 n_dfdp = len(model.parameters) - (len(model.parameters) - 1 not in self.cols)

@@ -32,7 +32,7 @@ from numba import njit, types
 
 from ..models.base import DFDP_TYPE, JAC_TYPE, RHS_TYPE
 
-__all__ = ["sensitivity_sweep", "sampled_signals", "no_dfdp"]
+__all__ = ["sensitivity_sweep", "sampled_sweep", "no_dfdp"]
 
 _f8 = types.float64
 _i8 = types.int64
@@ -63,7 +63,7 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     C, D : shape (nsig, nz), the signals ``y = C z + D f(z, u, w)``
     Z : shape (n, nz), output: the states at the kept points
     Y : shape (n, nsig), output: the signals there
-    dY : shape (nsig, n, ntheta), output: their derivatives, signal by signal (``ntheta = 0``: plain sweep)
+    dY : shape (nsig, n, ntheta), output: their derivatives, signal by signal
 
     Returns
     -------
@@ -150,31 +150,70 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     return -1
 
 
-@njit(types.void(RHS_TYPE, _mat, _mat, _mat, _vec, _i8, _mat, _mat, _mat), cache=True, nogil=True,
+@njit(_i8(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _i8, _mat, _mat, _mat, _mat), cache=True, nogil=True,
       error_model="numpy")
-def sampled_signals(rhs, Z, U, W, p, every, C, D, Y):
-    """The signals ``Y = C z + D f(z)`` (n, nsig) at every ``every``-th point of the states ``Z`` (N+1, nz)
-    of :func:`ridecontrol.kernels.forward` (``U`` (N+1, nu), ``W`` as there): the plain sweep's outputs."""
-    nz, nu, nw, nsig = Z.shape[1], U.shape[1], W.shape[1], C.shape[0]
-    z = np.empty(nz)
+def sampled_sweep(rhs, z0, U, W, p, dt, every, C, D, Z, Y):
+    """The plain RK4 sweep of :func:`ridecontrol.kernels.rk4_sweep` (open loop, the same arithmetic: the
+    tests hold them equal bit for bit) keeping only every ``every``-th point: states ``Z`` and signals ``Y``.
+
+    Arguments and return value as :func:`sensitivity_sweep`'s (without the sensitivities). Writing the
+    whole grid, as ``rk4_sweep`` does, made the benchmark record's sweep 3 % slower, and this is the
+    sweep of every finite difference (and the stage loop of :func:`sensitivity_sweep` with no column
+    15 % slower).
+    """
+    n_steps, nu = U.shape[0] - 1, U.shape[1]
+    nz, nw, nsig = z0.shape[0], W.shape[1], C.shape[0]
+    z = z0.copy()
+    y = np.empty(nz)
     u = np.empty(nu)
-    w = np.empty(nw)
-    f = np.empty(nz)
-    for r in range(Y.shape[0]):
-        step = r * every
-        for i in range(nz):
-            z[i] = Z[step, i]
+    w0 = np.empty(nw)
+    w1 = np.empty(nw)
+    w2 = np.empty(nw)
+    k1 = np.empty(nz)
+    k2 = np.empty(nz)
+    k3 = np.empty(nz)
+    k4 = np.empty(nz)
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    for k in range(n_steps + 1):
         for j in range(nu):
-            u[j] = U[step, j]
+            u[j] = U[k, j]
         for j in range(nw):
-            w[j] = W[2 * step, j]
-        rhs(z, u, w, p, f)
-        for q in range(nsig):
-            cz, df = 0.0, 0.0
+            w0[j] = W[2 * k, j]
+        rhs(z, u, w0, p, k1)
+        if k % every == 0:
+            r = k // every
             for i in range(nz):
-                cz += C[q, i] * z[i]
-                df += D[q, i] * f[i]
-            Y[r, q] = cz + df
+                Z[r, i] = z[i]
+            for q in range(nsig):
+                cz, df = 0.0, 0.0
+                for i in range(nz):
+                    cz += C[q, i] * z[i]
+                    df += D[q, i] * k1[i]
+                Y[r, q] = cz + df
+        if k == n_steps:
+            break
+        for j in range(nw):
+            w1[j] = W[2 * k + 1, j]
+            w2[j] = W[2 * k + 2, j]
+        for i in range(nz):
+            y[i] = z[i] + half * k1[i]
+        rhs(y, u, w1, p, k2)
+        for i in range(nz):
+            y[i] = z[i] + half * k2[i]
+        rhs(y, u, w1, p, k3)
+        for i in range(nz):
+            y[i] = z[i] + dt * k3[i]
+        rhs(y, u, w2, p, k4)
+        finite = True
+        for i in range(nz):
+            zi = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            z[i] = zi
+            if not (abs(zi) < 1e300):
+                finite = False
+        if not finite:
+            return k
+    return -1
 
 
 @njit(types.void(_vec, _vec, _vec, _vec, _mat), cache=True)

@@ -128,11 +128,15 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
                         df += D[q, i] * k[i]
                     Y[r, q] = cz + df
                     for j in range(nt):
-                        cz, df = 0.0, 0.0
-                        for i in range(nz):
-                            cz += C[q, i] * Sk[i, j]
-                            df += D[q, i] * dK[0, i, j]
-                        dY[q, r, j] = cz + df
+                        dY[q, r, j] = 0.0
+                    for i in range(nz):  # C and D are mostly zeros (a state, a difference, a rate)
+                        c_qi, d_qi = C[q, i], D[q, i]
+                        if c_qi != 0.0:
+                            for j in range(nt):
+                                dY[q, r, j] += c_qi * Sk[i, j]
+                        if d_qi != 0.0:
+                            for j in range(nt):
+                                dY[q, r, j] += d_qi * dK[0, i, j]
             if last:
                 break
         if last:

@@ -81,6 +81,7 @@ def sweep_costs(label, config, record, keys, counts, repeat: int) -> None:
     print(f"   plain sweep (residuals): {1e3 * t_plain:.2f} ms ({1e9 * t_plain / steps:.0f} ns a step)")
     for n in counts:
         sim = RecordSimulator(model, record, config.horizon.dt, keys[:n])
+        sim.run(model, z0, True)
         t_sens = cpu_time(lambda: sim.run(model, z0, True), repeat)
         print(f"   {n:2d} columns: sensitivity sweep {1e3 * t_sens:6.2f} ms = {t_sens / t_plain:4.2f} plain sweeps; "
               f"finite differences: residual + Jacobian = {n + 1:2d} plain sweeps; "

@@ -185,8 +185,8 @@ def sampled_sweep(rhs, z0, U, W, p, dt, every, C, D, Z, Y):
         for j in range(nw):
             w0[j] = W[2 * k, j]
         rhs(z, u, w0, p, k1)
-        if k % every == 0:
-            r = k // every
+        if k % every == 0:  # written out as in sensitivity_sweep: a helper taking arrays, called every
+            r = k // every  # step (a quarter-car record's samples), made this sweep 11 % slower
             for i in range(nz):
                 Z[r, i] = z[i]
             for q in range(nsig):

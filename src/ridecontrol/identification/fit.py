@@ -69,6 +69,9 @@ class IdentificationResult:
     jacobian: str
     time_s: float
     n_simulations: int
+    """Sweeps along the record (plain and with sensitivities), validation not included."""
+    n_sensitivity_simulations: int
+    """Those of them with sensitivities."""
     simulated: dict = field(default_factory=dict)
     interrupted: bool = False
     """An interrupt (Ctrl-C) stopped the multi-start; the result is the best of the starts that finished."""
@@ -79,6 +82,7 @@ class IdentificationResult:
                 "ci95": self.ci95, "correlation": self.correlation.tolist(), "warnings": self.warnings,
                 "fit": self.fit, "validation": self.validation, "starts": self.starts, "cost": self.cost,
                 "jacobian": self.jacobian, "time_s": self.time_s, "simulations": self.n_simulations,
+                "sensitivity_simulations": self.n_sensitivity_simulations,
                 "interrupted": self.interrupted}
 
 
@@ -138,6 +142,10 @@ class _Problem:
         self.start = _start_values(config, self.model, self.keys)
         self.ref = np.array([abs(self.start[k]) or 1.0 for k in self.keys])
         self._cache = {}
+        #: compute the sensitivities with every residual (the exact fit: least_squares asks for the
+        #: Jacobian at each accepted point, and one sensitivity sweep is cheaper than a plain sweep and
+        #: another sensitivity sweep; a rejected trial point then costs a sensitivity sweep)
+        self.jacobian_with_residuals = False
 
     # coordinates: log theta for positive parameters, theta / |start| otherwise
     def theta(self, phi):
@@ -165,8 +173,9 @@ class _Problem:
         return self.sim.run(model, z0, sensitivities)
 
     def _evaluate(self, phi, sensitivities: bool):
-        key = (phi.tobytes(), sensitivities)
-        if key not in self._cache:
+        key = phi.tobytes()
+        found = self._cache.get(key)
+        if found is None or (sensitivities and found[1] is None):
             theta = self.theta(phi)
             try:
                 y, dy = self.simulate(theta, sensitivities)
@@ -176,16 +185,19 @@ class _Problem:
             else:
                 r = ((y - self.measured) * self.scale).ravel(order="F")
                 J = None
-                if sensitivities:
-                    J = (dy * self.scale[None, :, None]).transpose(1, 0, 2).reshape(-1, len(phi)) \
-                        * self.dtheta_dphi(theta)
+                if sensitivities:  # rows signal by signal, as in r: the kernel's own layout, scaled in place
+                    J = dy.transpose(1, 0, 2)
+                    J *= self.scale[:, None, None] * self.dtheta_dphi(theta)
+                    J = J.reshape(-1, len(phi))
             if len(self._cache) > 8:
                 self._cache.clear()
-            self._cache[key] = (r, J)
-        return self._cache[key]
+            found = self._cache[key] = (r, J)
+        return found
 
     def residuals(self, phi):
-        return self._evaluate(phi, False)[0]
+        """``r(phi)``; with :attr:`jacobian_with_residuals` the sensitivities come along, for the Jacobian
+        call that ``least_squares`` makes next at an accepted point."""
+        return self._evaluate(phi, self.jacobian_with_residuals)[0]
 
     def jacobian(self, phi):
         return self._evaluate(phi, True)[1]
@@ -264,6 +276,7 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
     split_keys(model, parameters)
     params = _parameters(config, model, dict(parameters))
     problem = _Problem(config, record, params, signals, weights)
+    problem.jacobian_with_residuals = jacobian == "exact"
     if record.n * len(problem.sim.signals) <= len(params):
         raise ConfigError("record", f"{record.n} samples of {len(problem.sim.signals)} signals cannot determine "
                                     f"{len(params)} parameters")
@@ -329,4 +342,5 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
         correlation=corr, warnings=warnings,
         fit=signal_fit(y_fit, {s: record.signals[s] for s in problem.sim.signals}), validation=validation_fit,
         starts=starts, config=fitted_config, cost=float(best.cost), jacobian=jacobian, time_s=elapsed,
-        n_simulations=problem.sim.n_runs, simulated=simulated, interrupted=interrupted)
+        n_simulations=problem.sim.n_runs, n_sensitivity_simulations=problem.sim.n_sensitivity_runs,
+        simulated=simulated, interrupted=interrupted)

@@ -82,7 +82,7 @@ class SolverOptions:
     """
 
     method: Method = None
-    """Optimiser: gn, lbfgs, cg or steepest (the paper's); gn when omitted (lbfgs with u_max and [objective] terms)."""
+    """Optimiser: gn, lbfgs, cg or steepest (the paper's); gn when omitted."""
     max_iter: MaxIter = Field(default=DEFAULT_MAX_ITER, validation_alias=AliasChoices("max_iter", "maxiter"))
     """Iteration limit [-]."""
     tol: Tol = 1e-12

@@ -469,3 +469,17 @@ def test_workers_load_the_kernels_from_disk_once_not_per_case(tmp_path):
     assert run.computed == 4 and not run.failed
     (per_worker,) = loads.values()
     assert per_worker == {"forward": (1, 0, 1), "adjoint": (1, 0, 1), "quadratic_cost": (1, 0, 1)}
+
+
+def test_from_takes_every_case_s_metrics_over_the_window(local_run, tmp_path):
+    """``--from`` sets [analysis] metrics_from of the base: the metrics change, the summary says the window,
+    and a value beyond the horizon is an error that names --from."""
+    out = tmp_path / "late"
+    assert main(["sweep", str(write(tmp_path, SIMULATE)), "--out", str(out), "--workers", "1", "--from", "0.2"]) == 0
+    assert summary(out)["metrics_window"] == {"t_from": 0.2, "t_to": 0.3, "unit": "s"}
+    assert summary(local_run)["metrics_window"]["t_from"] == 0.0
+    whole, late = table(local_run), table(out)
+    assert all(float(a["rms_body_acceleration"]) != float(b["rms_body_acceleration"]) for a, b in zip(whole, late))
+    assert all(a["X2"] == b["X2"] for a, b in zip(whole, late))  # amplitudes keep their t_ss window
+    assert main(["sweep", str(write(tmp_path, SIMULATE)), "--out", str(tmp_path / "bad"), "--from", "9"]) == 2
+    assert not (tmp_path / "bad").exists()

@@ -6,7 +6,7 @@ import sys
 
 from . import SUMMARIES
 from ..params import ConfigError
-from .common import add_format, check_format
+from .common import add_format, add_window, check_format
 
 
 def register(sub) -> None:
@@ -29,6 +29,7 @@ def register(sub) -> None:
     parser.add_argument("--force", action="store_true",
                         help="start afresh in a non-empty DIR: its earlier results are removed")
     parser.add_argument("--quiet", action="store_true", help="no line per finished case")
+    add_window(parser)
     add_format(parser)
     parser.set_defaults(run=run)
 
@@ -49,7 +50,13 @@ def run(args) -> int:
         raise ConfigError("--workers", f"must be >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler is not None:
         raise ConfigError("--workers", "the cluster at --scheduler has its own workers; drop --workers")
-    sweep = load_sweep(args.sweep)
+    window = {} if args.metrics_from is None else {"analysis": {"metrics_from": args.metrics_from}}
+    try:
+        sweep = load_sweep(args.sweep, window)
+    except ConfigError as error:
+        if window and error.key == "analysis.metrics_from":
+            raise ConfigError("--from", error.rule) from None
+        raise
     out = check_output_folder(args.out, resume=args.resume, force=args.force)
     log = (lambda line: None if line.startswith("[") else _stderr(line)) if args.quiet else _stderr
     n = len(sweep.cases)

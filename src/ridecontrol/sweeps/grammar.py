@@ -181,10 +181,18 @@ _SWEEP_KEYS = ("base", "config", "work", "axes", "combine", "plot")
 _SPEC_MARKERS = {"values", "start", "stop", "random"}
 
 
-def load_sweep(path) -> Sweep:
-    """Read and validate a sweep file (``base`` is relative to its folder)."""
+def load_sweep(path, config: dict | None = None) -> Sweep:
+    """Read and validate a sweep file (``base`` is relative to its folder).
+
+    ``config``: configuration tables merged over the file's ``[config]`` (e.g. the command
+    line's ``{"analysis": {"metrics_from": 1.0}}``).
+    """
     path = Path(path)
-    return parse_sweep(read_toml(path, "SWEEP"), path.parent)
+    data = read_toml(path, "SWEEP")
+    for section, table in (config or {}).items():
+        inline = _table(data.get("config", {}), "config")
+        data["config"] = {**inline, section: {**_table(inline.get(section, {}), f"config.{section}"), **table}}
+    return parse_sweep(data, path.parent)
 
 
 def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:

@@ -89,6 +89,8 @@ def summary(run: SweepRun) -> dict:
     total = len(run.sweep.cases)
     return {
         "work": run.sweep.work.name,
+        # the base configuration's window (an axis over analysis.metrics_from varies it per case)
+        "metrics_window": {"t_from": run.sweep.config.metrics_from, "t_to": run.sweep.config.horizon.T, "unit": "s"},
         "cases": total,
         "finished": len(run.records),
         "ok": len(run.records) - len(run.failed),

@@ -71,15 +71,15 @@ class ControllerParams:
     skyhook_gain: Positive = 2500.0
     """Skyhook damping c_sky of u_c = -c_sky times the body velocity above corner c (v2 for the quarter-car) [N s/m]."""
     lqr_Q: NonNegative | tuple[NonNegative, ...] | None = None
-    """LQR state weight on the mechanical states (x1, x2, v1, v2 for the quarter-car): a scalar or the diagonal; when omitted, the cost's Qz seen on s = a d."""
+    """LQR state weight on the mechanical states (x1, x2, v1, v2 for the quarter-car): a scalar or the diagonal, each in 1/((its state's SI unit)**2 s) like Qz; when omitted, the cost's Qz seen on s = a d."""
     lqr_R: Positive | None = None
     """LQR input weight [1/(N**2 s)], like Qu; the cost's Qu when omitted."""
     method: Method = None
-    """Optimiser of the open-loop optimum (optimal, tracking); when omitted, gn."""
+    """Optimiser of the open-loop optimum (optimal, tracking): gn, lbfgs, cg or steepest; gn when omitted."""
     max_iter: MaxIter = DEFAULT_MAX_ITER
     """Iteration limit of that optimiser."""
     tol: Tol = 1e-12
-    """Relative-decrease stopping tolerance of that optimiser."""
+    """Relative-decrease stopping tolerance of that optimiser [-]."""
     mpc_horizon: Positive = 0.5
     """Preview horizon of mpc [s]: it plans over this much road ahead (less near the end of the road), a whole number of sample times."""
     mpc_sample_time: Positive | None = None

@@ -182,9 +182,9 @@ class Weights:
     """
 
     QT: Real | tuple[NonNegative, ...] = 1e4
-    """Final-state weight: a scalar (times the identity) or the diagonal, in SI units of the state."""
+    """Final-state weight: a scalar (times the identity) or the diagonal, each in 1/(its state's SI unit)**2 (1/m**2, 1/(m/s)**2)."""
     Qz: Real | tuple[NonNegative, ...] = 1e4
-    """State weight: a scalar (times the identity) or the diagonal, per second of horizon."""
+    """State weight: a scalar (times the identity) or the diagonal, each in 1/((its state's SI unit)**2 s), per second of horizon."""
     Qu: Annotated[Real, Field(gt=0)] | tuple[Positive, ...] = 1e-4
     """Input weight [1/(N**2 s)], > 0 so that the problem is well posed."""
 
@@ -206,14 +206,14 @@ CornerWeight = NonNegative | tuple[NonNegative, ...]
 class ObjectiveParams:
     """Output terms added to the cost of ``[weights]``: ``1/2 int sum_c q (y_c)**2 dt`` each.
 
-    Every weight is per second of horizon, in ``1/(unit**2 s)`` of its output (SI units), one
-    value for every corner or a list with one per corner. All zero (the default) leaves the
+    Every weight is per second of horizon, in ``1/(unit**2 s)`` of its output (SI units): one
+    number for every corner, or a list with one per corner (half-car: front, rear). All zero (the default) leaves the
     paper's cost. For a comfort objective, set ``[weights] Qz = 0`` and ``QT = 0`` and weight
     ``wk_body_acceleration``, ``travel_excess`` and ``tyre_load`` here.
     """
 
     body_acceleration: CornerWeight = 0.0
-    """Weight of the body's vertical acceleration above each corner [1/((m/s**2)**2 s)]."""
+    """Weight of the body's vertical acceleration above each corner [1/((m/s**2)**2 s)]; a number or one per corner."""
     wk_body_acceleration: CornerWeight = 0.0
     """Weight of that acceleration weighted by ISO 2631-1 Wk, the filter of the ride metrics [1/((m/s**2)**2 s)]."""
     travel: CornerWeight = 0.0
@@ -223,7 +223,7 @@ class ObjectiveParams:
     travel_excess: CornerWeight = 1e8
     """Weight of the travel beyond ``travel_max``, ``(|d| - travel_max)**2`` where ``|d| > travel_max`` [1/(m**2 s)]."""
     tyre_load: CornerWeight = 0.0
-    """Weight of the dynamic tyre load (the linear tyre's force beyond the static load) [1/(N**2 s)]."""
+    """Weight of the dynamic tyre load, the linear tyre's force beyond the static load (the linear tyre's expression also with a unilateral tyre, where it keeps falling in flight) [1/(N**2 s)]; a number or one per corner."""
     force: CornerWeight = 0.0
     """Weight of the actuator force, added to ``[weights] Qu`` [1/(N**2 s)]."""
     power: CornerWeight = 0.0
@@ -244,8 +244,8 @@ class ObjectiveParams:
         if value.ndim == 0:
             return np.full(n_corners, float(value))
         if value.shape != (n_corners,):
-            raise ConfigError(f"objective.{name}", f"must be one number or {n_corners} (one per corner), "
-                                                   f"got {value.size}")
+            raise ConfigError(f"objective.{name}", f"must be a number or a list of {n_corners} "
+                                                   f"(one per corner), got a list of {value.size}")
         return value
 
 

@@ -16,7 +16,7 @@ def register(sub) -> None:
         description="Fit parameters of the configured model to a measured record (CSV: t, the known inputs, "
                     "measured states or outputs; SI units; see docs/identification.md) by least squares on the "
                     "exact RK4 sensitivities. Writes fitted.toml (the configuration with the estimates, accepted "
-                    "by every command), summary.json (estimates, standard errors, 95 %% intervals, correlations, "
+                    "by every command), summary.json (estimates, standard errors, 95 % intervals, correlations, "
                     "warnings, fit per signal), fit.csv, fit.png and hysteresis.png.")
     parser.add_argument("record", metavar="RECORD.csv", help="the measured record")
     parser.add_argument("--fit", required=True, metavar="KEY[=LO:HI],...",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..plotting import new_axes
+from ..plotting import draw_with_zoom, new_axes, time_axes, zoom_window
 from .simulator import RecordSimulator
 
 __all__ = ["fit_figure", "hysteresis_figure", "LOOPS"]
@@ -16,24 +16,30 @@ LOOPS = {"quarter_car": ("deflection", "restoring_force"), "half_car": ("deflect
 
 
 def fit_figure(result, model):
-    """One row per signal: measured and simulated against time, for the record and the validation record."""
+    """Per record (estimation, validation), one row per signal: measured and simulated against time,
+    and their difference, beside a zoom on the record's last second where the two can be told apart."""
     runs = result.simulated
     signals = runs["record"][2]
-    fig = Figure(figsize=(6.0 * len(runs), 2.4 * len(signals)), layout="constrained")
-    axes = fig.subplots(len(signals), len(runs), squeeze=False)
-    for col, (label, (record, y, names)) in enumerate(runs.items()):
+    fig = Figure(figsize=(7.0 * len(runs), 2.4 * len(signals)), layout="constrained")
+    for sub, (label, (record, y, names)) in zip(np.atleast_1d(fig.subfigures(1, len(runs))), runs.items()):
         fits = result.fit if label == "record" else result.validation
-        for row, name in enumerate(signals):
-            ax = axes[row, col]
-            ax.plot(record.t, record.signals[name], lw=1.6, color="0.6", label="measured")
-            ax.plot(record.t, y[:, names.index(name)], lw=0.7, color="C3", label="fitted model")
+        zoom = zoom_window(record.t)
+        _, mains, zooms = time_axes(len(signals), zoom, fig=sub)
+
+        def draw(ax, row, t0, t1, record=record, y=y, names=names, fits=fits, label=label):
+            name = signals[row]
+            measured, simulated = record.signals[name], y[:, names.index(name)]
+            ax.plot(record.t, measured, lw=1.6, color="0.6", label="measured")
+            ax.plot(record.t, simulated, lw=0.7, color="C3", label="fitted model")
+            ax.plot(record.t, measured - simulated, lw=0.5, color="C0", label="measured - fitted")
             ax.set_ylabel(f"{model.label(name)} [{model.unit(name)}]".replace("^2", "$^2$"), fontsize=8)
-            ax.set_title(f"{'estimation' if label == 'record' else 'validation'} record: {name}, fit "
-                         f"{fits[name]['fit_percent']:.2f} %", fontsize=9)
+            ax.set_title(f"{'estimation' if label == 'record' else 'validation'} record: {model.label(name)}, "
+                         f"fit {fits[name]['fit_percent']:.2f} %", fontsize=9)
             ax.grid(True, alpha=0.3)
-            if row == 0 and col == 0:
-                ax.legend(loc="upper right", fontsize=8)
-        axes[-1, col].set_xlabel("time $t$ [s]")
+            if row == 0:
+                ax.legend(loc="upper right", fontsize=7)
+
+        draw_with_zoom(mains, zooms, zoom, 0.0, draw)
     return fig
 
 

@@ -13,7 +13,7 @@ import textwrap
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import LogFormatterSciNotation, MaxNLocator
 
 __all__ = ["new_axes", "plot_signals", "plot_comparison", "plot_cost_history", "plot_hysteresis", "optimum_figures",
            "response_figure", "plot_runs", "comparison_figure", "plot_metric_bars", "retained_figure", "plot_sweep",
@@ -147,6 +147,11 @@ def plot_cost_history(costs, ax=None, label=None, ylabel: str = "cost $J$ [-]", 
         _, ax = new_axes()
     x = np.arange(len(costs)) if iterations is None else iterations
     ax.semilogy(x, costs, marker="." if len(costs) < 60 else None, label=label, **style)
+    positive = np.asarray(costs, dtype=float)
+    positive = positive[np.isfinite(positive) & (positive > 0)]
+    if positive.size and positive.max() < 10 * positive.min():  # under a decade: label the minor ticks too
+        ax.yaxis.set_minor_formatter(LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(2, 2)))
+        ax.tick_params(axis="y", which="minor", labelsize="x-small")
     ax.set_xlabel("iteration")
     ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
@@ -249,16 +254,23 @@ def plot_metric_bars(rows: dict, columns: dict, colors: dict, fig=None, ncols: i
         unit = columns[key][0]
         scale, unit = (100.0, "%") if unit == "-" and key.endswith("fraction") else (1.0, unit)
         values = scale * np.array([rows[c][key] for c in labels], dtype=float)
-        ax.barh(y, values, color=[colors[c] for c in labels], height=0.7)
+        # values over more than a decade and a half, all positive (a cost): a log axis keeps the small bars visible
+        logarithmic = bool(np.all(values > 0) and values.max() > 30 * values.min())
+        if logarithmic:
+            ax.set_xscale("log")
+        base = values.min() / 3 if logarithmic else 0.0  # a log axis has no zero: bars start below the least
+        ax.barh(y, values - base, left=base, color=[colors[c] for c in labels], height=0.7)
         for yi, v in zip(y, values):
             ax.annotate(f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.3g}", (v, yi), xytext=(2 if v >= 0 else -2, 0),
                         textcoords="offset points", ha="left" if v >= 0 else "right", va="center", fontsize="x-small")
-        ax.axvline(0, color="k", lw=0.6)
+        if not logarithmic:
+            ax.axvline(0, color="k", lw=0.6)
+            ax.xaxis.set_major_locator(MaxNLocator(nbins=3))
         ax.margins(x=0.35)
-        ax.xaxis.set_major_locator(MaxNLocator(nbins=3))
         ax.set_yticks(y, labels if ax in axes[::ncols] else [""] * len(labels), fontsize="x-small")
         ax.tick_params(axis="x", labelsize="x-small")
-        title = f"{METRIC_WORDS.get(key, key.replace('_', ' '))} [{unit.replace('^2', '$^2$')}]"
+        title = f"{METRIC_WORDS.get(key, key.replace('_', ' '))} [{unit.replace('^2', '$^2$')}]" + \
+            (", log scale" if logarithmic else "")
         ax.set_title(textwrap.fill(title, 28), fontsize="small")
         ax.grid(True, axis="x", alpha=0.3)
     for ax in axes[len(shown):]:

@@ -50,6 +50,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from bench_solver import casadi_rk4_step  # noqa: E402  (this folder is on the path of a script)
 from ridecontrol import kernels  # noqa: E402
 from ridecontrol.config import Config  # noqa: E402
 from ridecontrol.controllers import ControllerParams, SampledPolicy  # noqa: E402
@@ -108,27 +109,12 @@ def acados_solver(problem, policy, bounded: bool, folder: str):
     import casadi as ca
     from acados.acados_template import AcadosModel, AcadosOcp, AcadosOcpSolver
 
-    m1, m2, k1, k2, r1, r2, alpha, a, beta, gamma, pexp = problem.model.p[:11]
     N, dt = policy.horizon_samples, policy.Ts
     z, u, w = ca.SX.sym("z", 5), ca.SX.sym("u", 1), ca.SX.sym("w", 6)
-
-    def f(z, u, w):  # docs/method.md, section 1; casadi's sign(0) = 0 as ridecontrol's
-        x1, x2, v1, v2, s = z[0], z[1], z[2], z[3], z[4]
-        d, dd = x2 - x1, v2 - v1
-        phi = alpha * k2 * d + (1 - alpha) * k2 * s
-        q1 = -k1 * (x1 - w[0]) - r1 * (v1 - w[1]) + phi + r2 * dd
-        q2 = -phi - r2 * dd
-        psi = (a - (beta * ca.sign(s * dd) + gamma) * ca.fabs(s) ** pexp) * dd
-        return ca.vertcat(v1, v2, (q1 - u) / m1, (q2 + u) / m2, psi)
-
-    s1 = f(z, u, w[0:2])
-    s2 = f(z + dt / 2 * s1, u, w[2:4])
-    s3 = f(z + dt / 2 * s2, u, w[2:4])
-    s4 = f(z + dt * s3, u, w[4:6])
     model = AcadosModel()
     model.name = f"quarter_car_N{N}_{'bounded' if bounded else 'free'}"
     model.x, model.u, model.p = z, u, w
-    model.disc_dyn_expr = z + dt / 6 * (s1 + 2 * s2 + 2 * s3 + s4)
+    model.disc_dyn_expr = casadi_rk4_step(problem.model.p, dt, z, u, w[0:2], w[2:4], w[4:6])
     ocp = AcadosOcp()
     ocp.model = model
     ocp.dims.N = N

@@ -62,15 +62,17 @@ def best_time(fn, repeat: int) -> float:
 
 # --- CasADi + IPOPT ----------------------------------------------------------------------
 
-def casadi_nlp(problem):
-    """The multiple-shooting NLP of ``problem``: decision variables ``z_0..z_N`` and ``u_0..u_{N-1}``."""
+def casadi_rk4_step(p, dt, z, u, w0, w1, w2):
+    """One RK4 step of the paper's quarter-car as a CasADi expression (docs/method.md, sections 1 and 4).
+
+    ``p``: the model's packed parameters; ``z`` (5), ``u`` (1) and the road inputs ``(h, hdot)`` at
+    the step's start ``w0``, middle ``w1`` and end ``w2``. Also the model of ``bench_mpc.py``'s acados solver.
+    """
     import casadi as ca
 
-    m1, m2, k1, k2, r1, r2, alpha, a, beta, gamma, pexp = problem.model.p[:11]
-    n, dt = problem.n_steps, problem.dt
-    z, u = ca.SX.sym("z", 5), ca.SX.sym("u")
+    m1, m2, k1, k2, r1, r2, alpha, a, beta, gamma, pexp = p[:11]
 
-    def f(z, u, w):
+    def f(z, w):
         x1, x2, v1, v2, s = z[0], z[1], z[2], z[3], z[4]
         d, dd = x2 - x1, v2 - v1
         phi = alpha * k2 * d + (1 - alpha) * k2 * s
@@ -80,12 +82,21 @@ def casadi_nlp(problem):
         psi = (a - (beta * ca.sign(s * dd) + gamma) * ca.fabs(s) ** pexp) * dd
         return ca.vertcat(v1, v2, (q1 - u) / m1, (q2 + u) / m2, psi)
 
+    s1 = f(z, w0)
+    s2 = f(z + dt / 2 * s1, w1)
+    s3 = f(z + dt / 2 * s2, w1)
+    s4 = f(z + dt * s3, w2)
+    return z + dt / 6 * (s1 + 2 * s2 + 2 * s3 + s4)
+
+
+def casadi_nlp(problem):
+    """The multiple-shooting NLP of ``problem``: decision variables ``z_0..z_N`` and ``u_0..u_{N-1}``."""
+    import casadi as ca
+
+    n, dt = problem.n_steps, problem.dt
+    z, u = ca.SX.sym("z", 5), ca.SX.sym("u")
     w0, w1, w2 = ca.SX.sym("w0", 2), ca.SX.sym("w1", 2), ca.SX.sym("w2", 2)
-    s1 = f(z, u, w0)
-    s2 = f(z + dt / 2 * s1, u, w1)
-    s3 = f(z + dt / 2 * s2, u, w1)
-    s4 = f(z + dt * s3, u, w2)
-    step = ca.Function("rk4", [z, u, w0, w1, w2], [z + dt / 6 * (s1 + 2 * s2 + 2 * s3 + s4)])
+    step = ca.Function("rk4", [z, u, w0, w1, w2], [casadi_rk4_step(problem.model.p, dt, z, u, w0, w1, w2)])
     steps = step.map(n, "serial")
     Z, U = ca.MX.sym("Z", 5, n + 1), ca.MX.sym("U", 1, n)
     W = problem.W

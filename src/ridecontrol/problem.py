@@ -73,8 +73,6 @@ class OptimalControlProblem:
 
     def __init__(self, model, road, z0, horizon: Horizon | None = None, weights: Weights | None = None,
                  u_max=None, t0: float = 0.0, objective: ObjectiveParams | None = None):
-        from .costs import OutputCost
-
         self.model = model
         self.road = road
         self.horizon = horizon or Horizon()
@@ -87,7 +85,11 @@ class OptimalControlProblem:
         self.u_max = u_max
         self.objective = objective or ObjectiveParams()
         #: the output terms of the cost, ``None`` for the paper's cost alone
-        self.output_cost = OutputCost(model, self.objective, self.horizon.dt) if self.objective.terms else None
+        self.output_cost = None
+        if self.objective.terms:  # imported here: the paper's cost loads no output kernel
+            from .costs import OutputCost
+
+            self.output_cost = OutputCost(model, self.objective, self.horizon.dt)
         self._setup(z0, float(t0), None)
 
     def _setup(self, z0, t0: float, W) -> None:

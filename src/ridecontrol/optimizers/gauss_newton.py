@@ -25,7 +25,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import quadratic_cost, riccati_sweep_boxed, step_jacobians
-from ..kernels.outputs import lq_direction, lq_sweep
 from ..results import SimulationDiverged
 from .base import Optimizer, register_method
 
@@ -98,6 +97,8 @@ class GaussNewton(Optimizer):
 
     def _lq_step(self, lq) -> bool:
         """The Riccati sweep on the augmented state, then the step ``dU`` of its policy."""
+        from ..kernels.outputs import lq_direction, lq_sweep  # only output objectives load these kernels
+
         Ax, Bx = lq[0], lq[1]
         n, nx, nu = Bx.shape
         if getattr(self, "Kx", None) is None or self.Kx.shape != (n, nu, nx):

@@ -151,10 +151,12 @@ class OutputCost:
     def filter_state_after(self, Y, zi=None) -> np.ndarray:
         """The Wk filters' state (``sosfilt``'s ``zi``, see :attr:`filter_zi`) after the outputs
         ``Y`` (N, m) of :meth:`outputs`, from ``zi`` (``None``: at rest)."""
-        x = Y[:, self.filtered]
-        if zi is None:
-            zi = np.zeros((len(self.sos), 2, x.shape[1]))
-        return signal.sosfilt(self.sos, x, axis=0, zi=zi)[1]
+        return self._wk(Y[:, self.filtered], zi)[1]
+
+    def _wk(self, x, zi):
+        """``sosfilt``'s ``(filtered x, final state)`` of the columns ``x`` from state ``zi`` (``None``: rest)."""
+        zi = np.zeros((len(self.sos), 2, x.shape[1])) if zi is None else zi
+        return signal.sosfilt(self.sos, x, axis=0, zi=zi)
 
     def starting_from(self, zi) -> "OutputCost":
         """A copy whose Wk-filtered residuals start from the filter state ``zi`` instead of rest
@@ -179,10 +181,7 @@ class OutputCost:
         """``(R, S)``: residuals (N, m) and ``dR/dY`` on the diagonal (N, m; filtered rows: 1)."""
         R, S = Y.copy(), np.ones_like(Y)
         if len(self.filtered):
-            if self.filter_zi is None:
-                R[:, self.filtered] = signal.sosfilt(self.sos, Y[:, self.filtered], axis=0)
-            else:
-                R[:, self.filtered] = signal.sosfilt(self.sos, Y[:, self.filtered], axis=0, zi=self.filter_zi)[0]
+            R[:, self.filtered] = self._wk(Y[:, self.filtered], self.filter_zi)[0]
         for i, row in enumerate(self.rows):
             if row.kind == EXCESS:
                 excess = np.abs(Y[:, i]) - self.travel_max

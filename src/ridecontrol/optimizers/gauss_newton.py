@@ -52,7 +52,10 @@ class GaussNewton(Optimizer):
         self.A = np.empty((n, nz, nz))
         self.B = np.empty((n, nz, nu))
         self.kff = np.empty((n, nu))
-        self.K = np.empty((n, nu, nz))
+        # the gain on the state, augmented by the Wk filters' states with output terms (see _lq_step)
+        nx = nz if p.output_cost is None else nz + p.output_cost.n_filter_states
+        self.K = np.empty((n, nu, nx))
+        self.dU = None if p.output_cost is None else np.empty((n, nu))
         self.expected = np.empty(2)
         # bounds on u for the sweep: one row for every step, or none (the unbounded Cholesky step)
         self.upper = np.empty((0, nu)) if p.u_max is None else p.u_max[None, :].copy()
@@ -99,15 +102,11 @@ class GaussNewton(Optimizer):
         """The Riccati sweep on the augmented state, then the step ``dU`` of its policy."""
         from ..kernels.outputs import lq_direction, lq_sweep  # only output objectives load these kernels
 
-        Ax, Bx = lq[0], lq[1]
-        n, nx, nu = Bx.shape
-        if getattr(self, "Kx", None) is None or self.Kx.shape != (n, nu, nx):
-            self.Kx, self.dU = np.empty((n, nu, nx)), np.empty((n, nu))
         # bounds on the step: the limit less the control
         lower, upper = (self.lower - self.U, self.upper - self.U) if self.bounded else (self.lower, self.upper)
-        if not lq_sweep(*lq, self.mu, lower, upper, self.kff, self.Kx, self.expected):
+        if not lq_sweep(*lq, self.mu, lower, upper, self.kff, self.K, self.expected):
             return False
-        lq_direction(Ax, Bx, self.kff, self.Kx, self.dU)
+        lq_direction(lq[0], lq[1], self.kff, self.K, self.dU)
         return True
 
     def _lq_line_search(self, f):

@@ -1,15 +1,16 @@
 """The fast paths of the compiled kernels: caching, the pow shortcut, the Jacobian-transpose sweep."""
 
+import importlib
 import sys
 
 import numpy as np
 import pytest
-from numba.core.caching import NullCache
 from numba.core.registry import CPUDispatcher
 
 from ridecontrol import kernels
 from ridecontrol.config import Config
 from ridecontrol.kernels import riccati, rk4
+from ridecontrol.kernels.jit import PackageSourceLocator
 from ridecontrol.models import MODELS, bouc_wen
 from ridecontrol.params import BoucWenParams, Horizon
 
@@ -18,17 +19,19 @@ def _dispatchers(module):
     return {name: obj for name, obj in vars(module).items() if isinstance(obj, CPUDispatcher)}
 
 
-_MODULES = [rk4, sys.modules["ridecontrol.kernels.closed_loop"], riccati, bouc_wen,
-            *dict.fromkeys(sys.modules[cls.__module__] for cls in MODELS.values())]
+_MODULES = [importlib.import_module(f"ridecontrol.kernels.{name}")
+            for name in ("rk4", "closed_loop", "riccati", "boxqp", "outputs", "sensitivity", "mpc")]
+_MODULES += [bouc_wen, *dict.fromkeys(sys.modules[cls.__module__] for cls in MODELS.values())]
 
 
 @pytest.mark.parametrize("module", _MODULES, ids=lambda m: m.__name__)
-def test_every_compiled_function_is_cached_on_disk(module):
-    # A second process start (e.g. a second `ridecontrol reproduce`) must compile nothing.
+def test_every_compiled_function_keys_its_cache_on_the_package(module):
+    # What a second process compiles is counted in test_jit_cache.py; this finds the function
+    # that was compiled with numba's own decorator, whose cache would go stale on a callee's edit.
     found = _dispatchers(module)
     assert found, "no compiled functions found"
-    uncached = [name for name, f in found.items() if isinstance(f._cache, NullCache)]
-    assert not uncached, f"compiled without cache=True: {uncached}"
+    unsound = [name for name, f in found.items() if not isinstance(f._cache._impl.locator, PackageSourceLocator)]
+    assert not unsound, f"compiled without ridecontrol.kernels.jit.njit: {unsound}"
 
 
 @pytest.mark.parametrize("e", [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 0.3, 2.3, 4.5, 7.0])

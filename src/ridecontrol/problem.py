@@ -6,7 +6,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import kernels
+from .kernels.closed_loop import closed_loop
+from .kernels.rk4 import adjoint, adjoint_vjp, forward, quadratic_cost
 from .params import ConfigError, Horizon, ObjectiveParams, Weights
 from .results import SimulationDiverged, Trajectory
 
@@ -203,7 +204,7 @@ class OptimalControlProblem:
     def _forward(self, U, stages: bool) -> np.ndarray:
         self.n_forward += 1
         self._stored_stages = stages
-        failed = kernels.forward(self.model.rhs, self.z0, U, self.W, self.model.p, self.dt, self._Z,
+        failed = forward(self.model.rhs, self.z0, U, self.W, self.model.p, self.dt, self._Z,
                                  self._Y if stages else self._no_stages)
         if failed >= 0:
             raise SimulationDiverged(float(self.t[failed + 1]))
@@ -227,7 +228,7 @@ class OptimalControlProblem:
         """
         self.n_forward += 1
         u_max = self.u_max if bounded and self.u_max is not None else np.full(self.model.n_inputs, np.inf)
-        return kernels.closed_loop(self.model.rhs, self.z0, Uff, K, Zref, u_max, self.W, self.model.p, self.dt,
+        return closed_loop(self.model.rhs, self.z0, Uff, K, Zref, u_max, self.W, self.model.p, self.dt,
                                    Z, U)
 
     def simulate(self, u=None, *, z0=None, t0=None) -> Trajectory:
@@ -289,7 +290,7 @@ class OptimalControlProblem:
         return self._cost_of(_kernel_array(trajectory.z), _kernel_array(trajectory.u))
 
     def _cost_of(self, Z, U) -> float:
-        J = kernels.quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)
+        J = quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)
         if self.output_cost is not None:
             J += self.output_cost.cost(self.model, Z, U, self.W)
         return J
@@ -305,17 +306,17 @@ class OptimalControlProblem:
         Z = self._forward(U, stages=True)
         self.n_adjoint += 1
         model = self.model
-        J = kernels.quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)
+        J = quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)
         if self.output_cost is None:
             Lz, Lu = self._no_stage_gradients
         else:
             J_out, Lz, Lu = self.output_cost.cost_and_stage_gradients(model, Z, U, self.W)
             J += J_out
         if model.vjp is not None:
-            kernels.adjoint_vjp(model.vjp, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
+            adjoint_vjp(model.vjp, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
                                 Lz, Lu, self._G)
         else:
-            kernels.adjoint(model.jac, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
+            adjoint(model.jac, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
                             Lz, Lu, self._G)
         return J, self._G.copy()
 

@@ -22,7 +22,9 @@ call it at every step.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
+
+from .jit import njit
 
 __all__ = ["box_qp", "box_qp_gains", "BOX_QP_MAX_ITER"]
 
@@ -36,7 +38,7 @@ _ARMIJO = 0.1  # accept a projected step that gains this fraction of its first-o
 _MIN_STEP = 1e-12
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _free_cholesky(H, free, L):
     """Cholesky factor of ``H`` restricted to the ``free`` variables, into ``L[:nf, :nf]`` (rows
     and columns in the order of the free variables). False if that block is not positive definite."""
@@ -63,7 +65,7 @@ def _free_cholesky(H, free, L):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _cholesky_solve_in_place(L, nf, y):
     """``y[:nf] = (L L')^{-1} y[:nf]``."""
     for i in range(nf):
@@ -78,7 +80,7 @@ def _cholesky_solve_in_place(L, nf, y):
         y[i] = acc / L[i, i]
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _value(H, q, x):
     n = x.shape[0]
     acc = 0.0
@@ -90,7 +92,7 @@ def _value(H, q, x):
     return acc
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _newton_direction(H, g, x, lower, upper, free, nf, L, d, y, held):
     """Newton step ``d`` on the free variables, holding also those at a bound that it would push out.
 
@@ -129,7 +131,7 @@ def _newton_direction(H, g, x, lower, upper, free, nf, L, d, y, held):
     return 0
 
 
-@njit(types.boolean(_mat, _vec, _vec, _vec, _vec, _mask, _mat, _mat), cache=True, nogil=True, error_model="numpy")
+@njit(types.boolean(_mat, _vec, _vec, _vec, _vec, _mask, _mat, _mat), nogil=True, error_model="numpy")
 def box_qp(H, q, lower, upper, x, free, L, work):
     """Solve ``min 1/2 x' H x + q' x`` s.t. ``lower <= x <= upper`` (projected Newton, active set).
 
@@ -229,7 +231,7 @@ def box_qp(H, q, lower, upper, x, free, L, work):
 
 
 @njit(types.boolean(_mat, _vec, _mat, _vec, _vec, _vec, _mat, _mask, _mat, _mat),
-      cache=True, nogil=True, error_model="numpy")
+      nogil=True, error_model="numpy")
 def box_qp_gains(Quu, Qu, Qux, lower, upper, kff, K, free, L, work):
     """The control-limited Riccati step of one stage: ``kff`` from :func:`box_qp`, ``K`` on its free rows.
 

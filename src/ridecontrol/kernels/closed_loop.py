@@ -15,9 +15,10 @@ It is :func:`ridecontrol.kernels.rk4.rk4_sweep`, the sweep of ``rk4.forward`` to
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
-from ..models.base import RHS_TYPE
+from .jit import njit
+from .types import RHS_TYPE
 from .rk4 import rk4_sweep
 
 __all__ = ["closed_loop"]
@@ -30,7 +31,7 @@ _cube = types.float64[:, :, ::1]
 
 @njit(
     types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _vec, _mat, _vec, _f8, _mat, _mat),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def closed_loop(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U):
     """RK4 sweep under ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``, stage states not stored.

@@ -28,11 +28,12 @@ from __future__ import annotations
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from ..models.base import JAC_TYPE, RHS_TYPE
+from .jit import njit
+from .types import JAC_TYPE, RHS_TYPE
 from .riccati import riccati_sweep_boxed, step_jacobians
 from .rk4 import quadratic_cost, rk4_sweep
 
@@ -82,7 +83,7 @@ monotonic_ns = _clock(1, "CLOCK_MONOTONIC")
 thread_cpu_ns = _clock(3, "CLOCK_THREAD_CPUTIME_ID")
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _shift(plan_u, plan_K, plan_z, K_tail, n, n_prev):
     """Shift the plan by one interval (the first sample, ``n_prev = 0``: all tail)."""
     nu, nz = plan_K.shape[1], plan_K.shape[2]
@@ -109,7 +110,7 @@ _SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat,
               _vec)
 
 
-@njit(_SAMPLE, cache=True, nogil=True, error_model="numpy")
+@njit(_SAMPLE, nogil=True, error_model="numpy")
 def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, n_iter, tol, s, n_road, z,
                plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u_out):
     """One sample of the receding-horizon controller (see the module docstring).
@@ -203,7 +204,7 @@ _LOOP = _i8(RHS_TYPE, _vec, _mat, _vec, _f8, _i8, _i8, _i8,
             _mat, _mat, _vec, _vec, _ivec)
 
 
-@njit(_LOOP, cache=True, nogil=True, error_model="numpy")
+@njit(_LOOP, nogil=True, error_model="numpy")
 def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_stop,
                     rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, n_iter, tol, n_road,
                     plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state,

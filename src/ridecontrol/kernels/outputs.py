@@ -16,9 +16,10 @@ affine policy through the linear dynamics.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
-from ..models.base import JAC_TYPE, RHS_TYPE
+from .jit import njit
+from .types import JAC_TYPE, RHS_TYPE
 from .riccati import stage_policy
 
 __all__ = ["output_signals", "lq_sweep", "lq_direction"]
@@ -31,7 +32,7 @@ _cube = types.float64[:, :, ::1]
 
 @njit(
     types.void(RHS_TYPE, JAC_TYPE, _mat, _mat, _mat, _vec, _mat, _mat, _mat, _mat, _mat, _cube, _cube),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def output_signals(rhs, jac, Z, U, W, p, Cz, Cu, Cf, Cw, Y, Yz, Yu):
     """Outputs ``y_k`` at ``t_k``, ``k < N``, and (if ``Yz`` is not empty) ``dy_k/dz_k``, ``dy_k/du_k``.
@@ -88,7 +89,7 @@ def output_signals(rhs, jac, Z, U, W, p, Cz, Cu, Cf, Cw, Y, Yz, Yu):
 
 @njit(
     types.boolean(_cube, _cube, _mat, _mat, _cube, _cube, _cube, _vec, _mat, _f8, _mat, _mat, _mat, _cube, _vec),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, kff, K, expected):
     """Backward Riccati sweep of ``min sum_k l_k(dx_k, du_k) + l_N(dx_N)`` over ``du_k = kff_k + K_k dx_k``.
@@ -192,7 +193,7 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, kff, K, e
     return True
 
 
-@njit(types.void(_cube, _cube, _mat, _cube, _mat), cache=True, nogil=True)
+@njit(types.void(_cube, _cube, _mat, _cube, _mat), nogil=True)
 def lq_direction(A, B, kff, K, dU):
     """``du_k = kff_k + K_k dx_k`` along ``dx_{k+1} = A_k dx_k + B_k du_k`` from ``dx_0 = 0``, into ``dU``."""
     n, nu = kff.shape

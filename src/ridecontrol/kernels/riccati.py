@@ -11,9 +11,10 @@ the quadratic cost are exact.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
-from ..models.base import JAC_TYPE
+from .jit import njit
+from .types import JAC_TYPE
 from .boxqp import box_qp_gains
 
 __all__ = ["step_jacobians", "riccati_sweep", "riccati_sweep_boxed"]
@@ -24,7 +25,7 @@ _mat = types.float64[:, ::1]
 _cube = types.float64[:, :, ::1]
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _stage(J, G, dy, out, nz, nu):
     """``out = J dy + [0, G]`` for ``dy`` of shape (nz, nz + nu); zero entries of ``J``
     (most of a mechanical model's) are skipped."""
@@ -43,7 +44,7 @@ def _stage(J, G, dy, out, nz, nu):
 
 @njit(
     types.void(JAC_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _cube, _cube),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def step_jacobians(jac, Z, Y, U, W, p, dt, A, B):
     """RK4 step Jacobians along a trajectory.
@@ -109,7 +110,7 @@ def step_jacobians(jac, Z, Y, U, W, p, dt, A, B):
                 B[k, i, c] = acc[i, nz + c]
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _cholesky_solve(M, rhs, out, nu, ncol, L):
     """Solve ``M out = rhs`` for SPD ``M`` (nu, nu), ``rhs`` (nu, ncol). Returns False if not SPD."""
     for i in range(nu):
@@ -137,7 +138,7 @@ def _cholesky_solve(M, rhs, out, nu, ncol, L):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff, K, Vx, Vxx, m, M, rhs, sol, L, free, work,
                  expected) -> bool:
     """One stage of a backward sweep: its step ``du = kff + K dx`` and the value function before it.
@@ -204,7 +205,7 @@ def stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff, K, Vx, Vxx, m,
 
 @njit(
     types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _mat, _mat, _cube, _vec),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, expected):
     """:func:`riccati_sweep` with the controls kept in ``lower_k <= U_k + du_k <= upper_k``.
@@ -317,7 +318,7 @@ def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, ex
 
 @njit(
     types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _cube, _vec),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def riccati_sweep(A, B, Z, U, dt, QT, Qz, Qu, mu, kff, K, expected):
     """Backward sweep of the Gauss-Newton (iterative LQR) step.

@@ -15,9 +15,10 @@ buffers, never with row views (a view costs a reference-count round trip per cal
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
-from ..models.base import JAC_TYPE, RHS_TYPE, VJP_TYPE
+from .jit import njit
+from .types import JAC_TYPE, RHS_TYPE, VJP_TYPE
 
 __all__ = ["rk4_sweep", "forward", "adjoint", "adjoint_vjp", "quadratic_cost"]
 
@@ -29,7 +30,7 @@ _cube = types.float64[:, :, ::1]
 
 @njit(
     types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _vec, _mat, _vec, _f8, _mat, _mat, _cube),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
     """The RK4 sweep under the control ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))`` held on each step.
@@ -130,7 +131,7 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
 
 @njit(
     types.int64(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _mat, _cube),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def forward(rhs, z0, U, W, p, dt, Z, Y):
     """RK4 forward sweep under the open-loop control ``U`` (N, nu), held on each step.
@@ -142,7 +143,7 @@ def forward(rhs, z0, U, W, p, dt, Z, Y):
                      W, p, dt, Z, U, Y)
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _accumulate_transpose(A, B, lam, zbar, ubar, ybar):
     """``ybar = A' lam``, ``zbar += ybar``, ``ubar += B' lam``."""
     nz, nu = B.shape
@@ -161,7 +162,7 @@ def _accumulate_transpose(A, B, lam, zbar, ubar, ybar):
 
 @njit(
     types.void(JAC_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat, _mat, _mat),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
     """Reverse sweep through the RK4 stages: the exact gradient of the discrete cost.
@@ -264,7 +265,7 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
 
 @njit(
     types.void(VJP_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat, _mat, _mat),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def adjoint_vjp(vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
     """:func:`adjoint` through the model's Jacobian-transpose products.
@@ -347,7 +348,7 @@ def adjoint_vjp(vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
                 lam[i] += Lz[k, i]
 
 
-@njit(_f8(_mat, _mat, _mat, _mat, _mat, _f8), cache=True, nogil=True)
+@njit(_f8(_mat, _mat, _mat, _mat, _mat, _f8), nogil=True)
 def quadratic_cost(Z, U, QT, Qz, Qu, dt):
     """``1/2 z_N' QT z_N + dt sum_{k<N} 1/2 (z_k' Qz z_k + u_k' Qu u_k)``."""
     n, nu = U.shape

@@ -28,9 +28,10 @@ last column, the Bouc-Wen exponent's (a ``log``), unless it is fitted.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
-from ..models.base import DFDP_TYPE, JAC_TYPE, RHS_TYPE
+from .jit import njit
+from .types import DFDP_TYPE, JAC_TYPE, RHS_TYPE
 
 __all__ = ["sensitivity_sweep", "sampled_sweep", "no_dfdp"]
 
@@ -45,7 +46,7 @@ _ivec = types.int64[::1]
 @njit(
     _i8(RHS_TYPE, JAC_TYPE, DFDP_TYPE, _vec, _mat, _mat, _mat, _vec, _f8, _ivec, _i8, _i8, _mat, _mat, _mat, _mat,
         _cube),
-    cache=True, nogil=True, error_model="numpy",
+    nogil=True, error_model="numpy",
 )
 def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, C, D, Z, Y, dY):
     """RK4 sweep with forward sensitivities; states, signals and their derivatives at every ``every``-th point.
@@ -154,7 +155,7 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     return -1
 
 
-@njit(_i8(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _i8, _mat, _mat, _mat, _mat), cache=True, nogil=True,
+@njit(_i8(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _i8, _mat, _mat, _mat, _mat), nogil=True,
       error_model="numpy")
 def sampled_sweep(rhs, z0, U, W, p, dt, every, C, D, Z, Y):
     """The plain RK4 sweep of :func:`ridecontrol.kernels.rk4_sweep` (open loop, the same arithmetic: the
@@ -220,6 +221,6 @@ def sampled_sweep(rhs, z0, U, W, p, dt, every, C, D, Z, Y):
     return -1
 
 
-@njit(types.void(_vec, _vec, _vec, _vec, _mat), cache=True)
+@njit(types.void(_vec, _vec, _vec, _vec, _mat))
 def no_dfdp(z, u, w, p, out):
     """The ``dfdp`` of a model that declares no parameters (only initial states are then fitted)."""

@@ -53,24 +53,12 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
-from numba import types
-
+from ..kernels.types import (DFDP_SIGNATURE, DFDP_TYPE, JAC_SIGNATURE, JAC_TYPE, RHS_SIGNATURE, RHS_TYPE,
+                             VJP_SIGNATURE, VJP_TYPE)
 from ..params import ConfigError
 
 __all__ = ["Model", "Mode", "Perturbation", "Capability", "UnsupportedModel", "require", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE",
            "DFDP_SIGNATURE", "RHS_TYPE", "JAC_TYPE", "VJP_TYPE", "DFDP_TYPE"]
-
-_vec = types.float64[::1]
-_mat = types.float64[:, ::1]
-
-RHS_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _vec)
-JAC_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _mat, _mat)
-VJP_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _vec, _vec, _vec)
-DFDP_SIGNATURE = types.void(_vec, _vec, _vec, _vec, _mat)
-RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
-JAC_TYPE = types.FunctionType(JAC_SIGNATURE)
-VJP_TYPE = types.FunctionType(VJP_SIGNATURE)
-DFDP_TYPE = types.FunctionType(DFDP_SIGNATURE)
 
 #: What a model may offer beyond the kernel contract (see the module docstring).
 Capability = str

@@ -9,18 +9,19 @@ each model's right-hand side and Jacobian.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from ..kernels.jit import njit
 
 __all__ = ["sign", "abs_pow", "hysteresis_rate", "hysteresis_partials", "BoucWen"]
 
 
-@njit(cache=True)
+@njit
 def sign(x):
     """``sign(x)``, with ``sign(0) = 0``."""
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
-@njit(cache=True)
+@njit
 def abs_pow(x, e):
     """``|x|**e``: products and at most one ``sqrt`` when ``2e`` is an integer up to 8.
 
@@ -38,13 +39,13 @@ def abs_pow(x, e):
     return r
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def hysteresis_rate(s, dd, a, beta, gamma, p):
     """``ds/dt``; ``sign(s*dd)`` as ``sign(s)*sign(dd)``, which no underflow of the product can zero."""
     return (a - (beta * sign(s) * sign(dd) + gamma) * abs_pow(s, p)) * dd
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def hysteresis_partials(s, dd, a, beta, gamma, p):
     """``(d(ds/dt)/d(dd), d(ds/dt)/ds)``, the derivative of ``sign()`` taken as zero (section 4).
 

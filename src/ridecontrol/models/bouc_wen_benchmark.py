@@ -27,13 +27,14 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
-from numba import njit
 from pydantic import Field
 from pydantic.dataclasses import dataclass
 from typing import Annotated
 
 from ..params import STRICT, Positive, Real
-from .base import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE, Model
+from ..kernels.jit import njit
+from ..kernels.types import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE
+from .base import Model
 from .bouc_wen import abs_pow, hysteresis_partials, hysteresis_rate, sign
 
 __all__ = ["BoucWenBenchmark", "BoucWenBenchmarkParams"]
@@ -69,7 +70,7 @@ def _pack(b: BoucWenBenchmarkParams) -> np.ndarray:
                      1.0 / b.mL, b.beta * b.gamma, b.beta * b.delta])
 
 
-@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+@njit(RHS_SIGNATURE, error_model="numpy")
 def benchmark_rhs(z, u, w, p, out):
     y, v, force = z[0], z[1], z[2]
     out[0] = v
@@ -77,7 +78,7 @@ def benchmark_rhs(z, u, w, p, out):
     out[2] = hysteresis_rate(force, v, p[_ALPHA], p[_BG], p[_BD], p[_NU])
 
 
-@njit(JAC_SIGNATURE, cache=True, error_model="numpy")
+@njit(JAC_SIGNATURE, error_model="numpy")
 def benchmark_jac(z, u, w, p, dfdz, dfdu):
     dfdz[:, :] = 0.0
     dfdz[0, 1] = 1.0
@@ -90,7 +91,7 @@ def benchmark_jac(z, u, w, p, dfdz, dfdu):
     dfdu[2, 0] = 0.0
 
 
-@njit(DFDP_SIGNATURE, cache=True, error_model="numpy")
+@njit(DFDP_SIGNATURE, error_model="numpy")
 def benchmark_dfdp(z, u, w, p, out):
     """``df/dtheta`` for ``theta = (mL, cL, kL, alpha, beta, gamma, delta, nu)`` (without ``nu`` when ``out``
     has a column fewer)."""

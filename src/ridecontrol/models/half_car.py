@@ -38,11 +38,12 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from numba import njit
 from pydantic.dataclasses import dataclass
 
 from ..params import STRICT, BoucWenParams, NonNegative, Positive
-from .base import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE, Model, Perturbation
+from ..kernels.jit import njit
+from ..kernels.types import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE
+from .base import Model, Perturbation
 from .bouc_wen import BoucWen, abs_pow, hysteresis_partials, hysteresis_rate, sign
 from .quarter_car import STANDARD_GRAVITY, bump_stop_force
 
@@ -119,7 +120,7 @@ _LEVER, _M1, _K1, _R1, _K2, _R2, _STATIC = range(_NC)  # offsets within a corner
 _ZB, _TH, _V1, _VB, _OM, _S = 2, 3, 4, 6, 7, 8
 
 
-@njit(RHS_SIGNATURE, cache=True)
+@njit(RHS_SIGNATURE)
 def half_car_rhs(z, u, w, p, out):
     zb, th, vb, om = z[_ZB], z[_TH], z[_VB], z[_OM]
     alpha = p[_ALPHA]
@@ -151,7 +152,7 @@ def half_car_rhs(z, u, w, p, out):
     out[_OM] = moment / p[_IYY]
 
 
-@njit(JAC_SIGNATURE, cache=True)
+@njit(JAC_SIGNATURE)
 def half_car_jac(z, u, w, p, dfdz, dfdu):
     alpha = p[_ALPHA]
     m2, iyy = p[_M2], p[_IYY]
@@ -197,7 +198,7 @@ _D_M2, _D_IYY, _D_M1, _D_K1, _D_R1, _D_K2, _D_R2, _D_ALPHA = 0, 1, 2, 4, 6, 8, 1
 _D_A, _D_BETA, _D_GAMMA, _D_P = 13, 14, 15, 16
 
 
-@njit(DFDP_SIGNATURE, cache=True)
+@njit(DFDP_SIGNATURE)
 def half_car_dfdp(z, u, w, p, out):
     """``df/dtheta`` for ``theta`` = :attr:`HalfCar.parameters` (the derivative of ``sign()`` taken as zero;
     without the last, the exponent ``p``, when ``out`` has a column fewer)."""

@@ -8,10 +8,11 @@ State ``z = (x1, x2, v1, v2, s)``: wheel and body displacements [m], their veloc
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from ..params import BoucWenParams, QuarterCarParams
-from .base import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Model, Perturbation
+from ..kernels.jit import njit
+from ..kernels.types import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE
+from .base import Model, Perturbation
 from .bouc_wen import BoucWen, abs_pow, hysteresis_partials, hysteresis_rate, sign
 
 __all__ = ["QuarterCar", "STATE_NAMES"]
@@ -46,7 +47,7 @@ def _pack(v: QuarterCarParams, b: BoucWenParams) -> np.ndarray:
     ])
 
 
-@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+@njit(RHS_SIGNATURE, error_model="numpy")
 def quarter_car_rhs(z, u, w, p, out):
     x1, x2, v1, v2, s = z[0], z[1], z[2], z[3], z[4]
     h, hdot = w[0], w[1]
@@ -62,7 +63,7 @@ def quarter_car_rhs(z, u, w, p, out):
     out[4] = hysteresis_rate(s, dd, p[_A], p[_BETA], p[_GAMMA], p[_P])
 
 
-@njit(JAC_SIGNATURE, cache=True, error_model="numpy")
+@njit(JAC_SIGNATURE, error_model="numpy")
 def quarter_car_jac(z, u, w, p, dfdz, dfdu):
     s = z[4]
     dd = z[3] - z[2]
@@ -88,7 +89,7 @@ def quarter_car_jac(z, u, w, p, dfdz, dfdu):
     dfdu[3, 0] = p[_INV_M2]
 
 
-@njit(VJP_SIGNATURE, cache=True, error_model="numpy")
+@njit(VJP_SIGNATURE, error_model="numpy")
 def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
     """``zbar = (df/dz)' lam``, ``ubar = (df/du)' lam``: :func:`quarter_car_jac` transposed, sparsity used."""
     s = z[4]
@@ -103,7 +104,7 @@ def quarter_car_vjp(z, u, w, p, lam, zbar, ubar):
     ubar[0] = p[_INV_M2] * l3 - p[_INV_M1] * l2
 
 
-@njit(DFDP_SIGNATURE, cache=True, error_model="numpy")
+@njit(DFDP_SIGNATURE, error_model="numpy")
 def quarter_car_dfdp(z, u, w, p, out):
     """``df/dtheta`` for ``theta`` = :attr:`QuarterCar.parameters` (the packed ``p[0:11]``; without the
     last, the exponent ``p``, when ``out`` has a column fewer).
@@ -147,7 +148,7 @@ def quarter_car_dfdp(z, u, w, p, out):
 # car runs the functions above, unchanged and as fast). Their kinks take one-sided derivatives.
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _pull(z, w, p):
     """How far a unilateral tyre's total force would go below zero [N]: > 0 with the wheel off the road."""
     if p[_UNILATERAL] == 0.0:
@@ -155,7 +156,7 @@ def _pull(z, w, p):
     return -p[_STATIC] + p[_K1] * (z[0] - w[0]) + p[_R1] * (z[2] - w[1])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy")
 def _stop(z, p):
     """The bump stops' force on the suspension (as the spring's, compression positive on the wheel) [N]."""
     d, travel = z[1] - z[0], p[_STOP_TRAVEL]
@@ -166,7 +167,7 @@ def _stop(z, p):
     return 0.0
 
 
-@njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+@njit(RHS_SIGNATURE, error_model="numpy")
 def quarter_car_rhs_limits(z, u, w, p, out):
     quarter_car_rhs(z, u, w, p, out)
     pull = _pull(z, w, p)
@@ -177,7 +178,7 @@ def quarter_car_rhs_limits(z, u, w, p, out):
     out[3] -= stop * p[_INV_M2]
 
 
-@njit(JAC_SIGNATURE, cache=True, error_model="numpy")
+@njit(JAC_SIGNATURE, error_model="numpy")
 def quarter_car_jac_limits(z, u, w, p, dfdz, dfdu):
     quarter_car_jac(z, u, w, p, dfdz, dfdu)
     if _pull(z, w, p) > 0.0:  # off the road the tyre's terms drop out of row 2
@@ -191,7 +192,7 @@ def quarter_car_jac_limits(z, u, w, p, dfdz, dfdu):
         dfdz[3, 1] -= k2
 
 
-@njit(VJP_SIGNATURE, cache=True, error_model="numpy")
+@njit(VJP_SIGNATURE, error_model="numpy")
 def quarter_car_vjp_limits(z, u, w, p, lam, zbar, ubar):
     quarter_car_vjp(z, u, w, p, lam, zbar, ubar)
     if _pull(z, w, p) > 0.0:
@@ -203,7 +204,7 @@ def quarter_car_vjp_limits(z, u, w, p, lam, zbar, ubar):
         zbar[1] += r
 
 
-@njit(DFDP_SIGNATURE, cache=True, error_model="numpy")
+@njit(DFDP_SIGNATURE, error_model="numpy")
 def quarter_car_dfdp_limits(z, u, w, p, out):
     quarter_car_dfdp(z, u, w, p, out)
     inv_m1, inv_m2 = p[_INV_M1], p[_INV_M2]

@@ -1,0 +1,120 @@
+"""The one compile decorator of ridecontrol: numba's ``njit`` with a disk cache that cannot go stale.
+
+numba keys a cached function on the source of the function's own file. A compiled function
+inlines its callees, so an edit to a callee in another file (``models/bouc_wen.py``, called by
+every car) left the caller's cache valid and the old physics running. Every function compiled
+through :func:`njit` is keyed instead on the SHA-256 of every Python source of the package and
+its version: any change to ridecontrol, an upgrade included, recompiles everything once.
+
+A user's own model, element or kernel compiled with this :func:`njit` outside the package keys
+on its own file and on the package (its callees are ridecontrol's, or its own).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import pathlib
+
+import numba
+from numba.core import caching, config
+
+__all__ = ["njit", "package_stamp", "PackageSourceLocator"]
+
+_PACKAGE = pathlib.Path(__file__).resolve().parent.parent
+
+
+@functools.lru_cache(maxsize=None)
+def package_stamp() -> str:
+    """SHA-256 over ridecontrol's version and the path and content of every ``.py`` file in it."""
+    from .. import __version__
+
+    digest = hashlib.sha256(__version__.encode())
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        digest.update(str(path.relative_to(_PACKAGE)).encode())
+        digest.update(b"\0")
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+@functools.lru_cache(maxsize=None)
+def _file_hash(path: str) -> str:
+    return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
+
+
+class PackageSourceLocator(caching._CacheLocator):
+    """numba cache locator whose freshness stamp covers the whole package, not one file.
+
+    The index of a cached function records the stamp; a different stamp makes numba discard
+    the index and compile again. The cache lives where numba would put it: ``NUMBA_CACHE_DIR``
+    when set, else the ``__pycache__`` beside the source, else the user-wide cache folder.
+    """
+
+    def __init__(self, py_func, py_file, cache_path):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = cache_path
+
+    def get_cache_path(self):
+        return self._cache_path
+
+    def get_source_stamp(self):
+        return package_stamp(), _file_hash(self._py_file)
+
+    def get_disambiguator(self):
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not os.path.exists(py_file):
+            return None
+        subpath = cls.get_suitable_cache_subpath(py_file)
+        candidates = [os.path.join(config.CACHE_DIR, subpath)] if config.CACHE_DIR else []
+        candidates.append(os.path.join(os.path.dirname(py_file), "__pycache__"))
+        candidates.append(os.path.join(caching.AppDirs(appname="numba", appauthor=False).user_cache_dir, subpath))
+        for path in candidates:
+            self = cls(py_func, py_file, path)
+            try:
+                self.ensure_cache_path()
+            except OSError:  # not writable: the next place
+                continue
+            return self
+        return None
+
+
+class _PackageFunctionCache(caching.FunctionCache):
+    """numba's function cache with :class:`PackageSourceLocator` as its only locator."""
+
+    class _impl_class(caching.CompileResultCacheImpl):
+        _locator_classes = [PackageSourceLocator]
+
+
+def _enable_package_cache(dispatcher):
+    dispatcher._cache = _PackageFunctionCache(dispatcher.py_func)
+    return dispatcher
+
+
+def njit(*args, **options):
+    """``numba.njit`` with ``cache=True`` keyed on the package's sources (see the module docstring).
+
+    Takes what ``numba.njit`` takes; ``cache`` is always on. With explicit signatures numba
+    compiles at decoration, before a cache could be attached, so the signatures are compiled
+    here after the cache is in place.
+    """
+    options.pop("cache", None)
+    signatures = None
+    if args and not callable(args[0]):
+        signatures, args = args[0], args[1:]
+
+    def decorate(func):
+        dispatcher = _enable_package_cache(numba.njit(**options)(func))
+        if signatures is not None:
+            for signature in signatures if isinstance(signatures, list) else [signatures]:
+                dispatcher.compile(signature)
+            dispatcher.disable_compile()
+        return dispatcher
+
+    if args:
+        return decorate(args[0])
+    return decorate

@@ -98,7 +98,11 @@ def command(*argv):
     assert status == 0, (argv, status)
 
 command("reproduce", "--out", "reproduce", "--quiet", "--force")
-command("compare", "--config", {comfort!r}, "--controllers", "passive,mpc", "--out", "compare", "--force")
+command("compare", "--controllers", "passive,mpc", "--out", "compare", "--force")
+# the output-objective kernels (Wk filter, tyre load, soft travel limit), on a short horizon
+with open({comfort!r}) as source, open("comfort.toml", "w") as short:
+    short.write(source.read().replace("T = 5.0", "T = 0.5"))
+command("optimize", "--config", "comfort.toml", "--out", "comfort", "--force", "--quiet")
 # a record of the uncontrolled response: time, force, road and the two displacements
 table = np.genfromtxt("reproduce/trajectory_uncontrolled.csv", delimiter=",", names=True)
 np.savetxt("record.csv", np.column_stack([table[c] for c in ("t", "u", "h", "x1", "x2")]), delimiter=",",
@@ -109,7 +113,8 @@ print(json.dumps({{"compiled": compiled}}))
 
 
 def test_a_second_process_compiles_nothing(tmp_path):
-    # Every compiled function that reproduce, compare --controllers mpc and identify use
+    # Every compiled function that reproduce, compare --controllers mpc, an optimisation on
+    # output terms and identify use
     # comes from the disk cache in a second process: numba's compile events are counted.
     code = _COMMANDS.format(comfort=str(EXAMPLES / "comfort_iso_c.toml"))
     _run(code, env=_env(), cwd=tmp_path)  # compiles what the cache lacks

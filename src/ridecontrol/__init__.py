@@ -7,14 +7,14 @@ The names below load on first use, so ``import ridecontrol`` (and ``ridecontrol 
 does not compile or load the numerical kernels until something needs them.
 """
 
-from importlib import import_module
+from .lazy import lazy_exports
 
 __version__ = "0.1.0"
 
 #: public name -> module that defines it
 _EXPORTS = {
     "Config": "config", "load_config": "config",
-    "ConfigError": "params", "QuarterCarParams": "params", "BoucWenParams": "params", "Horizon": "params",
+    "ConfigError": "errors", "QuarterCarParams": "params", "BoucWenParams": "params", "Horizon": "params",
     "Weights": "params", "Analysis": "params", "Actuator": "params",
     "Model": "models", "QuarterCar": "models", "HalfCar": "models", "HalfCarParams": "models", "BoucWen": "models",
     "MODELS": "models", "register_model": "models", "UnsupportedModel": "models",
@@ -35,13 +35,4 @@ _EXPORTS = {
 __all__ = [*_EXPORTS, "__version__"]
 
 
-def __getattr__(name):
-    if name in _EXPORTS:
-        value = getattr(import_module(f".{_EXPORTS[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'ridecontrol' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

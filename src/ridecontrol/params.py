@@ -14,6 +14,8 @@ import numpy as np
 from pydantic import ConfigDict, Field, Strict, ValidationError, model_validator
 from pydantic.dataclasses import dataclass
 
+from .errors import ConfigError
+
 __all__ = [
     "ConfigError",
     "STRICT",
@@ -41,21 +43,6 @@ MAX_STEPS = 10**8
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, use_attribute_docstrings=True)
 
 
-class ConfigError(ValueError):
-    """A configuration value broke a rule.
-
-    Attributes
-    ----------
-    key : str
-        Dotted name of the offending field, e.g. ``"vehicle.m1"``.
-    rule : str
-        The rule it broke, in words.
-    """
-
-    def __init__(self, key: str, rule: str):
-        self.key = key
-        self.rule = rule
-        super().__init__(f"{key}: {rule}" if key else rule)
 
 
 def _explain(error: ValidationError, prefix: str = "", cls=None) -> ConfigError:

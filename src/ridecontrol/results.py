@@ -7,18 +7,11 @@ from functools import cached_property
 
 import numpy as np
 
+from .errors import SimulationDiverged
+
 __all__ = ["Trajectory", "OptimizationResult", "SimulationDiverged"]
 
 
-class SimulationDiverged(ArithmeticError):
-    """The state left the finite numbers; ``t`` is the end of the step where it did."""
-
-    def __init__(self, t: float):
-        self.t = t
-        super().__init__(
-            f"simulation diverged at t = {t:.6g} s: the state is no longer finite; "
-            "reduce dt or check the parameters"
-        )
 
 
 def _frozen(a) -> np.ndarray:

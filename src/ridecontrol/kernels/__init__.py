@@ -5,7 +5,7 @@ compiled functions, whose signatures are in :mod:`ridecontrol.kernels.types`. Im
 package loads nothing compiled; each name below loads its module on first use.
 """
 
-from importlib import import_module
+from ..lazy import lazy_exports
 
 #: public name -> module that defines it
 _EXPORTS = {
@@ -17,13 +17,4 @@ _EXPORTS = {
 __all__ = list(_EXPORTS)
 
 
-def __getattr__(name):
-    if name in _EXPORTS:
-        value = getattr(import_module(f".{_EXPORTS[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -3,8 +3,8 @@
 numba keys a cached function on the source of the function's own file. A compiled function
 inlines its callees, so an edit to a callee in another file (``models/bouc_wen.py``, called by
 every car) left the caller's cache valid and the old physics running. Every function compiled
-through :func:`njit` is keyed instead on the SHA-256 of every Python source of the package and
-its version: any change to ridecontrol, an upgrade included, recompiles everything once.
+through :func:`njit` is keyed instead on the SHA-256 of every Python source of the package (its
+version is in ``__init__.py``): any change to ridecontrol, an upgrade included, recompiles everything once.
 
 A user's own model, element or kernel compiled with this :func:`njit` outside the package keys
 on its own file and on the package (its callees are ridecontrol's, or its own).
@@ -27,10 +27,8 @@ _PACKAGE = pathlib.Path(__file__).resolve().parent.parent
 
 @functools.lru_cache(maxsize=None)
 def package_stamp() -> str:
-    """SHA-256 over ridecontrol's version and the path and content of every ``.py`` file in it."""
-    from .. import __version__
-
-    digest = hashlib.sha256(__version__.encode())
+    """SHA-256 over the path and content of every ``.py`` file of ridecontrol (its version among them)."""
+    digest = hashlib.sha256()
     for path in sorted(_PACKAGE.rglob("*.py")):
         digest.update(str(path.relative_to(_PACKAGE)).encode())
         digest.update(b"\0")

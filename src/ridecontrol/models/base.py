@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 from ..kernels.types import (DFDP_SIGNATURE, DFDP_TYPE, JAC_SIGNATURE, JAC_TYPE, RHS_SIGNATURE, RHS_TYPE,
                              VJP_SIGNATURE, VJP_TYPE)
-from ..params import ConfigError
+from ..errors import ConfigError, UnsupportedModel
 
 __all__ = ["Model", "Mode", "Perturbation", "Capability", "UnsupportedModel", "require", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE",
            "DFDP_SIGNATURE", "RHS_TYPE", "JAC_TYPE", "VJP_TYPE", "DFDP_TYPE"]
@@ -71,13 +71,6 @@ OUTPUT_UNITS = {"deflection": "m", "deflection_rate": "m/s", "restoring_force": 
                 "pitch_acceleration": "rad/s^2"}
 
 
-class UnsupportedModel(ConfigError):
-    """A controller or study needs a capability that the model does not declare."""
-
-    def __init__(self, what: str, model, missing):
-        self.missing = tuple(missing)
-        super().__init__("model.kind", f"{what} needs a model that declares {', '.join(missing)}; "
-                                       f"{model.name!r} does not")
 
 
 def require(model, capabilities, what: str) -> None:

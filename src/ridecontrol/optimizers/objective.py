@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import Stop
 from ..results import OptimizationResult, SimulationDiverged, Trajectory
 
 __all__ = ["Objective", "IterationInfo", "Stop", "deferred_interrupt"]
@@ -31,8 +32,6 @@ class IterationInfo:
     u: np.ndarray
 
 
-class Stop(Exception):
-    """Raised inside an optimiser to end it (Ctrl-C or a callback asking to stop)."""
 
 
 @contextmanager

@@ -16,16 +16,11 @@ import numpy as np
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 from ..config import Config
+from ..errors import CaseFailed
 from ..optimizers.base import SolverOptions
 from ..params import STRICT
 
 
-class CaseFailed(Exception):
-    """A case ran but its result is not usable (e.g. not converged); ``metrics`` what it got."""
-
-    def __init__(self, message: str, metrics: dict | None = None):
-        super().__init__(message)
-        self.metrics = metrics or {}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,58 @@
+"""The typed errors of ridecontrol, in one place, importing nothing of the package.
+
+Every layer raises these; the CLI maps them to exit statuses (a :class:`ConfigError` is
+exit 2, an interrupt 130, a failed run 1).
+"""
+
+from __future__ import annotations
+
+__all__ = ["ConfigError", "UnsupportedModel", "SimulationDiverged", "Stop", "CaseFailed"]
+
+
+class ConfigError(ValueError):
+    """A configuration value broke a rule.
+
+    Attributes
+    ----------
+    key : str
+        Dotted name of the offending field, e.g. ``"vehicle.m1"``.
+    rule : str
+        The rule it broke, in words.
+    """
+
+    def __init__(self, key: str, rule: str):
+        self.key = key
+        self.rule = rule
+        super().__init__(f"{key}: {rule}" if key else rule)
+
+
+class UnsupportedModel(ConfigError):
+    """A controller or study needs a capability that the model does not declare."""
+
+    def __init__(self, what: str, model, missing):
+        self.missing = tuple(missing)
+        super().__init__("model.kind", f"{what} needs a model that declares {', '.join(missing)}; "
+                                       f"{model.name!r} does not")
+
+
+class SimulationDiverged(ArithmeticError):
+    """The state left the finite numbers; ``t`` is the end of the step where it did."""
+
+    def __init__(self, t: float):
+        self.t = t
+        super().__init__(
+            f"simulation diverged at t = {t:.6g} s: the state is no longer finite; "
+            "reduce dt or check the parameters"
+        )
+
+
+class Stop(Exception):
+    """Raised inside an optimiser to end it (Ctrl-C or a callback asking to stop)."""
+
+
+class CaseFailed(Exception):
+    """A sweep case ran but its result is not usable (e.g. not converged); ``metrics`` what it got."""
+
+    def __init__(self, message: str, metrics: dict | None = None):
+        super().__init__(message)
+        self.metrics = metrics or {}

@@ -19,7 +19,7 @@ import importlib
 import signal
 import sys
 
-from . import __version__
+from . import __version__, interrupts
 from .commands import SUMMARIES
 
 
@@ -46,7 +46,8 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
 
 
 def _terminate(signum, frame):
-    """SIGTERM (and the like) does what SIGINT does at this moment (the optimisers defer it to a clean stop)."""
+    """SIGTERM (and the like) does what SIGINT does at this moment (the optimisers defer it to a clean stop:
+    :mod:`ridecontrol.interrupts`)."""
     handler = signal.getsignal(signal.SIGINT)
     if callable(handler) and handler is not _terminate:
         return handler(signal.SIGINT, frame)
@@ -87,9 +88,10 @@ def main(argv=None) -> int:
         except ValueError:  # not the main thread: no signal handling
             pass
         try:
-            args = build_parser(argv).parse_args(argv)
-            command = f"ridecontrol {args.command}"
-            return _run(args, command)
+            with interrupts.handling():  # one SIGINT handler for the whole command, nested solves included
+                args = build_parser(argv).parse_args(argv)
+                command = f"ridecontrol {args.command}"
+                return _run(args, command)
         except KeyboardInterrupt:
             _forget_the_interrupt()
             print(f"{command}: interrupted", file=sys.stderr)

@@ -48,6 +48,7 @@ import scipy.linalg
 from pydantic import Field, Strict, field_validator
 from pydantic.dataclasses import dataclass
 
+from .interrupts import raise_if_interrupted
 from .models.base import UnsupportedModel, require
 from .optimizers.base import DEFAULT_MAX_ITER, MaxIter, Method, SolverOptions, Tol, known_method
 from .params import STRICT, ConfigError, NonNegative, Positive
@@ -317,7 +318,9 @@ class OpenLoopOptimal(Controller):
         key = ("optimum", id(problem))
         if key not in cache:
             p = self.params
-            cache[key] = problem.solve(options=p.solver)
+            result = problem.solve(options=p.solver)
+            raise_if_interrupted(result, f"designing {self.label}")  # never a design that did not converge
+            cache[key] = result
         return cache[key]
 
     def design(self, problem, cache=None):

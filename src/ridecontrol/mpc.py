@@ -45,6 +45,7 @@ import numpy as np
 import scipy.linalg
 
 from .controllers import Controller, SampledPolicy, register_controller
+from .interrupts import raise_if_interrupted
 from .optimizers import GaussNewton
 from .params import ConfigError, Horizon
 from .results import SimulationDiverged, Trajectory
@@ -325,6 +326,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
             result = window.solve(_WindowGaussNewton, u0=u0, max_iter=self.n_iter)
         except SimulationDiverged:
             raise PlanFailed(float(planner.t[k]), "the plan's rollout diverged") from None
+        raise_if_interrupted(result, f"the mpc plan at t = {float(planner.t[k]):g} s")  # the loop stops here
         self._plan = np.array(result.u)
         self.gn_iterations[s] = result.nit
 

@@ -7,7 +7,6 @@ depends on the step size.
 
 from __future__ import annotations
 
-import signal
 import threading
 import time
 from contextlib import contextmanager
@@ -15,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import interrupts
 from ..results import OptimizationResult, SimulationDiverged, Trajectory
 
 __all__ = ["Objective", "IterationInfo", "Stop", "deferred_interrupt"]
@@ -41,23 +41,11 @@ def deferred_interrupt():
 
     An interrupt then never lands inside a compiled sweep or numba's dispatch, and the
     optimiser stops cleanly with the best point so far. A second Ctrl-C interrupts at once.
-    Outside the main thread (where signals cannot be handled) the flag stays down.
+    The handler and the flag are those of the command (:mod:`ridecontrol.interrupts`): a
+    solve nested in a study sees an interrupt that arrived before it started.
     """
-    flag = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
+    with interrupts.deferred() as flag:
         yield flag
-        return
-
-    def handler(signum, frame):
-        if flag.is_set():
-            raise KeyboardInterrupt
-        flag.set()
-
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield flag
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 class Objective:

@@ -16,6 +16,7 @@ import numpy as np
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 from ..config import Config
+from ..interrupts import raise_if_interrupted
 from ..optimizers.base import SolverOptions
 from ..params import STRICT
 
@@ -129,6 +130,7 @@ def optimize_case(config: Config, options: OptimizeOptions) -> dict:
     uncontrolled = problem.simulate()
     cost_uncontrolled = problem.trajectory_cost(uncontrolled)
     result = problem.solve(options=options)
+    raise_if_interrupted(result, "the case's optimisation")  # no record: --resume runs the case again
     metrics = {"cost_uncontrolled": cost_uncontrolled, "cost_optimal": result.cost}
     if math.isfinite(result.cost):
         metrics |= amplitudes(problem.model, uncontrolled, result.trajectory, config.t_ss)

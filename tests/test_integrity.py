@@ -126,3 +126,37 @@ def test_the_interrupt_flag_lasts_for_the_command_and_solves_install_no_handler(
     seen.clear()
     assert problem.solve("gn").success
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+# =========================================================================================
+# 3. The lock belongs to the folder, whatever the spelling of --out
+# =========================================================================================
+
+
+def spellings(tmp_path: Path) -> tuple[Path, list[Path]]:
+    """A folder and other names of it: a symlink, a path with '..', a path through a linked parent."""
+    folder = tmp_path / "s"
+    folder.mkdir()
+    (tmp_path / "link").symlink_to(folder)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "parent").symlink_to(tmp_path)
+    return folder, [tmp_path / "link", tmp_path / "sub" / ".." / "s", tmp_path / "parent" / "s"]
+
+
+def test_the_output_lock_is_keyed_on_the_folder_not_its_spelling(tmp_path, capsys):
+    from ridecontrol.io import OutputLock
+    from ridecontrol.params import ConfigError
+
+    folder, others = spellings(tmp_path)
+    sweep = write(tmp_path, "[config.horizon]\nT = 0.2\n[axes]\n\"vehicle.m2\" = [250.0, 300.0]\n", "w.toml")
+    config = write(tmp_path, SHORT, "c.toml")
+    for held, other in [(folder, o) for o in others] + [(o, folder) for o in others]:
+        with OutputLock(held):
+            with pytest.raises(ConfigError, match="in use by another ridecontrol run"):
+                OutputLock(other).acquire()
+            # a sweep and a command into the other spelling both fail at once, before any cluster starts
+            assert main(["sweep", str(sweep), "--out", str(other), "--scheduler", "tcp://127.0.0.1:1"]) == 2
+            assert "in use by another ridecontrol run" in capsys.readouterr().err
+            assert main(["simulate", "--config", str(config), "--out", str(other)]) == 2
+            assert "in use by another ridecontrol run" in capsys.readouterr().err
+    assert list(folder.iterdir()) == []

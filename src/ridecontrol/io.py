@@ -101,11 +101,14 @@ class OutputLock:
 
     A second holder fails at once with :class:`ConfigError` (exit 2). The kernel drops the
     lock of a killed process, so a stale lock file never blocks; it is removed on release.
+    The lock belongs to the folder, not to its spelling: the path is resolved first (symlinks,
+    ``..``), so a link to the folder, or a path through a linked parent, takes the same lock.
     """
 
     def __init__(self, path, create_parents: bool = False):
-        self.path = Path(path)
-        self.file = self.path.absolute().parent / (_stem(self.path) + ".lock")
+        self.path = Path(path)  # as given, for messages
+        target = Path(os.path.realpath(self.path))
+        self.file = target.parent / (_stem(target) + ".lock")
         self.fd = None
         self.create_parents = create_parents
         self._created: list[Path] = []

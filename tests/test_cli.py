@@ -46,7 +46,8 @@ def test_modal_json_is_one_object(capsys):
 def test_simulate_writes_files(tmp_path, short_config):
     out = tmp_path / "sim"
     assert main(["simulate", "--config", str(short_config), "--out", str(out)]) == 0
-    assert {p.name for p in out.iterdir()} == {"trajectory.csv", "trajectory.units.json", "summary.json", "response.png"}
+    assert {p.name for p in out.iterdir()} == {"trajectory.csv", "trajectory.units.json", "summary.json", "response.png",
+                                              ".ridecontrol.json"}
     header = (out / "trajectory.csv").read_text().splitlines()[0]
     assert header == "t,x1,x2,v1,v2,s,u,h"
     table = read_csv(out / "trajectory.csv")

@@ -901,8 +901,8 @@ def test_a_folder_that_cannot_move_gets_its_files_replaced(tmp_path, short, monk
 
     monkeypatch.setattr(rio.os, "replace", replace)
     assert main(["simulate", "--config", str(short), "--out", str(out), "--force"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["response.png", "summary.json", "trajectory.csv",
-                                                      "trajectory.units.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".ridecontrol.json", "response.png", "summary.json",
+                                                      "trajectory.csv", "trajectory.units.json"]
     assert hidden(tmp_path) == []
 
 

@@ -110,10 +110,12 @@ def _run(args, command: str) -> int:
     from .commands.common import finish_output
     from .params import ConfigError
     from .results import SimulationDiverged
+    from .safeio import tracked_inputs
 
     try:
-        status = args.run(args) or 0
-        finish_output(args, True)
+        with tracked_inputs():  # an output folder that holds an input of the run is never replaced
+            status = args.run(args) or 0
+            finish_output(args, True)
         return status
     except ConfigError as error:
         key = FLAGS.get(error.key, error.key)

@@ -22,10 +22,15 @@ from pathlib import Path
 import numpy as np
 
 from .params import ConfigError
-from .safeio import excerpt, provenance, read_input_text
+from .safeio import excerpt, inputs_inside, provenance, read_input_text
 
 __all__ = ["prepare_output_dir", "OutputRun", "output_run", "OutputLock", "write_text", "write_bytes",
-           "write_json", "write_summary", "write_csv", "save_figure", "read_csv", "column_unit"]
+           "write_json", "write_summary", "write_csv", "save_figure", "read_csv", "column_unit", "MANIFEST",
+           "write_manifest", "check_replaceable"]
+
+#: The manifest in every result folder: it marks the folder as one that ridecontrol wrote and lists
+#: its entries, so that ``--force`` replaces only such a folder and never a file it did not write.
+MANIFEST = ".ridecontrol.json"
 
 
 def check_names(path: Path) -> None:
@@ -78,6 +83,65 @@ def prepare_output_dir(path, force: bool = False) -> Path:
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ConfigError("out", f"cannot write into {existing}: permission denied")
     return path
+
+
+def write_manifest(folder, entries, command: str | None = None) -> Path:
+    """Write :data:`MANIFEST` into ``folder``: the command and the names of the entries it writes there."""
+    from . import __version__
+
+    return write_json(Path(folder) / MANIFEST, {
+        "written_by": "ridecontrol", "version": __version__, "command": command, "entries": sorted(entries)})
+
+
+def _read_manifest(folder: Path) -> dict | None:
+    """The manifest of ``folder`` if it is a regular file that ridecontrol wrote, else None."""
+    import stat
+
+    path = folder / MANIFEST
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode) or path.stat().st_size > 1 << 24:
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    ok = isinstance(data, dict) and data.get("written_by") == "ridecontrol" and isinstance(data.get("entries"), list)
+    return data if ok else None
+
+
+def check_inputs_outside(folder, what: str = "--force would delete it") -> None:
+    """Refuse (``out``) a folder that holds an input file of this run (:func:`ridecontrol.safeio.inputs_read`)."""
+    inside = inputs_inside(folder)
+    if inside:
+        key, path = inside[0]
+        raise ConfigError("out", f"{folder} holds {excerpt(str(path), 80)}, an input of this run "
+                                   f"({FLAG_NAMES.get(key, key)}); {what}. Choose another --out, or move the "
+                                   "input out of it")
+
+
+#: Keys under which inputs are read -> how the user gave them, for messages.
+FLAG_NAMES = {"config_file": "--config", "record": "RECORD.csv", "SWEEP": "SWEEP.toml", "file": "a measured road",
+              "road.file": "a measured road"}
+
+
+def check_replaceable(folder, allowed: tuple = (), what: str = "--force") -> None:
+    """Refuse replacing (or emptying) the non-empty ``folder`` unless ridecontrol wrote it.
+
+    The folder must hold no input of this run, and a :data:`MANIFEST` that ridecontrol wrote,
+    and nothing beyond the entries that manifest lists (and the names in ``allowed``): a file
+    put there afterwards, such as notes, is never deleted.
+    """
+    folder = Path(folder)
+    check_inputs_outside(folder)
+    manifest = _read_manifest(folder)
+    if manifest is None:
+        raise ConfigError("out", f"{folder} has no {MANIFEST} (the mark of a folder that ridecontrol wrote), so "
+                                   f"its files may be yours; {what} replaces only folders that ridecontrol wrote. "
+                                   "Choose another --out, or empty the folder yourself")
+    listed = set(manifest["entries"]) | set(allowed) | {MANIFEST}
+    extra = sorted(p.name for p in folder.iterdir() if p.name not in listed)
+    if extra:
+        raise ConfigError("out", f"{folder} holds {excerpt(extra[0])}, which ridecontrol did not write there; "
+                                   f"{what} would delete it. Move it out of the folder, or choose another --out")
 
 
 def _stem(path: Path) -> str:
@@ -190,13 +254,15 @@ class OutputRun:
     """One run's output folder: files go into :attr:`tmp`, :meth:`publish` renames it to ``path``.
 
     Built by :func:`output_run`. ``force`` allows replacing an existing folder (only one that
-    holds files and no subfolders, never the working folder or one of its parents); the old
+    ridecontrol wrote, :func:`check_replaceable`: files and no subfolders, never the working
+    folder or one of its parents, none of them an input of the run); the old
     folder is replaced at publication, so a failed or interrupted run leaves it as it was.
     :meth:`abort` removes everything the run created (its temporary folder, parents created
     for it, the lock).
     """
 
-    def __init__(self, path, force: bool = False):
+    def __init__(self, path, force: bool = False, command: str | None = None):
+        self.command = command
         path = Path(path)
         check_names(path)
         if path.is_symlink() and path.exists():
@@ -235,9 +301,12 @@ class OutputRun:
         if target == here or target in here.parents:
             raise ConfigError("out", f"{self.path} is the working folder or one of its parents; "
                                        "give a folder of its own")
+        if not any(self.path.iterdir()):
+            return  # an empty folder: nothing to lose
         if any(p.is_dir() and not p.is_symlink() for p in self.path.iterdir()):
             raise ConfigError("out", f"{self.path} holds subfolders, so it is not a result folder of this "
                                        "command; --force replaces only such folders. Choose another --out")
+        check_replaceable(self.path)
 
     def _clean_leftovers(self) -> None:
         """Remove temporary siblings of runs that were killed (we hold the lock: none is alive)."""
@@ -254,6 +323,9 @@ class OutputRun:
     def publish(self) -> Path:
         """Make the run's folder ``path`` (replacing the old one, if any), release the lock."""
         try:
+            if self.path.exists():  # inputs read since the start count too
+                check_inputs_outside(self.path)
+            write_manifest(self.tmp, [p.name for p in self.tmp.iterdir() if p.name != MANIFEST], self.command)
             parent = self.path.absolute().parent
             if self.path.exists() or self.path.is_symlink():
                 old = Path(tempfile.mkdtemp(prefix=_stem(self.path) + ".old-", dir=parent))
@@ -311,9 +383,9 @@ def glob_escape(text: str) -> str:
     return "".join(f"[{c}]" if c in "*?[" else c for c in text)
 
 
-def output_run(path, force: bool = False) -> OutputRun:
+def output_run(path, force: bool = False, command: str | None = None) -> OutputRun:
     """Start a run into output folder ``path``: see :class:`OutputRun` (use as a context manager)."""
-    return OutputRun(path, force)
+    return OutputRun(path, force, command)
 
 
 def _file_mode() -> int:

@@ -9,17 +9,20 @@ read). Messages quote file contents only through :func:`excerpt` (short, printab
 
 from __future__ import annotations
 
+import contextvars
 import datetime
 import hashlib
 import json
 import os
 import stat
+from contextlib import contextmanager
 from pathlib import Path
 
 from .params import ConfigError
 
 __all__ = ["MAX_INPUT_BYTES", "key_text", "read_input_bytes", "read_input_text", "excerpt", "memory_budget",
-           "check_memory", "provenance", "config_hash", "format_bytes"]
+           "check_memory", "provenance", "config_hash", "format_bytes", "tracked_inputs", "inputs_read",
+           "inputs_inside"]
 
 #: Largest input file read [bytes].
 MAX_INPUT_BYTES = 64 * 1024 * 1024
@@ -63,13 +66,58 @@ def _kind_of(mode: int) -> str:
     return "not a regular file"
 
 
+# --- the inputs of a run ---------------------------------------------------------------
+
+#: The files read through :func:`read_input_bytes` in this run (``None``: not tracked), as
+#: ``(key, path as given)``: an output folder that holds one of them is never replaced.
+_INPUTS: contextvars.ContextVar[list | None] = contextvars.ContextVar("ridecontrol_inputs", default=None)
+
+
+@contextmanager
+def tracked_inputs():
+    """Track the input files read inside this block (one command): see :func:`inputs_read`."""
+    token = _INPUTS.set([])
+    try:
+        yield
+    finally:
+        _INPUTS.reset(token)
+
+
+def note_input(path, key: str) -> None:
+    """Count ``path`` among the inputs of the run (done by :func:`read_input_bytes`)."""
+    found = _INPUTS.get()
+    if found is not None:
+        found.append((key, Path(path)))
+
+
+def inputs_read() -> list[tuple[str, Path]]:
+    """``(key, path)`` of every input file read so far in this run (empty when not tracked)."""
+    return list(_INPUTS.get() or ())
+
+
+def _places(path: Path) -> list[Path]:
+    """Where the entry ``path`` is: its name in its resolved folder, and the file it leads to."""
+    absolute = Path(os.path.abspath(path))
+    return [Path(os.path.realpath(absolute.parent)) / absolute.name, Path(os.path.realpath(absolute))]
+
+
+def inputs_inside(folder, inputs=None) -> list[tuple[str, Path]]:
+    """The inputs (``(key, path)``, default :func:`inputs_read`) that lie in ``folder`` or below it."""
+    target = Path(os.path.realpath(folder))
+    inputs = inputs_read() if inputs is None else inputs
+    return [(key, path) for key, path in inputs
+            if any(place == target or target in place.parents for place in _places(path))]
+
+
 def read_input_bytes(path, key: str, limit: int = MAX_INPUT_BYTES) -> bytes:
     """The bytes of the regular file ``path``; :class:`ConfigError` under ``key`` otherwise.
 
     Opened without blocking (a FIFO with no writer does not hang) and checked with
-    ``fstat`` on the open descriptor before a byte is read.
+    ``fstat`` on the open descriptor before a byte is read. The file counts among the
+    run's inputs (:func:`inputs_read`).
     """
     path = Path(path)
+    note_input(path, key)
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
     except OSError as error:

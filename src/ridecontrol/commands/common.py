@@ -93,7 +93,7 @@ def output_dir(args):
     its exit status: an interrupted optimisation is a complete result marked not converged)
     and removes it when the command raises. ``--out`` is locked meanwhile.
     """
-    run = OutputRun(args.out, args.force)
+    run = OutputRun(args.out, args.force, getattr(args, "command", None))
     args.output_run = run
     return run.tmp
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..io import write_json
+from ..io import write_json, write_manifest
 from ..params import ConfigError
 
 from . import cluster
@@ -211,7 +211,7 @@ def check_output_folder(out, *, resume: bool = False, force: bool = False) -> Pa
     holds nothing but what a sweep writes. A ``cases`` entry that is a symlink or not a
     folder is refused: nothing is written through a link ridecontrol did not create.
     """
-    from ..io import check_names, prepare_output_dir
+    from ..io import check_names, check_replaceable, prepare_output_dir
     from ..safeio import excerpt
 
     out = Path(out)
@@ -225,11 +225,14 @@ def check_output_folder(out, *, resume: bool = False, force: bool = False) -> Pa
         if cases.is_symlink() or (cases.exists() and not cases.is_dir()):
             raise ConfigError("out", f"{cases} is {'a symlink' if cases.is_symlink() else 'not a folder'}; "
                                        "ridecontrol writes case records only into a folder it created. Remove it")
-        if force:
+        if force and any(out.iterdir()):
             strange = [p.name for p in out.iterdir() if p.name not in SWEEP_FILES and not p.name.startswith(".")]
             if strange:
                 raise ConfigError("out", f"{out} holds {excerpt(strange[0])}, which a sweep does not write; "
                                            "--force empties only a sweep's folder. Choose another --out")
+            # a sweep's folder that ridecontrol wrote (its manifest), holding no input of this sweep
+            check_replaceable(out, allowed=tuple(p.name for p in out.iterdir() if p.name.startswith(".")
+                                                 and p.name.endswith(".tmp")))
     return out
 
 
@@ -247,6 +250,7 @@ def _prepare_folder(out: Path, fresh: bool) -> Path:
                 shutil.rmtree(path)
         for path in out.glob(".*.tmp"):
             path.unlink(missing_ok=True)
+    write_manifest(out, SWEEP_FILES, "sweep")  # the folder is a sweep's: --force may empty it later
     cases = out / "cases"
     try:
         cases.mkdir()

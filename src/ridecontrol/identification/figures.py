@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..results import SimulationDiverged
 from ..plotting import draw_with_zoom, new_axes, time_axes, zoom_window
 from .simulator import RecordSimulator
 
@@ -66,9 +67,15 @@ def hysteresis_figure(result, start_config):
         return fig
     record = result.simulated["record"][0]
     dt = fitted.horizon.dt
+    start = result.starts[0]["start"] if result.starts else {}
+    start_config = start_config.with_values(start) if start else start_config  # the start the fit used (clipped)
     for config, label, style in ((start_config, "start model", dict(color="0.6", lw=0.8, ls="--")),
                                  (fitted, "fitted model", dict(color="C3", lw=1.0))):
-        x, y = _loop(config.model(), record, dt, np.array(config.initial_state), names)
+        try:
+            x, y = _loop(config.model(), record, dt, np.array(config.initial_state), names)
+        except SimulationDiverged as error:  # a start far off may diverge: the fit still stands
+            ax.plot([], [], label=f"{label}: not drawn, its simulation diverges at t = {error.t:g} s", **style)
+            continue
         ax.plot(x, y, label=label, **style)
     if model.name == "quarter_car" and {"deflection", "body_acceleration"} <= set(record.signals):
         # the body's force balance on the measured acceleration, less the fitted damper's force

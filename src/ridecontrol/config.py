@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -24,7 +25,7 @@ from .params import Actuator, Analysis, ConfigError, Horizon, ObjectiveParams, W
 from .roads import ROADS
 from .robustness import RobustnessParams
 
-__all__ = ["Config", "load_config", "read_toml", "resolve_paths", "COMMON_SECTIONS"]
+__all__ = ["Config", "load_config", "read_toml", "resolve_paths", "file_values", "FILE_KEYS", "COMMON_SECTIONS"]
 
 #: Sections every configuration has: name -> dataclass.
 COMMON_SECTIONS: dict[str, type] = {
@@ -168,7 +169,8 @@ class Config:
         docs = {"initial_state": {name: f"initial {name} [{units[name]}]" for name in model_cls.state_names}}
         objects = {**self.model_params, "road": self.road, **self.sections}
         lines = ["# ridecontrol configuration; every key is optional and defaults to the value shown.", ""]
-        for section, values in self.to_dict().items():
+        # file paths absolute: the file loads from any working folder, wherever it is written
+        for section, values in resolve_paths(self.to_dict(), ".").items():
             lines.append(f"[{section}]")
             cls_fields = {f.name: f for f in fields(objects[section])} if section in objects else {}
             for key, value in values.items():
@@ -229,13 +231,33 @@ def _toml_value(value) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
+#: Configuration keys ``(section, key)`` whose value is the path of a file that a run reads.
+FILE_KEYS = (("road", "file"),)
+
+
+def absolute_path(path: str, folder: str | Path = ".") -> str:
+    """``path`` (relative to ``folder``) as an absolute, normalised path, symlinks kept."""
+    return os.path.abspath(os.path.join(os.fspath(folder), path))
+
+
+def file_values(data: dict) -> dict[str, str]:
+    """Dotted key -> path, for every :data:`FILE_KEYS` entry of configuration dict ``data`` that names a file."""
+    found = {}
+    for section, key in FILE_KEYS:
+        table = data.get(section)
+        if isinstance(table, dict) and isinstance(table.get(key), str) and table[key]:
+            found[f"{section}.{key}"] = table[key]
+    return found
+
+
 def resolve_paths(data: dict, folder: str | Path) -> dict:
-    """``data`` with a relative ``[road] file`` made relative to ``folder`` (the configuration's own)."""
+    """``data`` with every file path (:data:`FILE_KEYS`) made absolute, a relative one taken relative
+    to ``folder`` (the configuration's own): the configuration then means the same files from
+    any working folder, and writes them so (:meth:`Config.to_toml`)."""
     data = dict(data)
-    road = data.get("road")
-    if isinstance(road, dict) and isinstance(road.get("file"), str) and road["file"] \
-            and not Path(road["file"]).is_absolute():
-        data["road"] = {**road, "file": str(Path(folder) / road["file"])}
+    for dotted, path in file_values(data).items():
+        section, key = dotted.split(".")
+        data[section] = {**data[section], key: absolute_path(path, folder)}
     return data
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 from pathlib import Path
 
@@ -160,3 +161,155 @@ def test_the_output_lock_is_keyed_on_the_folder_not_its_spelling(tmp_path, capsy
             assert main(["simulate", "--config", str(config), "--out", str(other)]) == 2
             assert "in use by another ridecontrol run" in capsys.readouterr().err
     assert list(folder.iterdir()) == []
+
+
+# =========================================================================================
+# 4. --force replaces only a folder that ridecontrol wrote, and never one holding an input
+# =========================================================================================
+
+
+def quarter_record(folder: Path, name: str = "rec.csv", T: float = 1.0) -> Path:
+    from ridecontrol.config import Config
+    from ridecontrol.identification import generate_record, write_record
+    from ridecontrol.params import Horizon
+
+    base = Config().replace(horizon=Horizon(T=0.5, dt=0.001))
+    noisy, _ = generate_record(base, np.arange(0, T + 1e-9, 0.002), ["body_acceleration", "deflection"],
+                               relative_noise=0.01, seed=7)
+    return write_record(Path(folder) / name, base.model(), noisy)
+
+
+def snapshot(folder: Path) -> dict:
+    return {p.name: p.read_bytes() for p in Path(folder).iterdir()}
+
+
+def test_force_never_deletes_an_input_of_the_run(tmp_path, capsys):
+    """Each kind of input (record, --validate, --config, a measured road, --warm-start) inside --out: exit 2,
+    every file kept, whether or not the folder is a result folder."""
+    data = tmp_path / "data"
+    data.mkdir()
+    record = quarter_record(data)
+    quarter_record(data, "val.csv", T=0.6)
+    (data / "notes.txt").write_text("my notes\n")
+    profile = data / "prof.csv"
+    profile.write_text("t,h\n" + "".join(f"{i * 0.01:.2f},{0.01 * np.sin(i / 5):.6f}\n" for i in range(60)))
+    (data / "road.toml").write_text(SHORT + '[road]\nkind = "measured"\nfile = "prof.csv"\n')
+    (data / "c.toml").write_text(SHORT)
+    road_config = write(tmp_path, SHORT + f'[road]\nkind = "measured"\nfile = "{profile}"\n', "road.toml")
+    before = snapshot(data)
+    fit = ["--fit", "vehicle.k2=5000:30000"]
+    runs = [
+        (["identify", str(record), *fit], "RECORD.csv"),
+        (["identify", str(tmp_path / "elsewhere.csv"), "--validate", str(data / "val.csv"), *fit], "--validate"),
+        (["simulate", "--config", str(data / "c.toml")], "--config"),
+        (["simulate", "--config", str(road_config)], "measured road"),
+        (["compare", "--config", str(data / "road.toml"), "--controllers", "passive"], "--config"),
+    ]
+    quarter_record(tmp_path, "elsewhere.csv")
+    for args, named in runs:
+        assert main([*args, "--out", str(data), "--force"]) == 2, args
+        err = capsys.readouterr().err
+        assert "an input of this run" in err and named in err and "Traceback" not in err, err
+        assert snapshot(data) == before and hidden(tmp_path) == []
+    # a result folder that ridecontrol wrote, whose control is the warm start of the next run
+    out = tmp_path / "opt"
+    assert main(["optimize", "--config", str(data / "c.toml"), "--out", str(out), "--quiet"]) == 0
+    mine = snapshot(out)
+    assert main(["optimize", "--config", str(data / "c.toml"), "--warm-start", str(out / "control.csv"),
+                 "--out", str(out), "--force", "--quiet"]) == 2
+    assert "an input of this run (--warm-start)" in capsys.readouterr().err
+    assert snapshot(out) == mine
+
+
+def test_force_replaces_only_a_folder_that_ridecontrol_wrote(tmp_path, capsys):
+    config = write(tmp_path, SHORT, "c.toml")
+    out = tmp_path / "out"
+    assert main(["simulate", "--config", str(config), "--out", str(out)]) == 0
+    manifest = json.loads((out / ".ridecontrol.json").read_text())
+    assert manifest["written_by"] == "ridecontrol" and manifest["command"] == "simulate"
+    assert set(manifest["entries"]) == {p.name for p in out.iterdir()} - {".ridecontrol.json"}
+    assert main(["simulate", "--config", str(config), "--out", str(out), "--force"]) == 0  # its own folder: replaced
+    # a file put into a result folder afterwards is not the run's to delete
+    (out / "notes.txt").write_text("mine\n")
+    assert main(["compare", "--config", str(config), "--controllers", "passive", "--out", str(out), "--force"]) == 2
+    assert "notes.txt" in capsys.readouterr().err and (out / "notes.txt").read_text() == "mine\n"
+    # result files without the manifest (copied, or from a version before it): refused, saying why
+    for folder, entries in ((tmp_path / "copy", [p.name for p in out.iterdir() if p.name != "notes.txt"]),
+                            (tmp_path / "fake", ["summary.json"])):
+        folder.mkdir()
+        for name in entries:
+            if name != ".ridecontrol.json":
+                shutil.copy(out / name, folder / name)
+        if folder.name == "fake":
+            (folder / ".ridecontrol.json").write_text('{"written_by": "me", "entries": []}')
+        before = snapshot(folder)
+        assert main(["simulate", "--config", str(config), "--out", str(folder), "--force"]) == 2
+        err = capsys.readouterr().err
+        assert "has no .ridecontrol.json" in err and "replaces only folders that ridecontrol wrote" in err
+        assert snapshot(folder) == before
+    # the same rule for a sweep's folder
+    sweep = write(tmp_path, "[config.horizon]\nT = 0.2\n[axes]\n\"vehicle.m2\" = [250.0, 300.0]\n", "w.toml")
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    (plain / "results.csv").write_text("mine\n")
+    assert main(["sweep", str(sweep), "--out", str(plain), "--force", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert "has no .ridecontrol.json" in capsys.readouterr().err
+    assert (plain / "results.csv").read_text() == "mine\n"
+
+
+# =========================================================================================
+# 5. A fit that finished is published, however far off its start was
+# =========================================================================================
+
+
+@pytest.mark.parametrize("bounds, starts", [("5000:30000", 1),  # the start is clipped into the bounds
+                                            ("5000:2e9", 6)])  # the first start itself diverges
+def test_a_fit_from_a_diverging_start_is_published(bounds, starts, tmp_path, capsys):
+    from ridecontrol.config import Config, load_config
+    from ridecontrol.params import Horizon
+
+    record = quarter_record(tmp_path)
+    start = write(tmp_path, Config().replace(horizon=Horizon(T=0.5, dt=0.001)).with_values(
+        {"vehicle.k2": 1e9}).to_toml(), "start.toml")
+    out = tmp_path / "fit"
+    assert main(["identify", str(record), "--config", str(start), "--fit", f"vehicle.k2={bounds}",
+                 "--starts", str(starts), "--spread", "0.99999", "--out", str(out)]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+    assert {"fitted.toml", "summary.json", "fit.csv", "fit.png", "hysteresis.png"} <= {p.name for p in out.iterdir()}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["starts"][0]["start"]["vehicle.k2"] <= float(bounds.split(":")[1])
+    assert 5000 <= load_config(out / "fitted.toml").model_params["vehicle"].k2 <= float(bounds.split(":")[1])
+
+
+# =========================================================================================
+# 6. Every file written for reuse loads from any working folder
+# =========================================================================================
+
+
+def test_written_configurations_load_from_any_working_folder(tmp_path, monkeypatch, capsys):
+    """fitted.toml with a measured road (given relative to its configuration, and relative to the working
+    folder in the library), loaded and run from other working folders."""
+    from ridecontrol.config import Config, load_config
+
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "prof.csv").write_text("t,h\n" + "".join(f"{i * 0.01:.2f},{0.01 * np.sin(i / 5):.6f}\n"
+                                                      for i in range(60)))
+    (data / "road.toml").write_text(SHORT + '[road]\nkind = "measured"\nfile = "prof.csv"\n')
+    quarter_record(data)
+    monkeypatch.chdir(tmp_path)
+    assert main(["identify", "data/rec.csv", "--config", "data/road.toml", "--fit", "vehicle.k2=5000:30000",
+                 "--out", "results/fit"]) == 0
+    library = Config.from_dict({"road": {"kind": "measured", "file": "data/prof.csv"}, "horizon": {"T": 0.3}})
+    (tmp_path / "results" / "lib.toml").write_text(library.to_toml())
+    elsewhere = tmp_path / "a" / "b"
+    elsewhere.mkdir(parents=True)
+    for cwd in (elsewhere, data, Path("/")):
+        monkeypatch.chdir(cwd)
+        for written in (tmp_path / "results" / "fit" / "fitted.toml", tmp_path / "results" / "lib.toml"):
+            config = load_config(os.path.relpath(written, cwd))
+            assert Path(config.road.file) == data / "prof.csv"
+            np.testing.assert_array_equal(config.road.h([0.1, 0.2]), library.road.h([0.1, 0.2]))
+        monkeypatch.chdir(elsewhere)
+    assert main(["simulate", "--config", "../../results/fit/fitted.toml", "--out", "sim"]) == 0
+    capsys.readouterr()

@@ -313,3 +313,104 @@ def test_written_configurations_load_from_any_working_folder(tmp_path, monkeypat
         monkeypatch.chdir(elsewhere)
     assert main(["simulate", "--config", "../../results/fit/fitted.toml", "--out", "sim"]) == 0
     capsys.readouterr()
+
+
+# =========================================================================================
+# 2. A sweep is bound to the content of every file its cases read, and ships that content
+# =========================================================================================
+
+
+def profile(path: Path, amplitude: float) -> Path:
+    path.write_text("t,h\n" + "".join(f"{i * 0.01:.2f},{amplitude * np.sin(i / 5):.6f}\n" for i in range(60)))
+    return path
+
+
+def table(out: Path) -> dict:
+    import csv
+
+    with open(out / "results.csv", newline="") as f:
+        return {r["road.file"]: (r["status"], r["cost"]) for r in csv.DictReader(f)}
+
+
+ROAD_SWEEP = """
+[config.horizon]
+T = 0.2
+[config.road]
+kind = "measured"
+file = "{base}"
+[axes]
+"road.file" = ["{absolute}", "other.csv"]
+"""
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    pytest.importorskip("dask.distributed")
+    from ridecontrol.sweeps import dask_client
+
+    with dask_client(1) as client:
+        yield client
+
+
+def test_a_resumed_sweep_reruns_the_cases_whose_files_changed(cluster, tmp_path, monkeypatch, capsys):
+    address = cluster.scheduler.address
+    folder = tmp_path / "study"
+    folder.mkdir()
+    prof = profile(tmp_path / "prof.csv", 0.01)
+    profile(folder / "other.csv", 0.02)  # relative to the sweep file, wherever the sweep runs from
+    profile(folder / "base.csv", 0.03)
+    sweep = write(folder, ROAD_SWEEP.format(base="base.csv", absolute=prof), "s.toml")
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", "study/s.toml", "--out", "out", "--scheduler", address, "--quiet"]) == 0
+    first = table(tmp_path / "out")
+    record = json.loads(next((tmp_path / "out" / "cases").glob("*.json")).read_text())
+    assert set(record["files"]) == {"road.file"} and len(record["files"]["road.file"]) == 64
+    stored = json.loads((tmp_path / "out" / "sweep.json").read_text())
+    assert str(tmp_path) not in json.dumps({k: stored[k] for k in ("config", "files", "fingerprint")})
+    # resumed from another working folder, through other spellings of the same files: all kept
+    monkeypatch.chdir(folder)
+    capsys.readouterr()
+    assert main(["sweep", "s.toml", "--out", "../out", "--scheduler", address, "--quiet", "--resume"]) == 0
+    assert "all 2 simulate cases are done" in capsys.readouterr().err
+    assert table(tmp_path / "out") == first
+    # an axis file edited: its case runs again, with the new content; the other is kept
+    profile(prof, 0.05)
+    assert main(["sweep", "s.toml", "--out", "../out", "--scheduler", address, "--quiet", "--resume"]) == 0
+    err = capsys.readouterr().err
+    assert "another content of road.file" in err and "1 of 2 simulate cases to run" in err
+    resumed = table(tmp_path / "out")
+    assert main(["sweep", "s.toml", "--out", "../fresh", "--scheduler", address, "--quiet"]) == 0
+    assert resumed == table(tmp_path / "fresh") and resumed[str(prof)] != first[str(prof)]
+    assert resumed["other.csv"] == first["other.csv"]
+    # the base's file edited (no axis sets it): another sweep, refused with the reason
+    base_sweep = write(folder, "[config.horizon]\nT = 0.2\n[config.road]\nkind = \"measured\"\nfile = \"base.csv\"\n"
+                               "[axes]\n\"vehicle.m2\" = [250.0, 300.0]\n", "b.toml")
+    assert main(["sweep", str(base_sweep), "--out", "../b", "--scheduler", address, "--quiet"]) == 0
+    profile(folder / "base.csv", 0.04)
+    assert main(["sweep", str(base_sweep), "--out", "../b", "--scheduler", address, "--quiet", "--resume"]) == 2
+    assert "another content of a file it reads" in capsys.readouterr().err
+    # a file of the sweep inside --out is never deleted by --force
+    inside = profile(tmp_path / "out" / "cases" / "mine.csv", 0.01)
+    write(folder, ROAD_SWEEP.format(base="base.csv", absolute=inside), "in.toml")
+    assert main(["sweep", "in.toml", "--out", "../out", "--scheduler", address, "--quiet", "--force"]) == 2
+    assert "an input of this run" in capsys.readouterr().err and inside.exists()
+
+
+def test_cases_read_the_content_the_client_hashed_not_the_workers_files(cluster, tmp_path):
+    """The files change (or vanish) on disk after the sweep is loaded: the cases still compute with, and
+    record the hash of, the content that was loaded (as a worker without the client's files would)."""
+    from ridecontrol.sweeps import load_sweep, run_sweep
+
+    prof = profile(tmp_path / "prof.csv", 0.01)
+    profile(tmp_path / "other.csv", 0.02)
+    profile(tmp_path / "base.csv", 0.03)
+    path = write(tmp_path, ROAD_SWEEP.format(base="base.csv", absolute=prof), "s.toml")
+    reference = run_sweep(load_sweep(path), tmp_path / "reference", cluster)
+    sweep = load_sweep(path)
+    profile(prof, 0.5)
+    (tmp_path / "other.csv").unlink()
+    (tmp_path / "base.csv").unlink()
+    run = run_sweep(sweep, tmp_path / "shipped", cluster)
+    assert [r["status"] for r in run.records] == ["ok", "ok"]
+    assert [r["metrics"] for r in run.records] == [r["metrics"] for r in reference.records]
+    assert [r["files"] for r in run.records] == [r["files"] for r in reference.records]

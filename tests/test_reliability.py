@@ -228,7 +228,7 @@ def test_sweep_usability_rules(cluster, tmp_path, capsys):
     path = write(tmp_path, SWEEP.format(T=0.2), "s.toml")
     out = tmp_path / "new" / "out"  # its parent is created
     assert run_sweep_cli(path, out, cluster) == 0
-    assert hidden(out.parent) == [] and hidden(out) == []
+    assert hidden(out.parent) == [] and hidden(out) == [".ridecontrol.json"]  # only the folder's manifest
     capsys.readouterr()
     # a non-empty --out suggests both ways on
     assert run_sweep_cli(path, out, cluster) == 2
@@ -890,8 +890,9 @@ def test_a_folder_that_cannot_move_gets_its_files_replaced(tmp_path, short, monk
     import ridecontrol.io as rio
 
     out = tmp_path / "mnt"
-    out.mkdir()
-    (out / "stale.txt").write_text("old")
+    out.mkdir()  # holding the results of another command, whose files must all go
+    assert main(["compare", "--config", str(short), "--controllers", "passive", "--out", str(out)]) == 0
+    assert (out / "comparison.csv").exists()
     real = os.replace
 
     def replace(src, dst):

@@ -280,10 +280,10 @@ class MeasuredRoad(RoadProfile):
     @model_validator(mode="after")
     def _load(self):
         from .io import read_csv
-        from .safeio import excerpt
+        from .safeio import excerpt, input_exists
 
         path = Path(self.file)
-        if not self.file or not (path.exists() or path.is_symlink()):
+        if not self.file or not input_exists(path):  # a sweep's case may get the content, not the file
             raise ValueError(f"file: no such file {excerpt(self.file, 200)}")
         # read_csv reads only a regular UTF-8 file of bounded size and quotes at most a short
         # excerpt of a bad line: a file that is no road profile does not end up in messages

@@ -109,6 +109,32 @@ def inputs_inside(folder, inputs=None) -> list[tuple[str, Path]]:
             if any(place == target or target in place.parents for place in _places(path))]
 
 
+#: Contents given with a task (absolute path -> bytes), read in place of the file system: a sweep's
+#: case gets every file it reads from the client, by content (:func:`provided_files`).
+_PROVIDED: contextvars.ContextVar[dict | None] = contextvars.ContextVar("ridecontrol_provided", default=None)
+
+
+@contextmanager
+def provided_files(contents: dict | None):
+    """Inside this block, a file whose absolute path is a key of ``contents`` is read from there."""
+    token = _PROVIDED.set({os.path.abspath(k): v for k, v in (contents or {}).items()} or None)
+    try:
+        yield
+    finally:
+        _PROVIDED.reset(token)
+
+
+def _provided(path) -> bytes | None:
+    provided = _PROVIDED.get()
+    return None if provided is None else provided.get(os.path.abspath(path))
+
+
+def input_exists(path) -> bool:
+    """Whether ``path`` names an entry to read (a provided content, a file, or a link to report on)."""
+    path = Path(path)
+    return _provided(path) is not None or path.exists() or path.is_symlink()
+
+
 def read_input_bytes(path, key: str, limit: int = MAX_INPUT_BYTES) -> bytes:
     """The bytes of the regular file ``path``; :class:`ConfigError` under ``key`` otherwise.
 
@@ -117,6 +143,12 @@ def read_input_bytes(path, key: str, limit: int = MAX_INPUT_BYTES) -> bytes:
     run's inputs (:func:`inputs_read`).
     """
     path = Path(path)
+    data = _provided(path)
+    if data is not None:
+        if len(data) > limit:
+            raise ConfigError(key, f"{path} is {format_bytes(len(data))}; input files may have at most "
+                                   f"{format_bytes(limit)}")
+        return bytes(data)
     note_input(path, key)
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))

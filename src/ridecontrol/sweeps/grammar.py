@@ -50,7 +50,8 @@ from typing import Any
 
 import numpy as np
 
-from ..config import COMMON_SECTIONS, Config, _table, read_toml, resolve_paths
+from ..config import (COMMON_SECTIONS, FILE_KEYS, Config, _table, absolute_path, file_values, read_toml,
+                      resolve_paths)
 from ..models import MODELS
 from ..optimizers.base import SolverOptions, resolve_method
 from ..params import ConfigError, validated
@@ -59,7 +60,7 @@ from .works import Work, WORKS
 
 
 #: Version of the case records and ``sweep.json``: records of another version are not resumed.
-RESULTS_FORMAT = 2
+RESULTS_FORMAT = 3
 
 #: Largest number of cases of a sweep (besides the memory budget).
 MAX_CASES = 1_000_000
@@ -108,6 +109,8 @@ class Sweep:
     axes: dict
     combine: str = "grid"
     plot_metric: str = ""
+    folder: str = "."
+    """The sweep file's folder: relative file paths in the axes are relative to it."""
 
     @cached_property
     def metrics(self) -> tuple[str, ...]:
@@ -130,26 +133,68 @@ class Sweep:
         return cases
 
     def case_config(self, case: Case) -> dict:
-        """The configuration of ``case`` as a dict for :meth:`Config.from_dict` (not validated)."""
-        return apply_overrides(self.base, self._full, case.overrides)
+        """The configuration of ``case`` as a dict for :meth:`Config.from_dict` (not validated); its file
+        paths absolute (an axis value relative to the sweep file's folder)."""
+        return resolve_paths(apply_overrides(self.base, self._full, case.overrides), self.folder)
 
     @cached_property
     def _full(self) -> dict:
         return self.config.to_dict()
 
+    def case_files(self, case: Case) -> dict[str, str]:
+        """Dotted key -> absolute path of every file that ``case`` reads (:data:`ridecontrol.config.FILE_KEYS`)."""
+        return file_values(self.case_config(case))
+
+    @cached_property
+    def contents(self) -> dict[str, bytes]:
+        """Absolute path -> content of every file a case reads, each read once when the sweep is loaded.
+
+        The cases get these bytes, not the paths (:func:`ridecontrol.sweeps.task.run_case`): a worker
+        on another machine needs no shared file system, and every case reads what was hashed.
+        """
+        from ..safeio import check_memory, read_input_bytes
+
+        found = {}
+        for dotted, path in file_values(self.config.to_dict()).items():  # the base's: validated already
+            if dotted not in self.axes:
+                found[path] = read_input_bytes(path, dotted)
+        for dotted, values in self.axes.items():
+            if dotted not in _FILE_KEYS:
+                continue
+            for i, value in enumerate(values):
+                if isinstance(value, str) and value:
+                    path = absolute_path(value, self.folder)
+                    if path not in found:
+                        found[path] = read_input_bytes(path, f"axes.{key_text(dotted)}.values[{i}]")
+                        check_memory(sum(map(len, found.values())), f"axes.{key_text(dotted)}",
+                                     f"the {len(found)} files of the sweep")
+        return found
+
+    @cached_property
+    def _hashes(self) -> dict[str, str]:
+        return {path: hashlib.sha256(data).hexdigest() for path, data in self.contents.items()}
+
+    def case_file_hashes(self, case: Case) -> dict[str, str]:
+        """Dotted key -> SHA-256 of the content of each file ``case`` reads (stored in its record)."""
+        return {dotted: self._hashes[path] for dotted, path in self.case_files(case).items() if path in self._hashes}
+
     def fingerprint(self) -> dict:
         """What fixes the result of a case beyond its overrides: the base, the work, the results format.
 
-        A measured road adds the SHA-256 of its file, so an edited profile is another sweep.
+        Files enter by content, never by path: a file key of the base configuration is replaced by
+        the SHA-256 of the file under ``files`` (an edited profile is another sweep, one moved or
+        reached from another working folder is the same). Files named by an axis are hashed per
+        case, into each record (:meth:`case_file_hashes`).
         """
-        data = {"config": self.config.to_dict(), "work": {"kind": self.work.name, **_options_dict(self.options)},
-                "format": RESULTS_FORMAT}
-        road = self.config.road
-        if getattr(road, "kind", None) == "measured":
-            from ..safeio import read_input_bytes
-
-            data["road_file_sha256"] = hashlib.sha256(read_input_bytes(road.file, "road.file")).hexdigest()
-        return data
+        config = self.config.to_dict()
+        files = {}
+        for dotted, path in file_values(config).items():
+            section, key = dotted.split(".")
+            config[section] = {**config[section], key: f"<content: files.{dotted}>"}
+            if dotted not in self.axes:
+                files[dotted] = self._hashes[path]
+        return {"config": config, "work": {"kind": self.work.name, **_options_dict(self.options)},
+                "format": RESULTS_FORMAT, "files": files}
 
     @cached_property
     def fingerprint_hash(self) -> str:
@@ -248,8 +293,14 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
             raise ConfigError(f'axes."model.kind".values[{i}]',
                               f"{other!r} has other {kind!r} metrics than {config.model_kind!r}; sweep models "
                               'together with kind = "compare", or run one sweep per model')
-    return Sweep(base=base, config=config, work=work, options=options, axes=axes, combine=combine,
-                 plot_metric=metric)
+    sweep = Sweep(base=base, config=config, work=work, options=options, axes=axes, combine=combine,
+                  plot_metric=metric, folder=absolute_path(".", folder))
+    sweep.contents  # every file a case reads, read now: a bad one is an error before anything runs
+    return sweep
+
+
+#: Dotted configuration keys that name files (:data:`ridecontrol.config.FILE_KEYS`).
+_FILE_KEYS = {f"{section}.{key}" for section, key in FILE_KEYS}
 
 
 def _option_names(work: Work) -> list[str]:

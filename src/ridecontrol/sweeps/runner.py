@@ -5,8 +5,11 @@ shared file system, and a worker that dies mid-case leaves no file: Dask runs th
 again on another worker.
 
 ``sweep.json`` and every record carry the sweep's fingerprint (:attr:`Sweep.fingerprint_hash`:
-base configuration, work, results format); ``--resume`` uses only records with this
-sweep's fingerprint and names the others. The folder is locked while a sweep runs, nothing
+base configuration, work, results format, the content of the base's files), and every record
+the SHA-256 of each file its case read (``files``); ``--resume`` uses only records with this
+sweep's fingerprint and the current content of their files, and names the others. Cases get
+the files they read by content, shipped once to the cluster, so a remote worker reads what
+the client hashed, without a shared file system. The folder is locked while a sweep runs, nothing
 is written before the cluster has a working worker, and every wait on the cluster is
 bounded (:mod:`ridecontrol.sweeps.cluster`).
 """
@@ -110,8 +113,12 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
     futures = {}
     fingerprint = sweep.fingerprint_hash
     try:
+        # every file a case reads goes to the cluster once, by content (keys are hashes of the bytes)
+        paths = sorted({path for case in todo for path in sweep.case_files(case).values()})
+        shipped = dict(zip(paths, client.scatter([sweep.contents[p] for p in paths], hash=True))) if paths else {}
         for case in todo:
-            task = client.submit(run_case, case, sweep.case_config(case), sweep.work.run, sweep.options,
+            files = {path: shipped[path] for path in sweep.case_files(case).values()}
+            task = client.submit(run_case, case, sweep.case_config(case), sweep.work.run, sweep.options, files,
                                  pure=False)
             futures[task] = case
         for task in _completed(client, list(futures)) if futures else ():  # Dask needs a client even for none
@@ -125,6 +132,7 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
                 lost.append(record)
             else:
                 record["fingerprint"] = fingerprint
+                record["files"] = sweep.case_file_hashes(case)  # the content of every file it read
                 write_json(cases_dir / RECORD_FILE.format(case.id), record)
             records[case.id] = record
             n += 1
@@ -284,8 +292,9 @@ def _read_json(path: Path, limit: int = MAX_RECORD_BYTES):
         raise ConfigError("resume", f"{path} is not valid JSON ({error.msg}, line {error.lineno})") from None
 
 
-def _record_problem(record, case: Case, fingerprint: str, metrics: tuple) -> str | None:
-    """Why ``record`` cannot stand for ``case`` of this sweep, or None if it can."""
+def _record_problem(record, case: Case, fingerprint: str, metrics: tuple, files: dict | None = None) -> str | None:
+    """Why ``record`` cannot stand for ``case`` of this sweep, or None if it can (``files``: the
+    SHA-256 of each file the case reads now)."""
     if not isinstance(record, dict):
         return "is not a case record (a JSON object)"
     if record.get("fingerprint") != fingerprint:
@@ -293,6 +302,11 @@ def _record_problem(record, case: Case, fingerprint: str, metrics: tuple) -> str
                 if "fingerprint" in record else "has no fingerprint (an older ridecontrol wrote it)")
     if record.get("id") != case.id or record.get("overrides") != case.overrides:
         return "belongs to another case"
+    stored = record.get("files")
+    if files is not None and stored != files:
+        changed = sorted(k for k in files if not isinstance(stored, dict) or stored.get(k) != files[k])
+        return (f"was computed from another content of {', '.join(changed)} (the file changed since)" if changed
+                else "lists other files than this case reads")
     if record.get("status") not in _STATUSES:
         return "has no valid status"
     if not (record.get("error") is None or isinstance(record.get("error"), str)):
@@ -322,10 +336,11 @@ def resumed_records(sweep: Sweep, out, log) -> dict:
             raise ConfigError("resume", f"{definition} is not a sweep definition (a JSON object)")
         if stored.get("fingerprint") != sweep.fingerprint_hash:
             mine = json.loads(json.dumps(sweep.fingerprint()))
-            parts = [part for part in ("config", "work", "format", "road_file_sha256")
+            parts = [part for part in ("config", "work", "format", "files")
                      if stored.get(part) != mine.get(part)]
             what = ("another " + " and ".join({"config": "base configuration", "work": "work",
-                                               "format": "results format", "road_file_sha256": "road file"}[p]
+                                               "format": "results format",
+                                               "files": "content of a file it reads"}[p]
                                               for p in parts)) if parts else "another fingerprint"
             raise ConfigError("resume", f"{out} holds a sweep with {what}; its results do not apply. "
                                           "Use another --out, or --force to start afresh")
@@ -343,7 +358,7 @@ def resumed_records(sweep: Sweep, out, log) -> dict:
         except ConfigError as error:
             log(f"warning: {error.rule}; running case {case.index} again")
             continue
-        problem = _record_problem(record, case, fingerprint, sweep.metrics)
+        problem = _record_problem(record, case, fingerprint, sweep.metrics, sweep.case_file_hashes(case))
         if problem:
             log(f"warning: {path} {problem}; running case {case.index} again")
             continue

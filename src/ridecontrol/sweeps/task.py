@@ -15,22 +15,25 @@ from .grammar import Case
 from .works import CaseFailed
 
 
-def run_case(case: Case, config: dict, run: Callable, options) -> dict:
+def run_case(case: Case, config: dict, run: Callable, options, files: dict | None = None) -> dict:
     """Run one case; the record that :mod:`ridecontrol.commands.sweep` writes as JSON.
 
     Module-level so that a worker imports it once: the compiled kernels load from numba's
     on-disk cache on first use in each worker process and stay loaded for every later case.
-    Never raises for a failed case: the error is in the record.
+    Never raises for a failed case: the error is in the record. ``files`` (absolute path ->
+    bytes) holds the content of every file the case reads (:attr:`Sweep.contents`): they are
+    read from there, never from the worker's file system.
     """
     record = {"index": case.index, "id": case.id, "overrides": case.overrides, "status": "ok", "error": None,
               "metrics": {}}
     started = time.perf_counter()
     try:
-        from ..safeio import check_run_memory
+        from ..safeio import check_run_memory, provided_files
 
-        case_config = Config.from_dict(config)
-        check_run_memory(case_config)
-        record["metrics"] = run(case_config, options)
+        with provided_files(files):
+            case_config = Config.from_dict(config)
+            check_run_memory(case_config)
+            record["metrics"] = run(case_config, options)
     except CaseFailed as error:
         record |= {"status": "failed", "error": str(error), "metrics": error.metrics}
     except (ConfigError, SimulationDiverged) as error:

@@ -50,7 +50,9 @@ def solve(problem, method=None, u0=None, *, options: SolverOptions | None = None
     -------
     OptimizationResult
         Interrupting (Ctrl-C) returns the best control found so far with
-        ``status = Status.INTERRUPTED``.
+        ``status = Status.INTERRUPTED``. A study that solves as one of its steps passes that on
+        (:func:`ridecontrol.interrupts.raise_if_interrupted`); inside a command that was
+        interrupted, a further solve raises :class:`ridecontrol.Interrupted` at once.
 
     Raises
     ------

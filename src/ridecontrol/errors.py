@@ -6,7 +6,7 @@ exit 2, an interrupt 130, a failed run 1).
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "UnsupportedModel", "SimulationDiverged", "Stop", "CaseFailed"]
+__all__ = ["ConfigError", "UnsupportedModel", "SimulationDiverged", "Stop", "Interrupted", "CaseFailed"]
 
 
 class ConfigError(ValueError):
@@ -48,6 +48,13 @@ class SimulationDiverged(ArithmeticError):
 
 class Stop(Exception):
     """Raised inside an optimiser to end it (Ctrl-C or a callback asking to stop)."""
+
+class Interrupted(KeyboardInterrupt):
+    """An interrupt that ended a study: an optimiser inside it stopped on Ctrl-C or SIGTERM.
+
+    A :class:`KeyboardInterrupt`, so that everything that cleans up after Ctrl-C does so here
+    too; the command ends with status 130 and publishes nothing as a finished study.
+    """
 
 
 class CaseFailed(Exception):

@@ -17,6 +17,7 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 from ..config import Config
 from ..errors import CaseFailed
+from ..interrupts import raise_if_interrupted
 from ..optimizers.base import SolverOptions
 from ..params import STRICT
 
@@ -124,6 +125,7 @@ def optimize_case(config: Config, options: OptimizeOptions) -> dict:
     uncontrolled = problem.simulate()
     cost_uncontrolled = problem.trajectory_cost(uncontrolled)
     result = problem.solve(options=options)
+    raise_if_interrupted(result, "the case's optimisation")  # no record: --resume runs the case again
     metrics = {"cost_uncontrolled": cost_uncontrolled, "cost_optimal": result.cost}
     if math.isfinite(result.cost):
         metrics |= amplitudes(problem.model, uncontrolled, result.trajectory, config.t_ss)

@@ -26,7 +26,7 @@ _EXPORTS = {
     "solve": "optimizers", "METHODS": "optimizers", "Optimizer": "optimizers", "SolverOptions": "optimizers",
     "Status": "optimizers", "register_method": "optimizers",
     "OptimizationResult": "results", "Trajectory": "results", "SimulationDiverged": "results",
-    "Interrupted": "interrupts",
+    "Interrupted": "errors",
     "check_gradient": "gradcheck", "GradientCheck": "gradcheck",
     "modes": "analysis", "amplitude_reduction": "analysis", "ride_metrics": "analysis",
     "identify": "identification", "read_record": "identification", "write_record": "identification",

@@ -54,7 +54,7 @@ from bench_solver import casadi_rk4_step  # noqa: E402  (this folder is on the p
 from ridecontrol import kernels  # noqa: E402
 from ridecontrol.config import Config  # noqa: E402
 from ridecontrol.controllers import ControllerParams, SampledPolicy  # noqa: E402
-from ridecontrol.mpc import MPC  # noqa: E402
+from ridecontrol.controllers.mpc import MPC  # noqa: E402
 from ridecontrol.params import Actuator, Horizon  # noqa: E402
 
 U_MAX = 3000.0

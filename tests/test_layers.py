@@ -1,7 +1,8 @@
 """The package's layers: imports run downwards only, and the import graph has no cycle.
 
 The graph is read from the sources (every ``import`` statement, at module level or inside a
-function), so an import hidden in a function body counts as much as one at the top.
+function), so an import hidden in a function body counts as much as one at the top; imports
+under ``if TYPE_CHECKING:`` (annotations only) do not run and do not count.
 """
 
 import ast
@@ -15,13 +16,13 @@ PACKAGE = Path(ridecontrol.__file__).resolve().parent
 
 # Lowest first. A module may import from its own layer and the layers below, never above.
 LAYERS = [
-    {"errors", "lazy", "registry", "scipy_messages", "kernels", "guards"},  # no physics, no configuration
+    {"errors", "lazy", "registry", "scipy_messages", "interrupts", "kernels", "guards"},  # no physics, no settings
     {"params"},                                        # validated settings
     {"models", "io", "budget"},                        # the systems, tables
     {"roads", "results"},                              # what drives a model, what a run gives
     {"analysis", "costs"},                             # metrics, objectives
     {"problem", "optimizers", "gradcheck"},            # the optimal control problem and its solvers
-    {"controllers", "mpc"},                            # designs and policies
+    {"controllers"},                                   # designs and policies
     {"comparison", "robustness", "preview"},           # studies on one configuration
     {"config", "provenance"},                          # TOML <-> every setting above
     {"identification", "plotting", "sweeps"},          # fits, figures, scenario studies
@@ -41,7 +42,13 @@ def _imports():
     modules = {_module_name(p): p for p in PACKAGE.rglob("*.py")}
     for name, path in modules.items():
         package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(path.read_text())):
+        tree = ast.parse(path.read_text())
+        typing_only = {id(n) for block in ast.walk(tree) if isinstance(block, ast.If)
+                       and getattr(block.test, "id", getattr(block.test, "attr", None)) == "TYPE_CHECKING"
+                       for n in ast.walk(block)}
+        for node in ast.walk(tree):
+            if id(node) in typing_only:  # annotations only: never imported at run time
+                continue
             if isinstance(node, ast.ImportFrom):
                 base = node.module or ""
                 if node.level:

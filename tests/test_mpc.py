@@ -10,7 +10,7 @@ from ridecontrol.cli import main
 from ridecontrol.comparison import compare
 from ridecontrol.config import Config, load_config
 from ridecontrol.controllers import ControllerParams, SampledPolicy, build_controllers
-from ridecontrol.mpc import MPC, MPCPolicy, ObjectiveMPCPolicy, lqr_terminal
+from ridecontrol.controllers.mpc import MPC, MPCPolicy, ObjectiveMPCPolicy, lqr_terminal
 from ridecontrol.params import Actuator, BoucWenParams, ConfigError, Horizon
 from ridecontrol.robustness import RobustnessParams, robustness_study
 from ridecontrol.roads import DelayedRoad, ISO8608Road
@@ -327,6 +327,6 @@ def test_the_mpc_module_imports_first_in_a_fresh_process():
     import subprocess
     import sys
 
-    code = "import ridecontrol.mpc; from ridecontrol.controllers import CONTROLLERS; print(list(CONTROLLERS))"
+    code = "import ridecontrol.controllers.mpc; from ridecontrol.controllers import CONTROLLERS; print(list(CONTROLLERS))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "['passive', 'skyhook', 'lqr', 'optimal', 'tracking', 'mpc']"

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from .comparison import compare, evaluate
 from .controllers import build_controllers
-from .mpc import MPC
+from .controllers.mpc import MPC
 from .roads import ISO8608Road
 
 __all__ = ["PreviewPoint", "REFERENCES", "iso_variant", "references", "value_of_preview"]

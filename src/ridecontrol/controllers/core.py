@@ -20,7 +20,7 @@ optimal    the paper: the adjoint-optimised open-loop force, ``K = 0``
 tracking   the optimum as feedforward plus LQR feedback on the deviation from the
            optimal trajectory
 mpc        receding-horizon control with road preview, re-planned every sample
-           (:mod:`ridecontrol.mpc`)
+           (:mod:`ridecontrol.controllers.mpc`)
 =========  ==========================================================================
 
 The LQR design model: linearised about equilibrium, each hysteresis state has an
@@ -48,12 +48,12 @@ import scipy.linalg
 from pydantic import Field, Strict, field_validator
 from pydantic.dataclasses import dataclass
 
-from .interrupts import raise_if_interrupted
-from .models.base import UnsupportedModel, require
-from .optimizers.base import DEFAULT_MAX_ITER, MaxIter, Method, SolverOptions, Tol, known_method
-from .params import STRICT, ConfigError, NonNegative, Positive
-from .registry import Registry
-from .results import Trajectory
+from ..interrupts import raise_if_interrupted
+from ..models.base import UnsupportedModel, require
+from ..optimizers.base import DEFAULT_MAX_ITER, MaxIter, Method, SolverOptions, Tol, known_method
+from ..params import STRICT, ConfigError, NonNegative, Positive
+from ..registry import Registry
+from ..results import Trajectory
 
 __all__ = ["Policy", "AffinePolicy", "SampledPolicy", "Controller", "ControllerParams", "CONTROLLERS",
            "register_controller", "build_controllers", "design_all", "lqr_gain", "Passive", "Skyhook", "LQR",
@@ -352,8 +352,6 @@ register_controller = CONTROLLERS.register
 
 for _cls in (Passive, Skyhook, LQR, OpenLoopOptimal, Tracking):
     register_controller(_cls)
-
-from . import mpc  # noqa: E402,F401  (registers mpc; its module builds on the classes above)
 
 
 def build_controllers(params: ControllerParams | None = None, names=None, model=None) -> list[Controller]:

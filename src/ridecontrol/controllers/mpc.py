@@ -44,12 +44,12 @@ import time
 import numpy as np
 import scipy.linalg
 
-from .controllers import Controller, SampledPolicy, register_controller
-from .interrupts import raise_if_interrupted
-from .optimizers import GaussNewton
-from .params import ConfigError, Horizon
-from .results import SimulationDiverged, Trajectory
-from .roads import DelayedRoad, ISO8608Road, SumRoad
+from .core import Controller, SampledPolicy, register_controller
+from ..interrupts import raise_if_interrupted
+from ..optimizers import GaussNewton
+from ..params import ConfigError, Horizon
+from ..results import SimulationDiverged, Trajectory
+from ..roads import DelayedRoad, ISO8608Road, SumRoad
 
 __all__ = ["MPC", "MPCPolicy", "ObjectiveMPCPolicy", "PlanFailed", "preview_road", "lqr_terminal", "NOISE_SPEED"]
 
@@ -193,7 +193,7 @@ class MPCPolicy(SampledPolicy):
                              f"{plant.t0:g} of a {plant.model.name}")
 
     def _raise_failed(self, s: int, status: int) -> None:
-        from .kernels.mpc import ROLLOUT_DIVERGED
+        from ..kernels.mpc import ROLLOUT_DIVERGED
 
         t = self.t0 + s * self.Ts
         raise PlanFailed(t, "the plan's rollout diverged" if status == ROLLOUT_DIVERGED
@@ -206,7 +206,7 @@ class MPCPolicy(SampledPolicy):
         self._allocate()
 
     def act(self, k, t, z):
-        from .kernels.mpc import mpc_sample
+        from ..kernels.mpc import mpc_sample
 
         s = k // self.sample_steps
         u = np.empty(self.model.n_inputs)
@@ -225,7 +225,7 @@ class MPCPolicy(SampledPolicy):
     def run(self, plant) -> Trajectory:
         """The closed loop on ``plant`` (same grid as the design problem), one compiled call per
         :data:`_CHUNK` samples; solve times measured inside the compiled loop."""
-        from .kernels.mpc import mpc_closed_loop
+        from ..kernels.mpc import mpc_closed_loop
 
         self.reset(plant)
         nz, nu = plant.model.n_states, plant.model.n_inputs
@@ -274,7 +274,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
     """
 
     def __init__(self, problem, params, info: dict):
-        from .problem import OptimalControlProblem
+        from ..problem import OptimalControlProblem
 
         super().__init__(problem, params, info)
         self.replan_steps, self.sample_steps = self.sample_steps, 1  # act() every step, re-plan every sample

@@ -486,26 +486,12 @@ _UNITS = {"t": "s", "iteration": "-", "cost": "-", "gradient_norm": "1/(N s^0.5)
 
 
 def column_unit(name: str) -> str | None:
-    """The unit of a CSV column ridecontrol writes, or None if it does not know it."""
-    if name in _UNITS:
-        return _UNITS[name]
-    from .analysis.ride import METRICS
-    from .models import MODELS
+    """The unit of a CSV column that is no model's signal (time, iterations, names), or None.
 
-    if name in METRICS:
-        return METRICS[name][0]
-    for model in MODELS.values():
-        units = dict(zip(model.state_names, model.state_units)) | dict(getattr(model, "signal_units", {}))
-        if name in units:
-            return units[name]
-        if name in model.input_names:
-            return "N"
-        if name in model.road_input_names:
-            return "m/s" if name.endswith("dot") else "m"
-    if name.startswith(("cost", "wk", "retained", "at_bound")):
-        return {"cost": "-", "wk": "m/s^2", "retained": "-", "at_bound": "-"}[
-            next(p for p in ("cost", "wk", "retained", "at_bound") if name.startswith(p))]
-    return None
+    Model signals, metrics and study columns get their units from whoever writes them (the
+    model's :meth:`~ridecontrol.models.base.Model.unit`, a study's table of units).
+    """
+    return _UNITS.get(name)
 
 
 def units_path(path) -> Path:

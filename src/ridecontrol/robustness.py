@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, Strict
@@ -115,6 +115,11 @@ class RobustnessRow:
     at_bound_fraction: float
     retained_cost: float
     retained_wk: float
+
+    #: Units of the columns [SI]; ``-`` dimensionless, ``name`` a name.
+    UNITS: ClassVar[dict] = {"plant": "name", "controller": "name", "cost": "-", "cost_passive": "-",
+                             "wk": "m/s^2", "wk_passive": "m/s^2", "at_bound_fraction": "-",
+                             "retained_cost": "-", "retained_wk": "-"}
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)

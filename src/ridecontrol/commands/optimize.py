@@ -128,7 +128,8 @@ def write_result(out, result) -> None:
     """``control.csv``, ``trajectory_controlled.csv`` and ``cost_history.csv``."""
     problem_t = result.trajectory.t[:-1]
     names = result.trajectory.model.input_names
-    write_csv(out / "control.csv", ["t", *names], [problem_t, *result.u.T])
+    write_csv(out / "control.csv", ["t", *names], [problem_t, *result.u.T],
+              {n: result.trajectory.model.unit(n) for n in names})
     write_trajectory(out / "trajectory_controlled.csv", result.trajectory)
     n = len(result.cost_history)
     write_csv(out / "cost_history.csv", ["iteration", "cost", "gradient_norm"],

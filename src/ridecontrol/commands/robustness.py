@@ -50,7 +50,7 @@ def run(args) -> int:
     rows, plants = robustness_study(config, controllers, config.sections["robustness"],
                                     progress=lambda c: print(f"designing {c.label} ...", flush=True))
     columns = [f.name for f in dataclasses.fields(RobustnessRow)]
-    write_table(out / "robustness.csv", columns, [r.as_dict() for r in rows])
+    write_table(out / "robustness.csv", columns, [r.as_dict() for r in rows], units=RobustnessRow.UNITS)
     labels = {p.name: p.label for p in plants}
     panels = {}
     for key, what in (("retained_cost", "cost J"), ("retained_wk", "Wk-weighted RMS body acceleration")):

@@ -10,7 +10,7 @@ __all__ = ["Registry"]
 
 
 class Registry(dict):
-    """A dict from name to class, with :meth:`register` to add one (usable as a class decorator).
+    """A dict from name to class (or to instance), with :meth:`register` to add one (usable as a class decorator).
 
     Parameters
     ----------
@@ -20,19 +20,23 @@ class Registry(dict):
         Every registered class must derive from it.
     key : str
         The class attribute holding its name.
+    instances : bool
+        Whether it holds instances of ``base`` (e.g. a sweep's work types) rather than subclasses.
     """
 
-    def __init__(self, what: str, base: type, key: str = "name"):
+    def __init__(self, what: str, base: type, key: str = "name", instances: bool = False):
         super().__init__()
-        self.what, self.base, self.key = what, base, key
+        self.what, self.base, self.key, self.instances = what, base, key, instances
 
-    def register(self, cls: type) -> type:
-        """Add ``cls`` under ``cls.<key>`` (replacing a class of that name) and return it."""
-        if not (isinstance(cls, type) and issubclass(cls, self.base)):
+    def register(self, cls):
+        """Make ``cls`` available by its name, its attribute :attr:`key` (``name``), replacing one of that name; return it."""
+        if self.instances and not isinstance(cls, self.base):
+            raise TypeError(f"a {self.what} must be a {self.base.__module__}.{self.base.__qualname__}, got {cls!r}")
+        if not self.instances and not (isinstance(cls, type) and issubclass(cls, self.base)):
             raise TypeError(f"a {self.what} must be a subclass of {self.base.__module__}.{self.base.__qualname__}, "
                             f"got {cls!r}")
         name = getattr(cls, self.key, None)
         if not isinstance(name, str) or not name:
-            raise TypeError(f"{self.what} {cls.__name__} must set {self.key!r} to its name")
+            raise TypeError(f"{self.what} {getattr(cls, '__name__', cls)!r} must set {self.key!r} to its name")
         self[name] = cls
         return cls

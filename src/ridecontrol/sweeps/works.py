@@ -20,6 +20,7 @@ from ..errors import CaseFailed
 from ..interrupts import raise_if_interrupted
 from ..optimizers.base import SolverOptions
 from ..params import STRICT
+from ..registry import Registry
 
 
 
@@ -70,16 +71,16 @@ class Work:
 
 
 #: ``[work] kind`` -> :class:`Work`.
-WORKS: dict[str, Work] = {}
+#: ``[work] kind`` -> work type.
+WORKS = Registry("work type", Work, instances=True)
 
 
 def register_work(work: Work) -> Work:
-    """Add a work type to :data:`WORKS` (replacing one of the same name)."""
+    """Make ``work`` the work type of ``[work] kind = work.name`` (replacing one of that name)."""
     if not callable(work.metrics) and (callable(work.main_metric) or work.main_metric not in work.metrics
                                        or not set(work.timing) <= set(work.metrics)):
         raise ValueError(f"work {work.name!r}: main_metric and timing must be among its metrics")
-    WORKS[work.name] = work
-    return work
+    return WORKS.register(work)
 
 
 @pydantic_dataclass(frozen=True, config=STRICT)

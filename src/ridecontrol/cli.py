@@ -106,7 +106,7 @@ FLAGS = {"out": "--out", "config_file": "--config", "resume": "--resume", "sched
 
 def _run(args, command: str) -> int:
     from .commands.common import finish_output
-    from .params import ConfigError
+    from .errors import ConfigError
     from .results import SimulationDiverged
 
     try:

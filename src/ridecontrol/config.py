@@ -239,47 +239,12 @@ def resolve_paths(data: dict, folder: str | Path) -> dict:
     return data
 
 
-#: Deepest nesting of tables and arrays a configuration or sweep file may have.
-MAX_DEPTH = 32
+from .safeio import MAX_DEPTH, read_toml  # noqa: E402  (light; re-exported here)
 
 
-def _depth(value, limit: int) -> int:
-    """Nesting depth of parsed TOML ``value`` (iterative: no recursion limit), capped at ``limit + 1``."""
-    deepest, stack = 0, [(value, 0)]
-    while stack:
-        item, depth = stack.pop()
-        deepest = max(deepest, depth)
-        if deepest > limit:
-            break
-        if isinstance(item, dict):
-            stack.extend((v, depth + 1) for v in item.values())
-        elif isinstance(item, list):
-            stack.extend((v, depth + 1) for v in item)
-    return deepest
-
-
-def read_toml(path: str | Path, key: str = "config_file") -> dict:
-    """Parse a TOML file; an unreadable or invalid file is a :class:`ConfigError` under ``key``.
-
-    Only a regular UTF-8 file of at most :data:`ridecontrol.safeio.MAX_INPUT_BYTES` is read
-    (a FIFO, a device or a folder is refused without reading), nested at most
-    :data:`MAX_DEPTH` deep.
-    """
-    from .safeio import read_input_text
-
-    path = Path(path)
-    text = read_input_text(path, key)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(key, f"{path} is not valid TOML: {error}") from None
-    except RecursionError:
-        raise ConfigError(key, f"{path} nests tables or arrays too deeply (at most {MAX_DEPTH} levels)") from None
-    if _depth(data, MAX_DEPTH) > MAX_DEPTH:
-        raise ConfigError(key, f"{path} nests tables or arrays too deeply (at most {MAX_DEPTH} levels)")
-    return data
-
-
-def load_config(path: str | Path | None = None) -> Config:
-    """Read and validate a TOML configuration; ``None`` gives the paper's case."""
-    return Config() if path is None else Config.from_dict(read_toml(path), Path(path).parent)
+def load_config(path: str | Path | None = None, data: dict | None = None) -> Config:
+    """Read and validate a TOML configuration; ``None`` gives the paper's case. ``data``: the file
+    already parsed (:func:`ridecontrol.safeio.read_toml`)."""
+    if path is None:
+        return Config()
+    return Config.from_dict(read_toml(path) if data is None else data, Path(path).parent)

@@ -50,13 +50,16 @@ from pydantic.dataclasses import dataclass
 
 from .models.base import UnsupportedModel, require
 from .optimizers.base import DEFAULT_MAX_ITER, MaxIter, Method, SolverOptions, Tol, known_method
-from .params import STRICT, ConfigError, NonNegative, Positive
+from .params import STRICT, ConfigError, NonNegative, Positive, Seed
 from .registry import Registry
 from .results import Trajectory
 
 __all__ = ["Policy", "AffinePolicy", "SampledPolicy", "Controller", "ControllerParams", "CONTROLLERS",
            "register_controller", "build_controllers", "design_all", "lqr_gain", "Passive", "Skyhook", "LQR",
            "OpenLoopOptimal", "Tracking", "UnsupportedModel"]
+
+#: Most Gauss-Newton iterations mpc may make per sample.
+MAX_MPC_ITERATIONS = 1000
 
 #: The controllers ``ridecontrol compare`` runs unless told otherwise.
 DEFAULT_NAMES = ("passive", "skyhook", "lqr", "optimal", "tracking")
@@ -84,7 +87,7 @@ class ControllerParams:
     """Preview horizon of mpc [s]: it plans over this much road ahead (less near the end of the road), a whole number of sample times."""
     mpc_sample_time: Positive | None = None
     """Sample time of mpc [s], a multiple of dt dividing T: it re-plans this often and holds the force in between (with [objective] output terms the plan has a force per step dt, applied in between); dt when omitted."""
-    mpc_iterations: Annotated[int, Strict(), Field(ge=1)] = 1
+    mpc_iterations: Annotated[int, Strict(), Field(ge=1, le=MAX_MPC_ITERATIONS)] = 1
     """Gauss-Newton iterations of mpc per sample; 1 is the real-time iteration (one linearisation and Riccati sweep along the shifted previous plan)."""
     mpc_terminal: Literal["lqr", "QT"] = "lqr"
     """Terminal weight of an mpc window that ends before the road: "lqr" (the value function of the discrete LQR of the model's linearisation) or "QT" (the cost's); a window reaching T ends with QT."""
@@ -96,7 +99,7 @@ class ControllerParams:
     """Lateness of mpc's road preview [s]: it reports h(t - preview_delay); the plant always meets the true road."""
     preview_noise: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = None
     """ISO 8608 class of a random error added to mpc's road preview (at the road's speed, or 20 m/s); none when omitted."""
-    preview_noise_seed: Annotated[int, Strict(), Field(ge=0)] = 2631
+    preview_noise_seed: Seed = 2631
     """Seed of the preview error; must differ from an ISO 8608 road's own seed."""
 
     @property

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import ConfigError
+from .errors import ConfigError
 from .safeio import excerpt, provenance, read_input_text
 
 __all__ = ["prepare_output_dir", "OutputRun", "output_run", "OutputLock", "write_text", "write_bytes",

@@ -108,7 +108,37 @@ def lqr_terminal(model, Qz, Qu, Ts) -> tuple[np.ndarray, np.ndarray]:
     return P, K
 
 
+def check_mpc_memory(model, params, n_samples: int, horizon_samples: int, n_road: int, sample_steps: int,
+                     on_outputs: bool) -> None:
+    """Refuse (:func:`ridecontrol.safeio.check_memory`) an mpc whose arrays would not fit, before any is made.
+
+    Per sample of a window: the plan, its gains and the Gauss-Newton work arrays; per sample of
+    previewed road: its inputs at half samples; with ``[objective]`` terms a planning problem over
+    the whole previewed road, step by step; with ``preview_noise`` the ISO 8608 waves added.
+    """
+    from .safeio import check_memory
+
+    nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
+    window = horizon_samples * 8 * (2 * nz * nz + 4 * nu * nz + 12 * nz + 8 * nu)
+    road = (2 * n_road + 1) * 8 * (2 * nw + 2) + 3 * 8 * n_samples
+    if on_outputs:
+        road += n_road * sample_steps * 8 * (3 * nz * nz + 12 * nz + 4 * nw + 50 * nu)
+    if params.preview_noise is not None:
+        from .roads import iso_block
+
+        road += 3 * 8 * iso_block(1000) * 1000
+    what = (f"an mpc window of {horizon_samples:.4g} samples on {n_road:.4g} samples of previewed road"
+            + (" (mpc_fixed_horizon: every window is mpc_horizon long)" if params.mpc_fixed_horizon else ""))
+    check_memory(window + road, "controllers.mpc_horizon", what)
+
+
+#: Most samples an mpc window or road may have (far more than any memory budget holds).
+MAX_SAMPLES = 10**12
+
+
 def _whole(ratio: float, key: str, rule: str) -> int:
+    if not ratio <= MAX_SAMPLES:  # also NaN and infinity
+        raise ConfigError(key, f"gives {ratio:g} samples, more than the {MAX_SAMPLES:.0e} mpc allows")
     n = int(round(ratio))
     if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
         raise ConfigError(key, f"{rule}, got {ratio:g} of them")
@@ -144,6 +174,8 @@ class MPCPolicy(SampledPolicy):
             self.horizon_samples = min(self.horizon_samples, self.n_samples)
         # samples of previewed road: to T, or a whole horizon past it for windows of fixed length
         self.n_road = self.n_samples + (self.horizon_samples if params.mpc_fixed_horizon else 0)
+        check_mpc_memory(model, params, self.n_samples, self.horizon_samples, self.n_road, self.sample_steps,
+                         getattr(problem, "output_cost", None) is not None)
         times = problem.t0 + 0.5 * Ts * np.arange(2 * self.n_road + 1)
         self.Wc = np.ascontiguousarray(model.road_inputs(preview_road(problem.road, params), times), dtype=float)
         self.Qz, self.Qu, self.QT = problem.Qz, problem.Qu, problem.QT

@@ -16,6 +16,8 @@ from pydantic.dataclasses import dataclass
 
 __all__ = [
     "ConfigError",
+    "Seed",
+    "Iterations",
     "STRICT",
     "Real",
     "Positive",
@@ -35,27 +37,23 @@ Real = Annotated[float, Strict()]
 Positive = Annotated[Real, Field(gt=0)]
 NonNegative = Annotated[Real, Field(ge=0)]
 
+#: Bounds of the integer settings: every integer a user sets has a lower and an upper bound, so that
+#: no value overflows a compiled kernel's 64-bit integers or asks for an endless loop.
+MAX_SEED = 2**63 - 1
+MAX_ITERATIONS = 10**6
+
+#: A seed of a random generator, 0 to :data:`MAX_SEED`.
+Seed = Annotated[int, Strict(), Field(ge=0, le=MAX_SEED)]
+#: An iteration limit, 1 to :data:`MAX_ITERATIONS`.
+Iterations = Annotated[int, Strict(), Field(ge=1, le=MAX_ITERATIONS)]
+
 #: Largest number of time steps of a horizon (the adjoint stores ~30 floats per step).
 MAX_STEPS = 10**8
 
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, use_attribute_docstrings=True)
 
 
-class ConfigError(ValueError):
-    """A configuration value broke a rule.
-
-    Attributes
-    ----------
-    key : str
-        Dotted name of the offending field, e.g. ``"vehicle.m1"``.
-    rule : str
-        The rule it broke, in words.
-    """
-
-    def __init__(self, key: str, rule: str):
-        self.key = key
-        self.rule = rule
-        super().__init__(f"{key}: {rule}" if key else rule)
+from .errors import ConfigError  # noqa: E402  (defined without pydantic: error paths load light)
 
 
 def _explain(error: ValidationError, prefix: str = "", cls=None) -> ConfigError:

@@ -49,6 +49,23 @@ def references(config, progress=None) -> dict:
     return {e.name: e for e in compare(config.problem(), controllers, progress, config.metrics_from)}
 
 
+def check_preview(config, lengths) -> None:
+    """Refuse, before anything runs, a preview length whose mpc would not fit in memory
+    (:func:`ridecontrol.mpc.check_mpc_memory`; the longest length decides)."""
+    from .mpc import check_mpc_memory
+
+    problem = config.problem()
+    params = config.sections["controllers"]
+    Ts = params.mpc_sample_time or problem.dt
+    n_samples = max(1, round(problem.n_steps * problem.dt / Ts))
+    horizon = max(1, round(max(float(x) for x in lengths) / Ts))
+    if not params.mpc_fixed_horizon:
+        horizon = min(horizon, n_samples)
+    n_road = n_samples + (horizon if params.mpc_fixed_horizon else 0)
+    check_mpc_memory(problem.model, params, n_samples, horizon, n_road, max(1, round(Ts / problem.dt)),
+                     getattr(problem, "output_cost", None) is not None)
+
+
 def value_of_preview(config, lengths):
     """Yield a :class:`PreviewPoint` per preview length [s] (a generator: stop it any time)."""
     problem = config.problem()

@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import Field, Strict, field_validator, model_validator
 from pydantic.dataclasses import dataclass
 
-from .params import STRICT, ConfigError, NonNegative, Positive, Real
+from .params import STRICT, ConfigError, NonNegative, Positive, Real, Seed
 from .registry import Registry
 
 __all__ = ["RoadProfile", "HarmonicRoad", "FlatRoad", "ISO8608Road", "BumpRoad", "MeasuredRoad",
@@ -142,7 +142,7 @@ class ISO8608Road(RoadProfile):
     """ISO 8608 class, A (very good) to H (very poor); case-insensitive ("c" is "C")."""
     speed: Positive = 20.0
     """Vehicle speed [m/s]."""
-    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    seed: Seed = 0
     """Seed of the random phases: the same seed gives the same road."""
     n_waves: Annotated[int, Strict(), Field(ge=1, le=100000)] = 1000
     """Number of sinusoids (spatial-frequency bands)."""

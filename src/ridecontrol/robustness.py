@@ -21,7 +21,7 @@ from .comparison import evaluate
 from .comparison import REQUIRES as COMPARISON_REQUIRES
 from .controllers import Passive, design_all
 from .models.base import require
-from .params import STRICT, ConfigError, NonNegative, Positive
+from .params import STRICT, ConfigError, NonNegative, Positive, Seed
 from .roads import DelayedRoad, ISO8608Road, SumRoad
 
 __all__ = ["RobustnessParams", "Plant", "perturbed_plants", "robustness_study", "RobustnessRow"]
@@ -45,7 +45,7 @@ class RobustnessParams:
     """ISO 8608 class of the roughness added to the nominal road."""
     roughness_speed: Positive = 20.0
     """Speed for the added roughness when the road has no speed of its own [m/s]."""
-    roughness_seed: Annotated[int, Strict(), Field(ge=0)] = 8608
+    roughness_seed: Seed = 8608
     """Seed of the added roughness; must differ from an ISO 8608 road's own seed."""
 
 

@@ -16,9 +16,10 @@ import os
 import stat
 from pathlib import Path
 
-from .params import ConfigError
+from .errors import ConfigError
 
-__all__ = ["MAX_INPUT_BYTES", "key_text", "read_input_bytes", "read_input_text", "excerpt", "memory_budget",
+__all__ = ["MAX_INPUT_BYTES", "key_text", "read_input_bytes", "read_input_text", "read_toml", "excerpt",
+           "quote_content", "shown", "for_terminal", "for_file", "number", "integer", "memory_budget",
            "check_memory", "provenance", "config_hash", "format_bytes"]
 
 #: Largest input file read [bytes].
@@ -37,6 +38,89 @@ def excerpt(text, limit: int = 40) -> str:
     cut = len(text) > limit
     clean = "".join(c if c.isprintable() and c not in "\"'\\" else "?" for c in text[:limit])
     return f"'{clean}'" + ("..." if cut else "")
+
+
+#: Private-use characters around a quote of a file's content (:func:`quote_content`). They are not
+#: printable, so a quote (made by :func:`excerpt`) never holds them: content cannot forge them.
+QUOTE_OPEN, QUOTE_CLOSE = "\ue000", "\ue001"
+_QUOTED = None
+
+
+def quote_content(text, limit: int = 40) -> str:
+    """A quote of a file's content for a message: :func:`excerpt`, marked so that :func:`for_file`
+    leaves it out of result files while :func:`for_terminal` shows it."""
+    return QUOTE_OPEN + excerpt(text, limit) + QUOTE_CLOSE
+
+
+def _escape(c: str) -> str:
+    code = ord(c)
+    return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}"
+
+
+def escaped(text: str, keep: str = "") -> str:
+    """``text`` with every non-printable character (but those in ``keep``) as a backslash escape."""
+    return "".join(c if c.isprintable() or c in keep else _escape(c) for c in text)
+
+
+def shown(name, limit: int = 60) -> str:
+    """A name or value from the user or from a file, for a message: quoted, every non-printable
+    character escaped, at most ``limit`` characters of it (longer ones end with ``...`` and their length)."""
+    text = name.decode("utf-8", errors="replace") if isinstance(name, bytes) else str(name)
+    cut = len(text) > limit
+    body = escaped(text[:limit]).replace("'", "\\'")
+    return f"'{body}'" + (f"... ({len(text)} characters)" if cut else "")
+
+
+def for_terminal(message: str) -> str:
+    """``message`` as printed: quotes of file content kept, every other non-printable character escaped."""
+    return escaped(str(message).replace(QUOTE_OPEN, "").replace(QUOTE_CLOSE, ""), keep="\n\t")
+
+
+def for_file(message: str) -> str:
+    """``message`` as stored in a result file: quotes of file content left out, non-printables escaped."""
+    global _QUOTED
+    import re
+
+    if _QUOTED is None:
+        _QUOTED = re.compile(f"{QUOTE_OPEN}[^{QUOTE_CLOSE}]*{QUOTE_CLOSE}")
+    return escaped(_QUOTED.sub("(content not stored)", str(message)), keep="\n\t")
+
+
+def number(value, key: str, *, low: float | None = None, high: float | None = None, low_open: bool = False) -> float:
+    """``value`` as a finite float within ``[low, high]`` (``(low, high]`` with ``low_open``), else a
+    :class:`ConfigError` under ``key`` naming the rule."""
+    import math
+
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(key, f"must be a number, got {shown(value)}") from None
+    if not math.isfinite(x):
+        raise ConfigError(key, f"must be a finite number, got {value}")
+    if low is not None and (x <= low if low_open else x < low):
+        raise ConfigError(key, f"must be {'>' if low_open else '>='} {low:g}, got {x:g}")
+    if high is not None and x > high:
+        raise ConfigError(key, f"must be at most {high:g}, got {x:g}")
+    return x
+
+
+def integer(value, key: str, *, low: int, high: int) -> int:
+    """``value`` as an integer in ``[low, high]`` (every integer setting has both bounds), else a
+    :class:`ConfigError` under ``key``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        try:
+            import numpy as np
+
+            if isinstance(value, np.integer):
+                value = int(value)
+            else:
+                raise TypeError
+        except TypeError:
+            raise ConfigError(key, f"must be an integer, got {shown(value)}") from None
+    if not low <= value <= high:
+        shown_value = f"{value}" if abs(value) < 10 ** 30 else f"an integer of {len(str(abs(value)))} digits"
+        raise ConfigError(key, f"must be an integer from {low} to {high}, got {shown_value}")
+    return value
 
 
 def key_text(key, limit: int = 60) -> str:
@@ -107,6 +191,47 @@ def read_input_text(path, key: str, limit: int = MAX_INPUT_BYTES) -> str:
         line = data.count(b"\n", 0, error.start) + 1
         raise ConfigError(key, f"{path} is not UTF-8 text (byte {error.start}, line {line}); save it as UTF-8") \
             from None
+
+
+#: Deepest nesting of tables and arrays a configuration or sweep file may have.
+MAX_DEPTH = 32
+
+
+def _depth(value, limit: int) -> int:
+    """Nesting depth of parsed TOML ``value`` (iterative: no recursion limit), capped at ``limit + 1``."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if deepest > limit:
+            break
+        if isinstance(item, dict):
+            stack.extend((v, depth + 1) for v in item.values())
+        elif isinstance(item, list):
+            stack.extend((v, depth + 1) for v in item)
+    return deepest
+
+
+def read_toml(path, key: str = "config_file") -> dict:
+    """Parse a TOML file; an unreadable or invalid file is a :class:`ConfigError` under ``key``.
+
+    Only a regular UTF-8 file of at most :data:`MAX_INPUT_BYTES` is read (a FIFO, a device or
+    a folder is refused without reading), nested at most :data:`MAX_DEPTH` deep. Light: this
+    module loads no numerical code, so a bad file is refused at once.
+    """
+    import tomllib
+
+    path = Path(path)
+    text = read_input_text(path, key)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(key, f"{path} is not valid TOML: {error}") from None
+    except RecursionError:
+        raise ConfigError(key, f"{path} nests tables or arrays too deeply (at most {MAX_DEPTH} levels)") from None
+    if _depth(data, MAX_DEPTH) > MAX_DEPTH:
+        raise ConfigError(key, f"{path} nests tables or arrays too deeply (at most {MAX_DEPTH} levels)")
+    return data
 
 
 # --- memory ---------------------------------------------------------------------------

@@ -4,15 +4,40 @@ from __future__ import annotations
 
 import argparse
 
-from ..analysis import modes
-from ..config import load_config
-from ..io import OutputRun, write_csv
-from ..params import ConfigError
-from ..safeio import check_run_memory
+from ..errors import ConfigError
+
+# Light at import: a command's parser and its checks of the input files load no numerical code,
+# so bad input (a file that is not UTF-8, a bad option) is refused before anything heavy loads.
 
 __all__ = ["add_config", "add_output", "add_window", "add_format", "check_format", "figure_name", "load",
            "metrics_window", "output_dir", "finish_output", "out_name", "name_list", "validity_warnings", "modes_table",
            "modes_json", "write_trajectory"]
+
+
+class LazyText(str):
+    """A help text computed when it is shown (``--help``), so that building the parser loads no
+    registry of controllers or optimisers: argparse expands help texts with ``%``."""
+
+    def __new__(cls, make):
+        text = super().__new__(cls, "(computed when shown)")
+        text.make = make
+        return text
+
+    def __mod__(self, params):
+        return str(self.make()).replace("%", "%%") % params
+
+
+class LazyChoices:
+    """Choices of an option, loaded from their registry only when the option is given or shown."""
+
+    def __init__(self, make):
+        self.make = make
+
+    def __contains__(self, value):
+        return value in self.make()
+
+    def __iter__(self):
+        return iter(self.make())
 
 
 def add_config(parser: argparse.ArgumentParser) -> None:
@@ -58,8 +83,14 @@ def figure_name(args, stem: str) -> str:
 def load(args):
     """The configuration of ``--config`` with ``--from`` applied, refused if its run would not fit
     in memory; ``--format`` is checked here too, before anything runs."""
+    from ..safeio import read_toml
+
     check_format(args)
-    config = load_config(args.config)
+    data = None if args.config is None else read_toml(args.config)  # a bad file goes before the heavy imports
+    from ..config import load_config
+    from ..safeio import check_run_memory
+
+    config = load_config(args.config, data)
     if getattr(args, "metrics_from", None) is not None:
         try:
             config = config.with_values({"analysis.metrics_from": args.metrics_from})
@@ -93,6 +124,8 @@ def output_dir(args):
     its exit status: an interrupted optimisation is a complete result marked not converged)
     and removes it when the command raises. ``--out`` is locked meanwhile.
     """
+    from ..io import OutputRun
+
     run = OutputRun(args.out, args.force)
     args.output_run = run
     return run.tmp
@@ -125,16 +158,22 @@ def metrics_window(config) -> dict:
 
 
 def modes_json(model) -> list[dict]:
+    from ..analysis import modes
+
     return [{"frequency_hz": m.frequency_hz, "damping_ratio": m.damping_ratio} for m in modes(model)]
 
 
 def modes_table(model) -> str:
+    from ..analysis import modes
+
     rows = ["mode  frequency [Hz]  damping ratio [-]"]
     rows += [f"{i:>4}  {m.frequency_hz:>14.4f}  {m.damping_ratio:>17.4f}" for i, m in enumerate(modes(model), 1)]
     return "\n".join(rows)
 
 
 def write_trajectory(path, trajectory) -> None:
+    from ..io import write_csv
+
     header, data = trajectory.table()
     model = trajectory.model
     write_csv(path, header, data, {n: model.unit(n) for n in header if model.unit(n) != "-"})

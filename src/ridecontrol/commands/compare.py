@@ -3,12 +3,7 @@
 from __future__ import annotations
 
 from . import SUMMARIES
-from ..comparison import COLUMNS, REQUIRES, compare
-from ..models.base import require
-from ..controllers import CONTROLLERS, build_controllers
-from ..io import save_figure, write_summary, write_table
-from ..plotting import comparison_figure
-from .common import (add_config, add_format, add_output, add_window, figure_name, load, metrics_window, name_list,
+from .common import (LazyText, add_config, add_format, add_output, add_window, figure_name, load, metrics_window, name_list,
                      output_dir, validity_warnings, write_trajectory)
 
 #: Short column headings of the printed table (unit in brackets).
@@ -21,13 +16,19 @@ SHORT = {
 
 
 def add_controllers_option(parser, default: str | None = None) -> None:
-    parser.add_argument("--controllers", metavar="LIST", default=default,
-                        help=f"comma-separated controllers (default: {default or '[controllers] names'}); "
-                             f"available: {','.join(CONTROLLERS)}")
+    def text():
+        from ..controllers import CONTROLLERS
+
+        return (f"comma-separated controllers (default: {default or '[controllers] names'}); "
+                f"available: {','.join(CONTROLLERS)}")
+
+    parser.add_argument("--controllers", metavar="LIST", default=default, help=LazyText(text))
 
 
 def chosen_controllers(args, config, model):
     """The controllers of ``--controllers`` (or ``[controllers] names``), each checked to support ``model``."""
+    from ..controllers import CONTROLLERS, build_controllers
+
     names = None
     if args.controllers is not None:
         names = name_list(args.controllers, "--controllers", CONTROLLERS)
@@ -56,6 +57,8 @@ def _fmt(value: float) -> str:
 
 def format_table(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
     """A fixed-width table: one row per entry of ``rows``, one column per :data:`COLUMNS` key."""
+    from ..comparison import COLUMNS
+
     keys = list(COLUMNS)
     head = [first_heading, *(f"{SHORT[k]}" for k in keys)]
     units = ["", *(f"[{COLUMNS[k][0]}]" for k in keys)]
@@ -68,6 +71,12 @@ def format_table(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
 
 def run(args) -> int:
     config = load(args)
+    from ..comparison import COLUMNS, REQUIRES, compare
+    from ..controllers import CONTROLLERS
+    from ..io import save_figure, write_summary, write_table
+    from ..models.base import require
+    from ..plotting import comparison_figure
+
     problem = config.problem()
     require(problem.model, REQUIRES, "`ridecontrol compare`")
     controllers = chosen_controllers(args, config, problem.model)

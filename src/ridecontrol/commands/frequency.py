@@ -5,11 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import SUMMARIES
-from ..analysis.frequency import transmissibility
-from ..controllers import AffinePolicy
-from ..io import save_figure, write_csv, write_summary
-from ..params import ConfigError
-from ..plotting import transmissibility_figure
+from ..errors import ConfigError
 from .common import (add_config, add_format, add_output, figure_name, load, modes_json, modes_table, output_dir,
                      validity_warnings)
 from .compare import add_controllers_option, chosen_controllers
@@ -45,10 +41,15 @@ def _frequencies(args) -> np.ndarray:
 
 
 def run(args) -> int:
+    f = _frequencies(args)
     config = load(args)
+    from ..analysis.frequency import transmissibility
+    from ..controllers import AffinePolicy
+    from ..io import save_figure, write_csv, write_summary
+    from ..plotting import transmissibility_figure
+
     problem = config.problem()
     model = problem.model
-    f = _frequencies(args)
     controllers = chosen_controllers(args, config, model)
     gains = {}
     for controller in controllers:

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import SUMMARIES
-from ..io import save_figure, write_csv, write_summary, write_text
-from ..params import ConfigError
+from ..errors import ConfigError
 from .common import add_config, add_output, load, output_dir
 
 

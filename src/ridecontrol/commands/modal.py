@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 
 from . import SUMMARIES
-from ..analysis import mode_shapes
 from .common import add_config, load, modes_json, modes_table
 
 
@@ -21,6 +20,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     model = load(args).model()
+    from ..analysis import mode_shapes
+
     if not model.offers("linearisation"):
         print(json.dumps({"modes": modes_json(model)}) if args.json else modes_table(model))
         return 0

@@ -4,29 +4,38 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from . import SUMMARIES
-from ..analysis import ride_metrics
-from ..io import read_csv, save_figure, write_csv, write_summary
-from ..optimizers import (DEFAULT_BOUNDED_METHOD, DEFAULT_MAX_ITER, DEFAULT_METHOD,
-                          METHODS, SolverOptions, Status, resolve_method)
-from ..params import ConfigError, validated
-from ..plotting import optimum_figures
-from .common import (add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir,
+from ..errors import ConfigError
+from .common import (LazyChoices, LazyText, add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir,
                      validity_warnings, write_trajectory)
 
 
 def _default_method_text() -> str:
+    from ..optimizers import DEFAULT_BOUNDED_METHOD, DEFAULT_METHOD
+
     bounded = "" if DEFAULT_BOUNDED_METHOD == DEFAULT_METHOD else f", {DEFAULT_BOUNDED_METHOD} with a force limit"
     return f"{DEFAULT_METHOD}{bounded}"
 
 
-def add_solver_options(parser, max_iter: int = DEFAULT_MAX_ITER) -> None:
-    parser.add_argument("--method", choices=sorted(METHODS), default=None,
-                        help=f"optimiser (default: {_default_method_text()}; 'steepest' is the paper's method)")
+def _methods():
+    from ..optimizers import METHODS
+
+    return sorted(METHODS)
+
+
+def _default_max_iter() -> int:
+    from ..optimizers import DEFAULT_MAX_ITER
+
+    return DEFAULT_MAX_ITER
+
+
+def add_solver_options(parser, max_iter: int | None = None) -> None:
+    """The optimiser's options; their registry loads only when ``--method`` is given or help is shown."""
+    parser.add_argument("--method", choices=LazyChoices(_methods), default=None,
+                        help=LazyText(lambda: f"optimiser (default: {_default_method_text()}; 'steepest' is the "
+                                              "paper's method)"))
     parser.add_argument("--max-iter", type=int, default=max_iter, metavar="N",
-                        help=f"iteration limit (default: {max_iter})")
+                        help=LazyText(lambda: f"iteration limit (default: {max_iter or _default_max_iter()})"))
     parser.add_argument("--tol", type=float, default=1e-12, metavar="X",
                         help="stop when one iteration lowers J by less than this fraction (default: 1e-12)")
     parser.add_argument("--warm-start", metavar="FILE", help="start from this control (a control.csv written "
@@ -76,8 +85,12 @@ def solver_options(args, problem) -> SolverOptions:
 
     Also reads ``--warm-start`` into ``args.u0``.
     """
+    from ..optimizers import SolverOptions, resolve_method
+    from ..params import validated
+
+    max_iter = _default_max_iter() if args.max_iter is None else args.max_iter
     try:
-        options = validated(SolverOptions, "", method=args.method, max_iter=args.max_iter, tol=args.tol)
+        options = validated(SolverOptions, "", method=args.method, max_iter=max_iter, tol=args.tol)
         resolve_method(options.method, problem.u_max is not None)
     except ConfigError as error:
         raise ConfigError(FLAGS.get(error.key, error.key), error.rule) from None
@@ -87,6 +100,10 @@ def solver_options(args, problem) -> SolverOptions:
 
 def read_control(path, problem):
     """A control written by ``optimize`` (``control.csv``: ``t`` and one column per input)."""
+    import numpy as np
+
+    from ..io import read_csv
+
     table = read_csv(path, key="--warm-start")  # a regular UTF-8 CSV of numbers, else a ConfigError
     names = problem.model.input_names
     missing = [n for n in ("t", *names) if n not in table]
@@ -127,6 +144,8 @@ def result_summary(result) -> dict:
 def write_result(out, result) -> None:
     """``control.csv``, ``trajectory_controlled.csv`` and ``cost_history.csv``."""
     problem_t = result.trajectory.t[:-1]
+    from ..io import write_csv
+
     names = result.trajectory.model.input_names
     write_csv(out / "control.csv", ["t", *names], [problem_t, *result.u.T])
     write_trajectory(out / "trajectory_controlled.csv", result.trajectory)
@@ -137,12 +156,17 @@ def write_result(out, result) -> None:
 
 def write_figures(args, out, result, uncontrolled, config) -> None:
     """The figures of :func:`ridecontrol.plotting.optimum_figures`, in the format of ``--format``."""
+    from ..io import save_figure
+    from ..plotting import optimum_figures
+
     for name, figure in optimum_figures(result, uncontrolled, config.t_ss, config.metrics_from).items():
         save_figure(figure, out / figure_name(args, name))
 
 
 def run(args) -> int:
     config = load(args)
+    from ..io import write_summary
+
     problem = config.problem()
     options = solver_options(args, problem)
     out = output_dir(args)
@@ -163,6 +187,8 @@ def run(args) -> int:
 
 def ride_summary(config, problem, controlled, uncontrolled) -> dict:
     """``metrics_window``, the ride metrics of both runs over it, and the validity ``warnings`` (printed)."""
+    from ..analysis import ride_metrics
+
     t_from = config.metrics_from
     ride = {"ride": ride_metrics(controlled, config.u_max, t_from),
             "ride_uncontrolled": ride_metrics(uncontrolled, config.u_max, t_from)}
@@ -172,4 +198,6 @@ def ride_summary(config, problem, controlled, uncontrolled) -> dict:
 
 def exit_status(result) -> int:
     """0 converged, 130 interrupted (the best control is written), 1 otherwise."""
+    from ..optimizers import Status
+
     return 0 if result.success else 130 if result.status == Status.INTERRUPTED else 1

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import SUMMARIES
-from ..io import save_figure, write_summary, write_table
-from ..params import ConfigError
+from ..errors import ConfigError
 from .common import add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir
 
 DEFAULT_LENGTHS = "0.001,0.01,0.02,0.05,0.1,0.15,0.2,0.3,0.4,0.5,0.6,0.8,1.0"
@@ -15,6 +14,8 @@ COLUMNS = ["road", "preview_s", "J", "wk_rms_body_acceleration", *(f"solve_{t}" 
            "solve_missed_samples", "solve_mean_gn_iterations"]
 UNITS = {"road": "name", "preview_s": "s", "J": "-", "wk_rms_body_acceleration": "m/s^2",
          **{f"solve_{t}": "s" for t in _TIMES}, "solve_missed_samples": "-", "solve_mean_gn_iterations": "-"}
+#: Most preview lengths one run takes.
+MAX_LENGTHS = 1000
 STYLES = {"passive": ":", "lqr": "--", "optimal": "-."}
 
 
@@ -42,13 +43,21 @@ def register(sub) -> None:
 
 
 def _lengths(text: str, config) -> list[float]:
-    try:
-        lengths = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise ConfigError("--lengths", "must be numbers [s] separated by commas") from None
-    if not lengths or not all(np.isfinite(x) and x > 0 for x in lengths):
+    from ..safeio import number
+
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if not items:
         raise ConfigError("--lengths", "must list at least one finite preview length > 0 [s]")
+    if len(items) > MAX_LENGTHS:
+        raise ConfigError("--lengths", f"lists {len(items)} lengths; at most {MAX_LENGTHS} are allowed")
+    lengths = [number(x, "--lengths", low=0.0, low_open=True) for x in items]
     Ts = config.sections["controllers"].mpc_sample_time or config.horizon.dt
+    T = config.horizon.T
+    beyond = [x for x in lengths if x > T * (1 + 1e-12)]
+    if beyond and not config.sections["controllers"].mpc_fixed_horizon:
+        raise ConfigError("--lengths", f"{beyond[0]:g} s is longer than the horizon T = {T:g} s: a window ends at T, "
+                                       f"so every length >= T gives the row of T; give lengths up to {T:g} s (or "
+                                       "set [controllers] mpc_fixed_horizon = true for windows that run past T)")
     for x in lengths:
         if abs(x / Ts - round(x / Ts)) > 1e-9 * max(1.0, x / Ts) or round(x / Ts) < 1:
             raise ConfigError("--lengths", f"{x:g} s is not a whole number of mpc samples of {Ts:g} s")
@@ -92,11 +101,16 @@ def figure(curves: dict, refs: dict, titles: dict):
 
 
 def run(args) -> int:
-    from ..preview import references, value_of_preview
-
     config = load(args)
+    from ..io import save_figure, write_summary, write_table
+    from ..preview import check_preview, references, value_of_preview
+    from ..safeio import check_run_memory
+
     lengths = _lengths(args.lengths, config)
     roads = _roads(args, config)
+    for case in roads.values():  # the ISO 8608 road added here, and every length, before anything runs
+        check_run_memory(case)
+        check_preview(case, lengths)
     out = output_dir(args)
     curves = {road: [] for road in roads}
     refs, interrupted = {}, False

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 from . import SUMMARIES
-from ..analysis import amplitude_keys, amplitudes
-from ..io import write_summary
 from .common import (add_config, add_format, add_output, add_window, load, modes_json, modes_table, output_dir,
                      write_trajectory)
 from .optimize import (add_solver_options, exit_status, result_summary, ride_summary, run_solver, solver_options,
@@ -26,6 +24,8 @@ def register(sub) -> None:
 
 
 def summary_table(s: dict, model) -> str:
+    from ..analysis import amplitude_keys
+
     rows = [
         ("method", s["method"]),
         ("converged", s["converged"]),
@@ -48,6 +48,9 @@ def summary_table(s: dict, model) -> str:
 
 def run(args) -> int:
     config = load(args)
+    from ..analysis import amplitudes
+    from ..io import write_summary
+
     problem = config.problem()
     model = problem.model
     options = solver_options(args, problem)

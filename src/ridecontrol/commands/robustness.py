@@ -7,9 +7,6 @@ import dataclasses
 import numpy as np
 
 from . import SUMMARIES
-from ..io import save_figure, write_summary, write_table
-from ..plotting import retained_figure
-from ..robustness import RobustnessRow, check_supported, retained_matrix, robustness_study
 from .common import (add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir,
                      validity_warnings)
 from .compare import add_controllers_option, chosen_controllers
@@ -43,9 +40,20 @@ def _matrix_table(title: str, plants, names, values) -> str:
 
 def run(args) -> int:
     config = load(args)
+    from ..controllers import CONTROLLERS
+    from ..errors import ConfigError
+    from ..io import save_figure, write_summary, write_table
+    from ..plotting import retained_figure
+    from ..robustness import RobustnessRow, check_supported, retained_matrix, robustness_study
+
     model = config.model()
     check_supported(model)
     controllers = [c for c in chosen_controllers(args, config, model) if c.name != "passive"]
+    if not controllers:  # passive is the reference of every benefit: alone there is nothing to study
+        others = [n for n in CONTROLLERS if n != "passive"]
+        raise ConfigError("--controllers" if args.controllers is not None else "controllers.names",
+                          f"names no controller but passive, the reference of every benefit; name at least one "
+                          f"of {','.join(others)}")
     out = output_dir(args)
     rows, plants = robustness_study(config, controllers, config.sections["robustness"],
                                     progress=lambda c: print(f"designing {c.label} ...", flush=True))

@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 from . import SUMMARIES
-from ..analysis import ride_metrics
-from ..io import save_figure, write_summary
-from ..plotting import response_figure
-from ..safeio import finite_cost
 from .common import (add_config, add_format, add_output, add_window, figure_name, load, metrics_window, output_dir,
                      validity_warnings, write_trajectory)
 
@@ -26,6 +22,11 @@ def register(sub) -> None:
 
 def run(args) -> int:
     config = load(args)
+    from ..analysis import ride_metrics
+    from ..io import save_figure, write_summary
+    from ..plotting import response_figure
+    from ..safeio import finite_cost
+
     problem = config.problem()
     trajectory = problem.simulate()
     out = output_dir(args)

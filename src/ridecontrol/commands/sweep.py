@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from . import SUMMARIES
-from ..params import ConfigError
+from ..errors import ConfigError
 from .common import add_format, add_window, check_format
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import AliasChoices, Field, Strict, field_validator
 from pydantic.dataclasses import dataclass
 
-from ..params import STRICT, ConfigError, NonNegative
+from ..params import STRICT, ConfigError, Iterations, NonNegative
 from ..registry import Registry
 from .objective import Objective
 
@@ -70,7 +70,7 @@ def resolve_method(method, bounded: bool, key: str = "method") -> type["Optimize
 
 #: Field types of the solver settings, for every settings class that holds them.
 Method = str | None
-MaxIter = Annotated[int, Strict(), Field(ge=1)]
+MaxIter = Iterations
 Tol = NonNegative
 
 

@@ -37,12 +37,14 @@ def register(sub) -> None:
 
 
 def _number(text: str, option: str, item: str) -> float:
+    from ..safeio import shown
+
     try:
         value = float(text)
     except ValueError:
-        raise ConfigError(option, f"{item!r}: {text!r} is not a number") from None
+        raise ConfigError(option, f"{shown(item)}: {shown(text)} is not a number") from None
     if np.isnan(value):
-        raise ConfigError(option, f"{item!r}: NaN is not a bound")
+        raise ConfigError(option, f"{shown(item)}: NaN is not a number here")
     return value
 
 
@@ -54,11 +56,11 @@ def parse_fit(text: str) -> dict:
             continue
         key, _, bounds = item.partition("=")
         if key in found:
-            raise ConfigError("--fit", f"names {key} twice")
+            raise ConfigError("--fit", f"names {_shown(key)} twice")
         if bounds:
             lo, sep, hi = bounds.partition(":")
             if not sep:
-                raise ConfigError("--fit", f"{item!r}: bounds are LO:HI")
+                raise ConfigError("--fit", f"{_shown(item)}: bounds are LO:HI")
             found[key] = (_number(lo, "--fit", item), _number(hi, "--fit", item))
         else:
             found[key] = None
@@ -73,15 +75,41 @@ def parse_weights(text: str | None) -> dict:
     found = {}
     for item in (s.strip() for s in text.split(",") if s.strip()):
         name, sep, value = item.partition("=")
+        name = name.strip()
         if not sep:
-            raise ConfigError("--weights", f"{item!r}: give SIGNAL=WEIGHT")
+            raise ConfigError("--weights", f"{_shown(item)}: give SIGNAL=WEIGHT")
+        if name in found:
+            raise ConfigError("--weights", f"gives {_shown(name)} twice; give each signal's weight once")
         found[name] = _number(value, "--weights", item)
+    if not found:
+        raise ConfigError("--weights", "gives no weight; give SIGNAL=WEIGHT,...")
     return found
+
+
+def parse_signals(text: str | None) -> list[str] | None:
+    """``--signals``: comma-separated names, at least one, none twice (``None``: every measured one)."""
+    if text is None:
+        return None
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    if not names:
+        raise ConfigError("--signals", f"names no signal (got {_shown(text)}); give one or more record columns, "
+                                       "e.g. x1,x2")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ConfigError("--signals", f"names {', '.join(map(_shown, repeated))} more than once")
+    return names
+
+
+def _shown(text) -> str:
+    from ..safeio import shown
+
+    return shown(text, 40)
 
 
 #: Library keys of identify's errors -> the options that set them.
 FLAGS = {"identify.parameters": "--fit", "identify.weights": "--weights", "identify.signals": "--signals",
-         "identify.starts": "--starts", "record": "RECORD.csv"}
+         "identify.starts": "--starts", "identify.spread": "--spread", "identify.seed": "--seed",
+         "identify.validate": "--validate", "record": "RECORD.csv"}
 
 
 def run(args) -> int:
@@ -93,16 +121,28 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
-    from ..identification import identify, read_record
-    from ..identification.figures import fit_figure, hysteresis_figure
+    from ..identification.record import MAX_SPREAD, MAX_STARTS, read_record_columns
+    from ..params import MAX_SEED
+    from ..safeio import integer, number
 
-    config = load(args)
-    model = config.model()
+    # every option and input file is checked before the numerical code loads
     parameters = parse_fit(args.fit)
     weights = parse_weights(args.weights)
-    signals = [s.strip() for s in args.signals.split(",") if s.strip()] if args.signals else None
-    record = read_record(args.record, model, key="record")
-    validation = read_record(args.validate, model, key="--validate") if args.validate else None
+    signals = parse_signals(args.signals)
+    integer(args.starts, "--starts", low=1, high=MAX_STARTS)
+    number(args.spread, "--spread", low=0.0, high=MAX_SPREAD)
+    integer(args.seed, "--seed", low=0, high=MAX_SEED)
+    columns = read_record_columns(args.record, "record")
+    validation_columns = read_record_columns(args.validate, "--validate") if args.validate else None
+    config = load(args)
+    from ..identification import identify, read_record
+    from ..identification.figures import fit_figure, hysteresis_figure
+    from ..io import save_figure, write_csv, write_summary, write_text
+
+    model = config.model()
+    record = read_record(args.record, model, key="record", columns=columns)
+    validation = read_record(args.validate, model, key="--validate", columns=validation_columns) \
+        if args.validate else None
     out = output_dir(args)
     result = identify(config, record, parameters, signals=signals, weights=weights, n_starts=args.starts,
                       spread=args.spread, seed=args.seed, validation=validation, jacobian=args.jacobian,

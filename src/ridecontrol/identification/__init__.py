@@ -5,9 +5,25 @@
 the Bouc-Wen benchmark). See docs/identification.md.
 """
 
-from .fit import CORRELATION_LIMIT, IdentificationResult, identify, signal_fit
-from .generate import benchmark_config, benchmark_record, generate_record, multisine, sine_sweep
-from .record import Record, read_record, write_record
+import importlib
+
+#: Name -> submodule: loaded on first use, so that reading a record loads no compiled kernel.
+_WHERE = {"identify": "fit", "IdentificationResult": "fit", "signal_fit": "fit", "CORRELATION_LIMIT": "fit",
+          "Record": "record", "read_record": "record", "write_record": "record", "generate_record": "generate",
+          "benchmark_record": "generate", "benchmark_config": "generate", "multisine": "generate",
+          "sine_sweep": "generate"}
 
 __all__ = ["identify", "IdentificationResult", "signal_fit", "CORRELATION_LIMIT", "Record", "read_record",
            "write_record", "generate_record", "benchmark_record", "benchmark_config", "multisine", "sine_sweep"]
+
+
+def __getattr__(name):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_WHERE])

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..params import ConfigError
 from ..results import SimulationDiverged
-from .record import Record
+from .record import MAX_SPREAD, MAX_STARTS, Record
 from .simulator import RecordSimulator, split_keys
 
 __all__ = ["identify", "IdentificationResult", "FitParameter", "signal_fit", "CORRELATION_LIMIT", "Z_95"]
@@ -183,7 +183,11 @@ class _Problem:
                 r = np.full(self.measured.size, np.inf)
                 J = np.zeros((self.measured.size, len(phi))) if sensitivities else None
             else:
-                r = ((y - self.measured) * self.scale).ravel(order="F")
+                with np.errstate(over="ignore", invalid="ignore"):
+                    r = ((y - self.measured) * self.scale).ravel(order="F")
+                if not np.all(np.isfinite(r)) and np.all(np.isfinite(y)):
+                    raise ConfigError("identify.weights", "the weighted residuals overflow although the simulation "
+                                                          "is finite: the weights are too large; scale them down")
                 J = None
                 if sensitivities:  # rows signal by signal, as in r: the kernel's own layout, scaled in place
                     J = dy.transpose(1, 0, 2)
@@ -203,18 +207,59 @@ class _Problem:
         return self._evaluate(phi, True)[1]
 
 
-def _starts(problem: _Problem, n_starts: int, spread: float, seed: int) -> list[np.ndarray]:
-    """The configured values, then ``n_starts - 1`` draws ``theta (1 + spread U(-1, 1))`` within the bounds."""
+def _starts(problem: _Problem, n_starts: int, spread: float, seed: int):
+    """The configured values, then ``n_starts - 1`` draws ``theta (1 + spread U(-1, 1))`` within the bounds,
+    each drawn when it is needed (a generator: no start is built ahead of its run)."""
     rng = np.random.default_rng(seed)
     lo = np.array([p.lower for p in problem.params])
     hi = np.array([p.upper for p in problem.params])
     start = np.array([problem.start[k] for k in problem.keys])
     inside = lambda t: np.clip(t, np.where(np.isfinite(lo), lo + 1e-9 * np.abs(lo), lo),
                                np.where(np.isfinite(hi), hi - 1e-9 * np.abs(hi), hi))
-    found = [inside(start)]
+    yield inside(start)
     for _ in range(n_starts - 1):
-        found.append(inside(start * (1.0 + spread * rng.uniform(-1.0, 1.0, size=start.size))))
-    return found
+        yield inside(start * (1.0 + spread * rng.uniform(-1.0, 1.0, size=start.size)))
+
+
+def check_signals(model, record: Record, signals, validation: Record | None = None) -> tuple[str, ...]:
+    """The signals to fit: ``signals`` (all of the record's by default), each a measurable signal of
+    ``model``, in the record and in the validation record, none twice; else :class:`ConfigError`."""
+    from ..safeio import shown
+
+    names = tuple(record.signals) if signals is None else tuple(signals)
+    if not names:
+        raise ConfigError("identify.signals", f"names no signal; give one or more of the record's "
+                                              f"{list(record.signals)}")
+    measurable = model.measurable()
+    for name in names:
+        if not isinstance(name, str) or name not in measurable:
+            raise ConfigError("identify.signals", f"{shown(name, 40)} is not a signal of {model.name}; choose "
+                                                  f"from {list(measurable)}")
+        if name not in record.signals:
+            raise ConfigError("identify.signals", f"the record has no column {name!r}; its measured signals are "
+                                                  f"{list(record.signals)}")
+        if validation is not None and name not in validation.signals:
+            raise ConfigError("identify.validate", f"the validation record has no column {name!r}, a fitted signal; "
+                                                   f"its measured signals are {list(validation.signals)}")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ConfigError("identify.signals", f"names {', '.join(repeated)} more than once; give each signal once")
+    return names
+
+
+def check_sampling(model, record: Record, key: str = "record") -> None:
+    """Refuse a record sampled too slowly for ``model``'s fastest mode (a record in milliseconds read as
+    seconds looks like this): its sample interval must be below half that mode's period."""
+    if not model.offers("linearisation"):
+        return
+    from ..analysis import modes
+
+    fastest = max((m.frequency_hz for m in modes(model)), default=0.0)
+    if fastest > 0 and record.dt > 0.5 / fastest:
+        raise ConfigError(key, f"the sample interval {record.dt:.6g} s is longer than half the period of "
+                               f"{model.name}'s fastest mode ({fastest:.4g} Hz, {0.5 / fastest:.4g} s): the record "
+                               "cannot resolve it. If its time is in milliseconds, give t in seconds or say so in "
+                               'its units sidecar (<name>.units.json: {"columns": {"t": "ms"}})')
 
 
 def _uncertainty(problem: _Problem, phi, cost: float):
@@ -270,10 +315,18 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
         raise ConfigError("identify.parameters", "name at least one parameter to fit")
     if jacobian not in ("exact", "2-point", "3-point"):
         raise ConfigError("identify.jacobian", f"must be 'exact', '2-point' or '3-point', got {jacobian!r}")
-    if isinstance(n_starts, bool) or not isinstance(n_starts, (int, np.integer)) or n_starts < 1:
-        raise ConfigError("identify.starts", f"must be an integer >= 1, got {n_starts!r}")
+    from ..params import MAX_SEED
+    from ..safeio import integer, number
+
+    n_starts = integer(n_starts, "identify.starts", low=1, high=MAX_STARTS)
+    spread = number(spread, "identify.spread", low=0.0, high=MAX_SPREAD)
+    seed = integer(seed, "identify.seed", low=0, high=MAX_SEED)
     model = config.model()
     split_keys(model, parameters)
+    signals = check_signals(model, record, signals, validation)
+    check_sampling(model, record, "record")
+    if validation is not None:
+        check_sampling(model, validation, "identify.validate")
     params = _parameters(config, model, dict(parameters))
     problem = _Problem(config, record, params, signals, weights)
     problem.jacobian_with_residuals = jacobian == "exact"

@@ -17,8 +17,14 @@ measured signals
     ``deflection`` [m], ``deflection_rate`` [m/s], ``body_acceleration``,
     ``wheel_acceleration`` [m/s^2]; benchmark: ``body_acceleration``, the mass's [m/s^2]).
 
-Anything else is an error naming the column; so is a non-finite value (naming its line),
-time that does not increase, and a record with fewer samples than :data:`MIN_SAMPLES`.
+Anything else is an error naming the column; so is a non-finite value (naming its line), a
+value beyond :data:`MAX_VALUE` in magnitude (no measurement in SI units is that large: other
+units, or a corrupt sample), time that does not increase, and a record with fewer samples than
+:data:`MIN_SAMPLES`.
+
+Units: a sidecar ``<name>.units.json`` beside the record (``{"columns": {"t": "ms", "x1": "mm"}}``,
+the file ridecontrol writes beside every CSV) is honoured: a column in a multiple of its SI unit
+(:data:`UNIT_SCALES`: mm, cm, ms, kN, g, ...) is converted, any other unit is refused by name.
 """
 
 from __future__ import annotations
@@ -29,12 +35,31 @@ from pathlib import Path
 import numpy as np
 
 from ..io import read_csv, write_csv
-from ..params import ConfigError
+from ..errors import ConfigError
 
 __all__ = ["Record", "read_record", "write_record", "MIN_SAMPLES", "simulation_inputs"]
 
 #: Fewest samples a record may have.
 MIN_SAMPLES = 10
+
+#: Most starts of a multi-start (:func:`ridecontrol.identification.identify`; each is drawn when it runs).
+MAX_STARTS = 10_000
+#: Largest relative spread of the further starts.
+MAX_SPREAD = 10.0
+
+#: Largest magnitude of a record's value (SI units), time included.
+MAX_VALUE = 1e12
+
+#: Units a record's sidecar may give: unit -> (its SI unit, the factor to it).
+UNIT_SCALES = {
+    "s": ("s", 1.0), "ms": ("s", 1e-3), "us": ("s", 1e-6),
+    "m": ("m", 1.0), "mm": ("m", 1e-3), "cm": ("m", 1e-2), "um": ("m", 1e-6), "km": ("m", 1e3),
+    "m/s": ("m/s", 1.0), "mm/s": ("m/s", 1e-3), "cm/s": ("m/s", 1e-2), "km/h": ("m/s", 1 / 3.6),
+    "m/s^2": ("m/s^2", 1.0), "m/s**2": ("m/s^2", 1.0), "mm/s^2": ("m/s^2", 1e-3), "mm/s**2": ("m/s^2", 1e-3),
+    "g": ("m/s^2", 9.80665),
+    "N": ("N", 1.0), "kN": ("N", 1e3), "mN": ("N", 1e-3),
+    "-": ("-", 1.0),
+}
 
 _UNIFORM_RTOL = 1e-6
 
@@ -74,20 +99,28 @@ class Record:
 
 def check_record(model, columns: dict[str, np.ndarray], source: str = "record") -> Record:
     """A :class:`Record` of ``model`` from named columns; :class:`ConfigError` naming column and row."""
+    from ..safeio import shown
+
     if "t" not in columns:
-        raise ConfigError("record", f"{source} has no column t (time [s]); its columns are {list(columns)}")
+        raise ConfigError("record", f"{source} has no column t (time [s]); its columns are "
+                                    f"{shown(','.join(columns), 80)}")
     measurable = model.measurable()
     known = {"t", *model.input_names, *model.road_input_names, *measurable}
     for name in columns:
         if name not in known:
-            raise ConfigError("record", f"column {name!r} of {source} is not a signal of {model.name}: the columns "
-                                        f"may be t, inputs {list(model.input_names)}, road inputs "
+            raise ConfigError("record", f"column {shown(name, 40)} of {source} is not a signal of {model.name}: the "
+                                        f"columns may be t, inputs {list(model.input_names)}, road inputs "
                                         f"{list(model.road_input_names)} and measured signals {list(measurable)}")
     for name, values in columns.items():
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             raise ConfigError("record", f"column {name!r} of {source}, line {bad[0] + 2} (sample {bad[0]}): "
                                         f"{values[bad[0]]} is not a finite number")
+        bad = np.flatnonzero(np.abs(values) > MAX_VALUE)
+        if bad.size:
+            raise ConfigError("record", f"column {name!r} of {source}, line {bad[0] + 2} (sample {bad[0]}): "
+                                        f"{values[bad[0]]:g} is beyond {MAX_VALUE:g} in magnitude, which no "
+                                        f"measurement in SI units reaches; check the sample and the units")
     t = np.asarray(columns["t"], dtype=float)
     if t.size < MIN_SAMPLES:
         raise ConfigError("record", f"{source} has {t.size} samples; at least {MIN_SAMPLES} are needed")
@@ -122,13 +155,70 @@ def _derived_rate(name: str, road_names, columns) -> bool:
     return name.endswith("dot") and name[:-3] in road_names and name[:-3] in columns
 
 
-def read_record(path, model, key: str = "record") -> Record:
-    """Read and check a record CSV for ``model`` (guarded reading: :func:`ridecontrol.io.read_csv`)."""
-    columns = read_csv(path, key=key)
+def read_record(path, model, key: str = "record", columns: dict | None = None) -> Record:
+    """Read and check a record CSV for ``model`` (guarded reading: :func:`ridecontrol.io.read_csv`),
+    in SI units (a sidecar ``<name>.units.json`` converts, see the module docstring).
+    ``columns``: the file already read by :func:`read_record_columns`."""
+    if columns is None:
+        columns = read_record_columns(path, key)
     try:
+        columns = to_si(model, columns, record_units(path, key), str(path))
         return check_record(model, columns, source=str(path))
     except ConfigError as error:
         raise ConfigError(key, error.rule) from None
+
+
+def read_record_columns(path, key: str = "record") -> dict:
+    """The columns of a record file and the check of its sidecar's syntax (light: no model needed)."""
+    columns = read_csv(path, key=key)
+    record_units(path, key)
+    return columns
+
+
+def record_units(path, key: str = "record") -> dict:
+    """Column -> unit from the sidecar ``<name>.units.json`` beside ``path`` (``{}`` when there is none)."""
+    import json
+
+    from ..io import units_path
+    from ..safeio import read_input_text, shown
+
+    sidecar = units_path(path)
+    if not (sidecar.exists() or sidecar.is_symlink()):
+        return {}
+    text = read_input_text(sidecar, key, limit=1 << 20)
+    try:
+        data = json.loads(text)
+    except ValueError as error:
+        raise ConfigError(key, f"{sidecar} is not valid JSON ({error.msg}, line {error.lineno})") from None
+    units = data.get("columns") if isinstance(data, dict) else None
+    if not isinstance(units, dict) or not all(isinstance(u, str) for u in units.values()):
+        raise ConfigError(key, f'{sidecar} must be {{"columns": {{"<column>": "<unit>", ...}}}}')
+    return {str(k): u.strip() for k, u in units.items()}
+
+
+def to_si(model, columns: dict, units: dict, source: str) -> dict:
+    """``columns`` converted to SI from ``units`` (column -> unit); a unit of another quantity is refused."""
+    from ..safeio import shown
+
+    out = dict(columns)
+    for name, unit in units.items():
+        if name not in columns:
+            continue
+        expected = "s" if name == "t" else model.unit(name)
+        if unit in ("", "unknown", expected):  # not stated, or SI already
+            continue
+        if unit not in UNIT_SCALES:
+            raise ConfigError("record", f"the units sidecar of {source} gives column {shown(name, 40)} in "
+                                        f"{shown(unit, 20)}, which ridecontrol does not convert; give it in "
+                                        f"{expected} or one of {', '.join(UNIT_SCALES)}")
+        si, factor = UNIT_SCALES[unit]
+        if si == expected:
+            if factor != 1.0:
+                out[name] = np.asarray(columns[name], dtype=float) * factor
+            continue
+        raise ConfigError("record", f"the units sidecar of {source} gives column {shown(name, 40)} in "
+                                    f"{shown(unit, 20)}; it is measured in {expected} (or a multiple of it)")
+    return out
 
 
 def write_record(path, model, record: Record) -> Path:

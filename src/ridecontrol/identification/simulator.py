@@ -30,6 +30,20 @@ def split_keys(model, keys) -> tuple[list[str], list[str]]:
     return params, states
 
 
+def check_record_memory(model, record: Record, substeps: int, n_theta: int, n_signals: int) -> None:
+    """Refuse (:func:`ridecontrol.safeio.check_memory`, under ``horizon.dt``) a record whose simulation
+    would not fit: the inputs on the RK4 grid (``substeps`` per sample), the states, signals,
+    sensitivities and the fit's residual Jacobians (a few kept) at the samples."""
+    from ..safeio import check_memory
+
+    n_steps = (record.n - 1) * substeps
+    nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
+    grid = 8 * ((n_steps + 1) * nu + (2 * n_steps + 1) * (2 * nw + 1))
+    samples = 8 * record.n * (nz + nz * n_theta + 12 * n_signals * (1 + n_theta))
+    check_memory(grid + samples, "horizon.dt", f"simulating the record of {record.n} samples with {substeps} "
+                                               f"RK4 steps of dt per sample ({n_steps:.4g} steps)")
+
+
 class RecordSimulator:
     """Simulate models of one kind along ``record`` with RK4 steps of ``dt`` (a whole fraction of its interval).
 
@@ -53,6 +67,8 @@ class RecordSimulator:
             raise ConfigError("horizon.dt", f"the record's sample interval {record.dt:.9g} s must be a whole multiple "
                                             f"of the step dt = {dt:.9g} s")
         self.dt = record.dt / self.substeps
+        check_record_memory(model, record, self.substeps, len(keys), len(record.signals if signals is None
+                                                                       else signals))
         self.record = record
         self.keys = tuple(keys)
         params, states = split_keys(model, self.keys)

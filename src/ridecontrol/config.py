@@ -38,6 +38,11 @@ COMMON_SECTIONS: dict[str, type] = {
 }
 
 
+#: The per-corner weights of ``[objective]`` (a number, or a list of one per corner).
+CORNER_WEIGHTS = ("body_acceleration", "wk_body_acceleration", "travel", "travel_excess", "tyre_load", "force",
+                  "power")
+
+
 @dataclass(frozen=True)
 class Config:
     """A complete, validated configuration. ``Config()`` is the paper's case."""
@@ -69,6 +74,11 @@ class Config:
         resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method")
         # weights are checked against the model's sizes here, at load time
         self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))
+        objective = self.sections["objective"]
+        n_corners = len(model_cls.corners)
+        for name in CORNER_WEIGHTS:  # a list must have one entry per corner, on or off
+            if isinstance(getattr(objective, name), tuple):
+                objective.corner_weights(name, n_corners)
         if self.sections["objective"].terms:
             from .costs import OutputCost
 

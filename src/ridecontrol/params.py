@@ -243,7 +243,8 @@ class ObjectiveParams:
             return np.full(n_corners, float(value))
         if value.shape != (n_corners,):
             raise ConfigError(f"objective.{name}", f"must be a number or a list of {n_corners} "
-                                                   f"(one per corner), got a list of {value.size}")
+                                                   f"(one per corner), got a list of {value.size}"
+                                                   + ("" if n_corners == 1 else " (half-car: front, rear)"))
         return value
 
 

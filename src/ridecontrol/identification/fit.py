@@ -138,7 +138,11 @@ class _Problem:
         w = np.array([float(weights.get(s, 1.0)) for s in self.sim.signals])
         if np.any(~np.isfinite(w) | (w <= 0)):
             raise ConfigError("identify.weights", "weights must be finite and > 0")
-        self.scale = w / np.where(rms > 0, rms, 1.0)
+        with np.errstate(over="ignore"):
+            self.scale = w / np.where(rms > 0, rms, 1.0)
+        if not np.all(np.isfinite(self.scale)):
+            raise ConfigError("identify.weights", "a weight divided by its signal's RMS overflows: the weights are "
+                                                  "too large; scale them down")
         self.start = _start_values(config, self.model, self.keys)
         self.ref = np.array([abs(self.start[k]) or 1.0 for k in self.keys])
         self._cache = {}

@@ -226,7 +226,7 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
     combine = data.get("combine", "grid")
     if combine not in ("grid", "zip"):
         raise ConfigError("combine", f'must be "grid" or "zip", got {combine!r}')
-    axes = _axes(_table(data.get("axes"), "axes") if "axes" in data else {}, config.to_dict())
+    axes = _axes(_table(data.get("axes"), "axes") if "axes" in data else {}, config.to_dict(), combine)
     if not axes:
         raise ConfigError("axes", 'at least one axis is required, e.g. "vehicle.m2" = [250.0, 300.0]')
     if combine == "zip" and len({len(v) for v in axes.values()}) > 1:
@@ -268,16 +268,34 @@ def _known_options(kind: str, work: Work, table: dict) -> None:
         raise ConfigError(f"work.{key_text(key)}", f"unknown key for this work type ({takes}){where}")
 
 
+def _spec_length(spec) -> int | None:
+    """The number of values an axis spec gives, read without building them (``None``: malformed)."""
+    if isinstance(spec, list):
+        return len(spec)
+    if isinstance(spec, dict):
+        values = spec.get("values", spec.get("num"))
+        if isinstance(values, list):
+            return len(values)
+        if isinstance(values, int) and not isinstance(values, bool):
+            return values
+    return None
+
+
 def _check_size(axes: dict, combine: str) -> None:
-    """Refuse at once a sweep whose cases do not fit (before any case is built)."""
+    """Refuse at once a sweep whose cases do not fit (before any case or axis value is built);
+    ``axes``: key -> its values, or their number."""
     from ..safeio import check_memory
 
-    lengths = [len(v) for v in axes.values()]
+    lengths = [v if isinstance(v, int) else len(v) for v in axes.values()]
+    if combine == "zip" and len(set(lengths)) > 1:
+        raise ConfigError("combine", f'"zip" needs axes of equal length, got {dict(zip(axes, lengths))}')
     n = math.prod(lengths) if combine == "grid" else (lengths[0] if lengths else 0)
     if n > MAX_CASES:
         raise ConfigError("axes", f"{n:.4g} cases ({' x '.join(map(str, lengths))}) is more than the "
                                   f"{MAX_CASES:.0e} a sweep may have")
-    check_memory(n * BYTES_PER_CASE, "axes", f"a sweep of {n} cases ({' x '.join(map(str, lengths))})")
+    values = 64 * sum(lengths)  # the axis values themselves, as Python objects
+    shape = " x ".join(map(str, lengths)) if combine == "grid" else f"{len(lengths)} zipped axes of {n} values"
+    check_memory(n * BYTES_PER_CASE + values, "axes", f"a sweep of {n} cases ({shape})")
 
 
 def _base(path, folder: Path) -> dict:
@@ -301,8 +319,11 @@ def _flatten(table: dict, prefix: str = "") -> dict:
     return flat
 
 
-def _axes(table: dict, full: dict) -> dict:
+def _axes(table: dict, full: dict, combine: str = "grid") -> dict:
     swept_kinds = {key.split(".")[0] for key in _flatten(table) if key in ("model.kind", "road.kind")}
+    lengths = {key: _spec_length(spec) for key, spec in _flatten(table).items()}
+    if lengths and all(isinstance(n, int) and n >= 1 for n in lengths.values()):
+        _check_size(lengths, combine)  # the size of the sweep, before any value is built or checked
     axes = {}
     for key, spec in _flatten(table).items():
         where = f"axes.{key_text(key)}"

@@ -75,10 +75,30 @@ def _forget_the_interrupt() -> None:
         pass
 
 
+class PrintableStream:
+    """A text stream that writes through :func:`ridecontrol.safeio.for_terminal`: every character
+    that is not printable (an escape sequence in a file name, say) reaches the terminal escaped,
+    and quotes of file content are shown (they are left out of result files only)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def write(self, text) -> int:
+        from .safeio import for_terminal
+
+        self.stream.write(for_terminal(text))
+        return len(text)
+
+    def __getattr__(self, name):  # flush, fileno, isatty, encoding, ...
+        return getattr(self.stream, name)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = "ridecontrol"
     previous = {}
+    streams = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = PrintableStream(sys.stdout), PrintableStream(sys.stderr)
     try:
         try:
             for sig in TERMINATING:
@@ -97,6 +117,7 @@ def main(argv=None) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        sys.stdout, sys.stderr = streams
 
 
 #: Keys of the library's errors that a command-line option sets -> that option, for messages.

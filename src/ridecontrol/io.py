@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
-from .safeio import excerpt, provenance, read_input_text
+from .safeio import excerpt, for_file, provenance, quote_content, read_input_text
 
 __all__ = ["prepare_output_dir", "OutputRun", "output_run", "OutputLock", "write_text", "write_bytes",
            "write_json", "write_summary", "write_csv", "save_figure", "read_csv", "column_unit"]
@@ -352,8 +352,8 @@ def table_cell(v) -> str:
     if isinstance(v, float):
         return repr(v)
     if isinstance(v, (list, dict)):
-        return json.dumps(v)
-    return str(v)
+        return json.dumps(json_safe(v))
+    return for_file(str(v))
 
 
 def write_table(path, columns, rows, units: dict | None = None) -> Path:
@@ -367,7 +367,7 @@ def write_table(path, columns, rows, units: dict | None = None) -> Path:
 
     text = text_io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(columns)
+    writer.writerow([for_file(str(c)) for c in columns])
     for row in rows:
         values = [row.get(c) for c in columns] if isinstance(row, dict) else row
         writer.writerow([table_cell(v) for v in values])
@@ -379,11 +379,15 @@ def write_bytes(path, data: bytes) -> Path:
 
 
 def json_safe(value):
-    """``value`` with every non-finite float replaced by None (JSON has no NaN or infinity)."""
+    """``value`` with every non-finite float replaced by None (JSON has no NaN or infinity), and every
+    string as a result file holds it (:func:`ridecontrol.safeio.for_file`: no quote of an input file's
+    content, no unprintable character)."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
+    if isinstance(value, str):
+        return for_file(value)
     if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
+        return {for_file(k) if isinstance(k, str) else k: json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [json_safe(v) for v in value]
     return value
@@ -478,7 +482,7 @@ def read_csv(path, key: str = "file") -> dict[str, np.ndarray]:
     names = [name.strip() for name in head.split(",")]
     for column, name in enumerate(names, 1):
         if not name.isidentifier():
-            raise ConfigError(key, f"line {head_line}, column {column} of {path}: {excerpt(name)} is not a column "
+            raise ConfigError(key, f"line {head_line}, column {column} of {path}: {quote_content(name)} is not a column "
                                    "name; the first line must name the columns (e.g. t,h)")
     if len(set(names)) != len(names):
         raise ConfigError(key, f"line {head_line} of {path} names a column twice")
@@ -495,8 +499,8 @@ def read_csv(path, key: str = "file") -> dict[str, np.ndarray]:
             try:
                 data[r, c] = float(field)
             except ValueError:
-                raise ConfigError(key, f"line {line_no}, column {c + 1} ({names[c]}) of {path} is not a number: "
-                                       f"{excerpt(field.strip())}") from None
+                raise ConfigError(key, f"line {line_no}, column {c + 1} ({quote_content(names[c])}) of {path} is not a "
+                                       f"number: {quote_content(field.strip())}") from None
     return {name: data[:, i].copy() for i, name in enumerate(names)}
 
 

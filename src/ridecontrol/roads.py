@@ -280,7 +280,7 @@ class MeasuredRoad(RoadProfile):
     @model_validator(mode="after")
     def _load(self):
         from .io import read_csv
-        from .safeio import excerpt
+        from .safeio import excerpt, quote_content
 
         path = Path(self.file)
         if not self.file or not (path.exists() or path.is_symlink()):
@@ -291,7 +291,7 @@ class MeasuredRoad(RoadProfile):
         names = set(columns)
         if "h" not in names or not names & {"t", "x"} or {"t", "x"} <= names:
             raise ValueError(f"file: line 1 of {path} must name the columns t,h or x,h; found "
-                             f"{excerpt(','.join(columns))}")
+                             f"{quote_content(','.join(columns))}")
         if "x" in names and self.speed is None:
             raise ValueError("speed: required for a profile given against distance x")
         if "t" in names and self.speed is not None:

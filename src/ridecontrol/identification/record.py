@@ -99,16 +99,16 @@ class Record:
 
 def check_record(model, columns: dict[str, np.ndarray], source: str = "record") -> Record:
     """A :class:`Record` of ``model`` from named columns; :class:`ConfigError` naming column and row."""
-    from ..safeio import shown
+    from ..safeio import quote_content
 
     if "t" not in columns:
         raise ConfigError("record", f"{source} has no column t (time [s]); its columns are "
-                                    f"{shown(','.join(columns), 80)}")
+                                    f"{quote_content(','.join(columns))}")
     measurable = model.measurable()
     known = {"t", *model.input_names, *model.road_input_names, *measurable}
     for name in columns:
         if name not in known:
-            raise ConfigError("record", f"column {shown(name, 40)} of {source} is not a signal of {model.name}: the "
+            raise ConfigError("record", f"column {quote_content(name)} of {source} is not a signal of {model.name}: the "
                                         f"columns may be t, inputs {list(model.input_names)}, road inputs "
                                         f"{list(model.road_input_names)} and measured signals {list(measurable)}")
     for name, values in columns.items():

@@ -37,6 +37,10 @@ def run_case(case: Case, config: dict, run: Callable, options) -> dict:
         record |= {"status": "failed", "error": str(error)}
     except Exception as error:  # a bug or an unforeseen failure: still only this case fails
         record |= {"status": "failed", "error": f"{type(error).__name__}: {error}"}
+    if record["error"] is not None:  # a case record is a result file: no quote of an input file's content
+        from ..safeio import for_file
+
+        record["error"] = for_file(record["error"])
     record["metrics"] = {k: _finite_or_none(v) for k, v in record["metrics"].items()}
     record["wall_time_s"] = time.perf_counter() - started
     return record

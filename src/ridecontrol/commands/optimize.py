@@ -31,9 +31,9 @@ def _default_max_iter() -> int:
 
 def add_solver_options(parser, max_iter: int | None = None) -> None:
     """The optimiser's options; their registry loads only when ``--method`` is given or help is shown."""
-    parser.add_argument("--method", choices=LazyChoices(_methods), default=None,
-                        help=LazyText(lambda: f"optimiser (default: {_default_method_text()}; 'steepest' is the "
-                                              "paper's method)"))
+    parser.add_argument("--method", choices=LazyChoices(_methods), default=None, metavar="METHOD",
+                        help=LazyText(lambda: f"optimiser: {', '.join(_methods())} (default: {_default_method_text()}; "
+                                              "'steepest' is the paper's method)"))
     parser.add_argument("--max-iter", type=int, default=max_iter, metavar="N",
                         help=LazyText(lambda: f"iteration limit (default: {max_iter or _default_max_iter()})"))
     parser.add_argument("--tol", type=float, default=1e-12, metavar="X",

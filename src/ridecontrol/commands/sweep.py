@@ -38,21 +38,27 @@ def _stderr(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
+#: Most local worker processes a sweep starts.
+MAX_WORKERS = 1024
+
+
 def run(args) -> int:
-    from ..sweeps import check_output_folder, dask_client, default_workers, resumed_records, run_sweep
-    from ..io import OutputLock
-    from ..sweeps import load_sweep
+    from ..safeio import integer, read_toml
 
     check_format(args)
     if args.resume and args.force:
         raise ConfigError("--resume", "cannot be combined with --force (which starts afresh)")
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {args.workers}")
+    if args.workers is not None:
+        integer(args.workers, "--workers", low=1, high=MAX_WORKERS)
     if args.workers is not None and args.scheduler is not None:
         raise ConfigError("--workers", "the cluster at --scheduler has its own workers; drop --workers")
+    data = read_toml(args.sweep, "SWEEP")  # a bad file goes before the numerical code loads
+    from ..io import OutputLock
+    from ..sweeps import check_output_folder, dask_client, default_workers, load_sweep, resumed_records, run_sweep
+
     window = {} if args.metrics_from is None else {"analysis": {"metrics_from": args.metrics_from}}
     try:
-        sweep = load_sweep(args.sweep, window)
+        sweep = load_sweep(args.sweep, window, data)
     except ConfigError as error:
         if window and error.key == "analysis.metrics_from":
             raise ConfigError("--from", error.rule) from None

@@ -181,14 +181,14 @@ _SWEEP_KEYS = ("base", "config", "work", "axes", "combine", "plot")
 _SPEC_MARKERS = {"values", "start", "stop", "random"}
 
 
-def load_sweep(path, config: dict | None = None) -> Sweep:
+def load_sweep(path, config: dict | None = None, data: dict | None = None) -> Sweep:
     """Read and validate a sweep file (``base`` is relative to its folder).
 
     ``config``: configuration tables merged over the file's ``[config]`` (e.g. the command
     line's ``{"analysis": {"metrics_from": 1.0}}``).
     """
     path = Path(path)
-    data = read_toml(path, "SWEEP")
+    data = read_toml(path, "SWEEP") if data is None else dict(data)  # data: the file already parsed
     for section, table in (config or {}).items():
         inline = _table(data.get("config", {}), "config")
         data["config"] = {**inline, section: {**_table(inline.get(section, {}), f"config.{section}"), **table}}

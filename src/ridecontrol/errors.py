@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-__all__ = ["ConfigError"]
+__all__ = ["ConfigError", "QUOTE_OPEN", "QUOTE_CLOSE"]
+
+#: Private-use characters around a quote of an input file's content in a rule
+#: (:func:`ridecontrol.safeio.quote_content`); ``str(error)`` shows the quote without them.
+QUOTE_OPEN, QUOTE_CLOSE = "\ue000", "\ue001"
 
 
 class ConfigError(ValueError):
@@ -19,4 +23,6 @@ class ConfigError(ValueError):
     def __init__(self, key: str, rule: str):
         self.key = key
         self.rule = rule
-        super().__init__(f"{key}: {rule}" if key else rule)
+        """The rule in words; a quote of a file's content in it is marked (see :data:`QUOTE_OPEN`)."""
+        text = f"{key}: {rule}" if key else rule
+        super().__init__(text.replace(QUOTE_OPEN, "").replace(QUOTE_CLOSE, ""))

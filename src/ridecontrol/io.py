@@ -499,7 +499,7 @@ def read_csv(path, key: str = "file") -> dict[str, np.ndarray]:
             try:
                 data[r, c] = float(field)
             except ValueError:
-                raise ConfigError(key, f"line {line_no}, column {c + 1} ({quote_content(names[c])}) of {path} is not a "
+                raise ConfigError(key, f"line {line_no}, column {c + 1} ({quote_content(names[c], quotes=False)}) of {path} is not a "
                                        f"number: {quote_content(field.strip())}") from None
     return {name: data[:, i].copy() for i, name in enumerate(names)}
 

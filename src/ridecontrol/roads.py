@@ -287,7 +287,10 @@ class MeasuredRoad(RoadProfile):
             raise ValueError(f"file: no such file {excerpt(self.file, 200)}")
         # read_csv reads only a regular UTF-8 file of bounded size and quotes at most a short
         # excerpt of a bad line: a file that is no road profile does not end up in messages
-        columns = read_csv(path, key="file")
+        try:
+            columns = read_csv(path, key="file")
+        except ConfigError as error:  # pydantic keeps str(error): its rule keeps the marks of quoted content
+            raise ValueError(f"file: {error.rule}") from None
         names = set(columns)
         if "h" not in names or not names & {"t", "x"} or {"t", "x"} <= names:
             raise ValueError(f"file: line 1 of {path} must name the columns t,h or x,h; found "

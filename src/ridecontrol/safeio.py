@@ -16,7 +16,7 @@ import os
 import stat
 from pathlib import Path
 
-from .errors import ConfigError
+from .errors import QUOTE_CLOSE, QUOTE_OPEN, ConfigError
 
 __all__ = ["MAX_INPUT_BYTES", "key_text", "read_input_bytes", "read_input_text", "read_toml", "excerpt",
            "quote_content", "shown", "for_terminal", "for_file", "number", "integer", "memory_budget",
@@ -40,16 +40,20 @@ def excerpt(text, limit: int = 40) -> str:
     return f"'{clean}'" + ("..." if cut else "")
 
 
-#: Private-use characters around a quote of a file's content (:func:`quote_content`). They are not
-#: printable, so a quote (made by :func:`excerpt`) never holds them: content cannot forge them.
-QUOTE_OPEN, QUOTE_CLOSE = "\ue000", "\ue001"
+# QUOTE_OPEN, QUOTE_CLOSE: private-use characters around a quote of a file's content
+# (:func:`quote_content`). They are not printable, so a quote (made by :func:`excerpt`) never holds
+# them: content cannot forge them.
 _QUOTED = None
 
 
-def quote_content(text, limit: int = 40) -> str:
-    """A quote of a file's content for a message: :func:`excerpt`, marked so that :func:`for_file`
-    leaves it out of result files while :func:`for_terminal` shows it."""
-    return QUOTE_OPEN + excerpt(text, limit) + QUOTE_CLOSE
+def quote_content(text, limit: int = 40, quotes: bool = True) -> str:
+    """A quote of a file's content for a message: :func:`excerpt` (without its quote marks if not
+    ``quotes``), marked so that :func:`for_file` leaves it out of result files while
+    :func:`for_terminal` and ``str(ConfigError)`` show it."""
+    shown_text = excerpt(text, limit)
+    if not quotes:
+        shown_text = shown_text[1:].replace("'", "", 1)
+    return QUOTE_OPEN + shown_text + QUOTE_CLOSE
 
 
 def _escape(c: str) -> str:

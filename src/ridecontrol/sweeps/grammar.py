@@ -322,7 +322,7 @@ def _flatten(table: dict, prefix: str = "") -> dict:
 def _axes(table: dict, full: dict, combine: str = "grid") -> dict:
     swept_kinds = {key.split(".")[0] for key in _flatten(table) if key in ("model.kind", "road.kind")}
     lengths = {key: _spec_length(spec) for key, spec in _flatten(table).items()}
-    if lengths and all(isinstance(n, int) and n >= 1 for n in lengths.values()):
+    if lengths and all(isinstance(n, int) and 1 <= n <= MAX_CASES for n in lengths.values()):  # else: by axis
         _check_size(lengths, combine)  # the size of the sweep, before any value is built or checked
     axes = {}
     for key, spec in _flatten(table).items():

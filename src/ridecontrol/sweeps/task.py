@@ -33,7 +33,9 @@ def run_case(case: Case, config: dict, run: Callable, options) -> dict:
         record["metrics"] = run(case_config, options)
     except CaseFailed as error:
         record |= {"status": "failed", "error": str(error), "metrics": error.metrics}
-    except (ConfigError, SimulationDiverged) as error:
+    except ConfigError as error:  # its rule, with the quotes of file content still marked (left out below)
+        record |= {"status": "failed", "error": f"{error.key}: {error.rule}" if error.key else error.rule}
+    except SimulationDiverged as error:
         record |= {"status": "failed", "error": str(error)}
     except Exception as error:  # a bug or an unforeseen failure: still only this case fails
         record |= {"status": "failed", "error": f"{type(error).__name__}: {error}"}

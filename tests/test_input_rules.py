@@ -118,6 +118,10 @@ def test_bad_settings_and_options_exit_2_without_traceback(tmp_path, capsys):
         section, name = key.split(".")
         path = _config(tmp_path, f"[{section}]\n{name} = {value}\n", "int.toml")
         _refused(capsys, ["config", "--config", path], key)
+    from ridecontrol.sweeps.grammar import parse_sweep
+
+    with pytest.raises(ConfigError, match="seed: must be an integer from 0 to"):
+        parse_sweep({"axes": {"vehicle.m2": {"random": "uniform", "low": 1.0, "high": 2.0, "num": 3, "seed": 2**70}}})
     _refused(capsys, ["robustness", "--controllers", "passive", "--out", out], "--controllers", "but passive")
     assert not (tmp_path / "out").exists()
 

@@ -397,8 +397,11 @@ def _axis_values(spec, where: str, base_value) -> list:
             raise ConfigError(f"{where}.random", f'must be "uniform" or "loguniform", got {kind!r}')
         low, high = (_number(spec.pop(k, None), f"{where}.{k}") for k in ("low", "high"))
         seed = spec.pop("seed", None)
-        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-            raise ConfigError(f"{where}.seed", f"must be an integer >= 0 (samples are reproducible), got {seed!r}")
+        from ..params import MAX_SEED
+
+        if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= MAX_SEED:
+            raise ConfigError(f"{where}.seed", f"must be an integer from 0 to {MAX_SEED} (samples are reproducible), "
+                                               f"got {seed if isinstance(seed, int) and abs(seed) < 10**30 else 'another value'}")
         _no_more(spec, where)
         if not low < high:
             raise ConfigError(f"{where}.high", f"must be > low = {low}, got {high}")

@@ -128,7 +128,6 @@ FLAGS = {"out": "--out", "config_file": "--config", "resume": "--resume", "sched
 def _run(args, command: str) -> int:
     from .commands.common import finish_output
     from .errors import ConfigError
-    from .results import SimulationDiverged
 
     try:
         status = args.run(args) or 0
@@ -138,12 +137,16 @@ def _run(args, command: str) -> int:
         key = FLAGS.get(error.key, error.key)
         print(f"{command}: error: {key}: {error.rule}" if key else f"{command}: error: {error}", file=sys.stderr)
         return 2
-    except SimulationDiverged as error:
-        print(f"{command}: error: {error}", file=sys.stderr)
-        return 1
     except OSError as error:  # e.g. a full disk while writing results
         where = f" ({error.filename})" if getattr(error, "filename", None) else ""
         print(f"{command}: error: {error.strerror or error}{where}; nothing was published", file=sys.stderr)
+        return 1
+    except ArithmeticError as error:  # results (numpy) is imported only when a run diverged
+        from .results import SimulationDiverged
+
+        if not isinstance(error, SimulationDiverged):
+            raise
+        print(f"{command}: error: {error}", file=sys.stderr)
         return 1
     finally:
         finish_output(args, False)  # the command raised: its unfinished folder goes

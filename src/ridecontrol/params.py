@@ -39,7 +39,7 @@ NonNegative = Annotated[Real, Field(ge=0)]
 
 #: Bounds of the integer settings: every integer a user sets has a lower and an upper bound, so that
 #: no value overflows a compiled kernel's 64-bit integers or asks for an endless loop.
-MAX_SEED = 2**63 - 1
+from .safeio import MAX_SEED  # noqa: E402  (light, for the command line's checks)
 MAX_ITERATIONS = 10**6
 
 #: A seed of a random generator, 0 to :data:`MAX_SEED`.

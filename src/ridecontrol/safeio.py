@@ -22,6 +22,9 @@ __all__ = ["MAX_INPUT_BYTES", "key_text", "read_input_bytes", "read_input_text",
            "quote_content", "shown", "for_terminal", "for_file", "number", "integer", "memory_budget",
            "check_memory", "provenance", "config_hash", "format_bytes"]
 
+#: Largest seed of a random generator (every integer setting has an upper bound).
+MAX_SEED = 2**63 - 1
+
 #: Largest input file read [bytes].
 MAX_INPUT_BYTES = 64 * 1024 * 1024
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from . import SUMMARIES
 from ..errors import ConfigError
 from .common import add_config, add_output, load, output_dir
@@ -43,7 +41,7 @@ def _number(text: str, option: str, item: str) -> float:
         value = float(text)
     except ValueError:
         raise ConfigError(option, f"{shown(item)}: {shown(text)} is not a number") from None
-    if np.isnan(value):
+    if value != value:  # NaN
         raise ConfigError(option, f"{shown(item)}: NaN is not a number here")
     return value
 
@@ -121,9 +119,8 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
-    from ..identification.record import MAX_SPREAD, MAX_STARTS, read_record_columns
-    from ..params import MAX_SEED
-    from ..safeio import integer, number
+    from ..identification.limits import MAX_SPREAD, MAX_STARTS
+    from ..safeio import MAX_SEED, integer, number
 
     # every option and input file is checked before the numerical code loads
     parameters = parse_fit(args.fit)
@@ -132,6 +129,12 @@ def _run(args) -> int:
     integer(args.starts, "--starts", low=1, high=MAX_STARTS)
     number(args.spread, "--spread", low=0.0, high=MAX_SPREAD)
     integer(args.seed, "--seed", low=0, high=MAX_SEED)
+    if args.config is not None:  # parsed again by load(): a bad file is refused before numpy loads
+        from ..safeio import read_toml
+
+        read_toml(args.config)
+    from ..identification.record import read_record_columns
+
     columns = read_record_columns(args.record, "record")
     validation_columns = read_record_columns(args.validate, "--validate") if args.validate else None
     config = load(args)

@@ -21,7 +21,8 @@ import numpy as np
 
 from ..params import ConfigError
 from ..results import SimulationDiverged
-from .record import MAX_SPREAD, MAX_STARTS, Record
+from .limits import MAX_SPREAD, MAX_STARTS
+from .record import Record
 from .simulator import RecordSimulator, split_keys
 
 __all__ = ["identify", "IdentificationResult", "FitParameter", "signal_fit", "CORRELATION_LIMIT", "Z_95"]

@@ -42,11 +42,6 @@ __all__ = ["Record", "read_record", "write_record", "MIN_SAMPLES", "simulation_i
 #: Fewest samples a record may have.
 MIN_SAMPLES = 10
 
-#: Most starts of a multi-start (:func:`ridecontrol.identification.identify`; each is drawn when it runs).
-MAX_STARTS = 10_000
-#: Largest relative spread of the further starts.
-MAX_SPREAD = 10.0
-
 #: Largest magnitude of a record's value (SI units), time included.
 MAX_VALUE = 1e12
 

@@ -79,7 +79,7 @@ def test_memory_budgets_are_applied_before_allocating(tmp_path, monkeypatch, cap
     # preview's ISO 8608 road: the configured case fits, the road preview adds does not
     monkeypatch.setenv("RIDECONTROL_MEMORY_BUDGET_MB", "60")
     short = _config(tmp_path, "[horizon]\nT = 0.1\n", "short.toml")
-    _refused(capsys, ["preview", "--config", short, "--lengths", "0.01", "--out", out], "road.n_waves", "ISO 8608")
+    _refused(capsys, ["preview", "--config", short, "--lengths", "0.01", "--out", out], "--iso-class", "road.n_waves", "ISO 8608")
     # a zip sweep of two ranges of 1e6 values: refused from the specs, without building the values
     from ridecontrol.sweeps.grammar import parse_sweep
 

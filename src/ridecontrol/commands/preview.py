@@ -108,8 +108,14 @@ def run(args) -> int:
 
     lengths = _lengths(args.lengths, config)
     roads = _roads(args, config)
-    for case in roads.values():  # the ISO 8608 road added here, and every length, before anything runs
-        check_run_memory(case)
+    for road, case in roads.items():  # the ISO 8608 road added here, and every length, before anything runs
+        try:
+            check_run_memory(case)
+        except ConfigError as error:
+            if road == "configured":
+                raise
+            raise ConfigError("--iso-class", f"the ISO 8608 road that preview adds ({error.key}): {error.rule}; "
+                                             "shorten the horizon or raise the budget") from None
         check_preview(case, lengths)
     out = output_dir(args)
     curves = {road: [] for road in roads}

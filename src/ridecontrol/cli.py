@@ -76,10 +76,30 @@ def _forget_the_interrupt() -> None:
         pass
 
 
+class PrintableStream:
+    """A text stream that writes through :func:`ridecontrol.safeio.for_terminal`: every character
+    that is not printable (an escape sequence in a file name, say) reaches the terminal escaped,
+    and quotes of file content are shown (they are left out of result files only)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def write(self, text) -> int:
+        from .safeio import for_terminal
+
+        self.stream.write(for_terminal(text))
+        return len(text)
+
+    def __getattr__(self, name):  # flush, fileno, isatty, encoding, ...
+        return getattr(self.stream, name)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = "ridecontrol"
     previous = {}
+    streams = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = PrintableStream(sys.stdout), PrintableStream(sys.stderr)
     try:
         try:
             for sig in TERMINATING:
@@ -99,6 +119,7 @@ def main(argv=None) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        sys.stdout, sys.stderr = streams
 
 
 #: Keys of the library's errors that a command-line option sets -> that option, for messages.
@@ -108,8 +129,7 @@ FLAGS = {"out": "--out", "config_file": "--config", "resume": "--resume", "sched
 
 def _run(args, command: str) -> int:
     from .commands.common import finish_output
-    from .params import ConfigError
-    from .results import SimulationDiverged
+    from .errors import ConfigError, SimulationDiverged
     from .safeio import tracked_inputs
 
     try:
@@ -121,12 +141,12 @@ def _run(args, command: str) -> int:
         key = FLAGS.get(error.key, error.key)
         print(f"{command}: error: {key}: {error.rule}" if key else f"{command}: error: {error}", file=sys.stderr)
         return 2
-    except SimulationDiverged as error:
-        print(f"{command}: error: {error}", file=sys.stderr)
-        return 1
     except OSError as error:  # e.g. a full disk while writing results
         where = f" ({error.filename})" if getattr(error, "filename", None) else ""
         print(f"{command}: error: {error.strerror or error}{where}; nothing was published", file=sys.stderr)
+        return 1
+    except SimulationDiverged as error:
+        print(f"{command}: error: {error}", file=sys.stderr)
         return 1
     finally:
         finish_output(args, False)  # the command raised: its unfinished folder goes

@@ -1,4 +1,5 @@
-"""The typed errors of ridecontrol, in one place, importing nothing of the package.
+"""The typed errors of ridecontrol, in one place, importing nothing of the package (nor pydantic:
+bad input is refused before numerical code loads).
 
 Every layer raises these; the CLI maps them to exit statuses (a :class:`ConfigError` is
 exit 2, an interrupt 130, a failed run 1).
@@ -6,7 +7,12 @@ exit 2, an interrupt 130, a failed run 1).
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "UnsupportedModel", "SimulationDiverged", "Stop", "Interrupted", "CaseFailed"]
+__all__ = ["ConfigError", "UnsupportedModel", "SimulationDiverged", "Stop", "Interrupted", "CaseFailed",
+           "QUOTE_OPEN", "QUOTE_CLOSE"]
+
+#: Private-use characters around a quote of an input file's content in a rule
+#: (:func:`ridecontrol.safeio.quote_content`); ``str(error)`` shows the quote without them.
+QUOTE_OPEN, QUOTE_CLOSE = "\ue000", "\ue001"
 
 
 class ConfigError(ValueError):
@@ -23,7 +29,9 @@ class ConfigError(ValueError):
     def __init__(self, key: str, rule: str):
         self.key = key
         self.rule = rule
-        super().__init__(f"{key}: {rule}" if key else rule)
+        """The rule in words; a quote of a file's content in it is marked (see :data:`QUOTE_OPEN`)."""
+        text = f"{key}: {rule}" if key else rule
+        super().__init__(text.replace(QUOTE_OPEN, "").replace(QUOTE_CLOSE, ""))
 
 
 class UnsupportedModel(ConfigError):
@@ -48,6 +56,7 @@ class SimulationDiverged(ArithmeticError):
 
 class Stop(Exception):
     """Raised inside an optimiser to end it (Ctrl-C or a callback asking to stop)."""
+
 
 class Interrupted(KeyboardInterrupt):
     """An interrupt that ended a study: an optimiser inside it stopped on Ctrl-C or SIGTERM.

@@ -18,6 +18,8 @@ from .errors import ConfigError
 
 __all__ = [
     "ConfigError",
+    "Seed",
+    "Iterations",
     "STRICT",
     "Real",
     "Positive",
@@ -36,6 +38,16 @@ __all__ = [
 Real = Annotated[float, Strict()]
 Positive = Annotated[Real, Field(gt=0)]
 NonNegative = Annotated[Real, Field(ge=0)]
+
+#: Bounds of the integer settings: every integer a user sets has a lower and an upper bound, so that
+#: no value overflows a compiled kernel's 64-bit integers or asks for an endless loop.
+from .safeio import MAX_SEED  # noqa: E402  (light, for the command line's checks)
+MAX_ITERATIONS = 10**6
+
+#: A seed of a random generator, 0 to :data:`MAX_SEED`.
+Seed = Annotated[int, Strict(), Field(ge=0, le=MAX_SEED)]
+#: An iteration limit, 1 to :data:`MAX_ITERATIONS`.
+Iterations = Annotated[int, Strict(), Field(ge=1, le=MAX_ITERATIONS)]
 
 #: Largest number of time steps of a horizon (the adjoint stores ~30 floats per step).
 MAX_STEPS = 10**8
@@ -232,7 +244,8 @@ class ObjectiveParams:
             return np.full(n_corners, float(value))
         if value.shape != (n_corners,):
             raise ConfigError(f"objective.{name}", f"must be a number or a list of {n_corners} "
-                                                   f"(one per corner), got a list of {value.size}")
+                                                   f"(one per corner), got a list of {value.size}"
+                                                   + ("" if n_corners == 1 else " (half-car: front, rear)"))
         return value
 
 

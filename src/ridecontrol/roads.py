@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import Field, Strict, field_validator, model_validator
 from pydantic.dataclasses import dataclass
 
-from .params import STRICT, ConfigError, NonNegative, Positive, Real
+from .params import STRICT, ConfigError, NonNegative, Positive, Real, Seed
 from .registry import Registry
 
 __all__ = ["RoadProfile", "HarmonicRoad", "FlatRoad", "ISO8608Road", "BumpRoad", "MeasuredRoad",
@@ -142,7 +142,7 @@ class ISO8608Road(RoadProfile):
     """ISO 8608 class, A (very good) to H (very poor); case-insensitive ("c" is "C")."""
     speed: Positive = 20.0
     """Vehicle speed [m/s]."""
-    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    seed: Seed = 0
     """Seed of the random phases: the same seed gives the same road."""
     n_waves: Annotated[int, Strict(), Field(ge=1, le=100000)] = 1000
     """Number of sinusoids (spatial-frequency bands)."""
@@ -280,18 +280,21 @@ class MeasuredRoad(RoadProfile):
     @model_validator(mode="after")
     def _load(self):
         from .io import read_csv
-        from .safeio import excerpt, input_exists
+        from .safeio import excerpt, input_exists, quote_content
 
         path = Path(self.file)
         if not self.file or not input_exists(path):  # a sweep's case may get the content, not the file
             raise ValueError(f"file: no such file {excerpt(self.file, 200)}")
         # read_csv reads only a regular UTF-8 file of bounded size and quotes at most a short
         # excerpt of a bad line: a file that is no road profile does not end up in messages
-        columns = read_csv(path, key="file")
+        try:
+            columns = read_csv(path, key="file")
+        except ConfigError as error:  # pydantic keeps str(error): its rule keeps the marks of quoted content
+            raise ValueError(f"file: {error.rule}") from None
         names = set(columns)
         if "h" not in names or not names & {"t", "x"} or {"t", "x"} <= names:
             raise ValueError(f"file: line 1 of {path} must name the columns t,h or x,h; found "
-                             f"{excerpt(','.join(columns))}")
+                             f"{quote_content(','.join(columns))}")
         if "x" in names and self.speed is None:
             raise ValueError("speed: required for a profile given against distance x")
         if "t" in names and self.speed is not None:

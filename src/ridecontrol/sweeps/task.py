@@ -36,10 +36,16 @@ def run_case(case: Case, config: dict, run: Callable, options, files: dict | Non
             record["metrics"] = run(case_config, options)
     except CaseFailed as error:
         record |= {"status": "failed", "error": str(error), "metrics": error.metrics}
-    except (ConfigError, SimulationDiverged) as error:
+    except ConfigError as error:  # its rule, with the quotes of file content still marked (left out below)
+        record |= {"status": "failed", "error": f"{error.key}: {error.rule}" if error.key else error.rule}
+    except SimulationDiverged as error:
         record |= {"status": "failed", "error": str(error)}
     except Exception as error:  # a bug or an unforeseen failure: still only this case fails
         record |= {"status": "failed", "error": f"{type(error).__name__}: {error}"}
+    if record["error"] is not None:  # a case record is a result file: no quote of an input file's content
+        from ..safeio import for_file
+
+        record["error"] = for_file(record["error"])
     record["metrics"] = {k: _finite_or_none(v) for k, v in record["metrics"].items()}
     record["wall_time_s"] = time.perf_counter() - started
     return record

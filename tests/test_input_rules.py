@@ -206,7 +206,7 @@ def test_file_content_stays_out_of_result_files_and_names_are_escaped(tmp_path, 
     """A long header is quoted in 40 characters; a file's content reaches the terminal only (never a
     case record, a table or a summary); control characters in names reach the terminal escaped."""
     from ridecontrol.io import write_json, write_table
-    from ridecontrol.safeio import for_file, for_terminal, quote_content
+    from ridecontrol.guards import for_file, for_terminal, quote_content
     from ridecontrol.sweeps import load_sweep, run_case
 
     token = "k" * 64

@@ -16,15 +16,16 @@ PACKAGE = Path(ridecontrol.__file__).resolve().parent
 
 # Lowest first. A module may import from its own layer and the layers below, never above.
 LAYERS = [
-    {"errors", "lazy", "registry", "scipy_messages", "interrupts", "kernels", "guards"},  # no physics, no settings
+    {"errors", "lazy", "registry", "scipy_messages", "interrupts", "guards", "budget", "provenance",
+     "kernels"},                                       # no physics, no settings
     {"params"},                                        # validated settings
-    {"models", "io", "budget"},                        # the systems, tables
+    {"models", "io"},                                  # the systems, tables
     {"roads", "results"},                              # what drives a model, what a run gives
     {"analysis", "costs"},                             # metrics, objectives
     {"problem", "optimizers", "gradcheck"},            # the optimal control problem and its solvers
     {"controllers"},                                   # designs and policies
     {"comparison", "robustness", "preview"},           # studies on one configuration
-    {"config", "provenance"},                          # TOML <-> every setting above
+    {"config"},                                        # TOML <-> every setting above
     {"identification", "plotting", "sweeps"},          # fits, figures, scenario studies
     {"commands"},                                      # the command-line verbs
     {"cli"},                                           # the entry point

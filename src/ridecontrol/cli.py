@@ -77,7 +77,7 @@ def _forget_the_interrupt() -> None:
 
 
 class PrintableStream:
-    """A text stream that writes through :func:`ridecontrol.safeio.for_terminal`: every character
+    """A text stream that writes through :func:`ridecontrol.guards.for_terminal`: every character
     that is not printable (an escape sequence in a file name, say) reaches the terminal escaped,
     and quotes of file content are shown (they are left out of result files only)."""
 
@@ -85,7 +85,7 @@ class PrintableStream:
         self.stream = stream
 
     def write(self, text) -> int:
-        from .safeio import for_terminal
+        from .guards import for_terminal
 
         self.stream.write(for_terminal(text))
         return len(text)
@@ -130,7 +130,7 @@ FLAGS = {"out": "--out", "config_file": "--config", "resume": "--resume", "sched
 def _run(args, command: str) -> int:
     from .commands.common import finish_output
     from .errors import ConfigError, SimulationDiverged
-    from .safeio import tracked_inputs
+    from .guards import tracked_inputs
 
     try:
         with tracked_inputs():  # an output folder that holds an input of the run is never replaced

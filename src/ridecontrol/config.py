@@ -21,11 +21,13 @@ import numpy as np
 from .controllers import ControllerParams
 from .models import MODELS
 from .optimizers.base import resolve_method
+from .budget import check_memory
+from .guards import key_text, read_toml
 from .params import Actuator, Analysis, ConfigError, Horizon, ObjectiveParams, Weights, validated
-from .roads import ROADS
+from .roads import ROADS, iso_block
 from .robustness import RobustnessParams
 
-__all__ = ["Config", "load_config", "read_toml", "resolve_paths", "file_values", "FILE_KEYS", "COMMON_SECTIONS"]
+__all__ = ["Config", "load_config", "run_memory", "check_run_memory", "resolve_paths", "file_values", "FILE_KEYS", "COMMON_SECTIONS"]
 
 #: Sections every configuration has: name -> dataclass.
 COMMON_SECTIONS: dict[str, type] = {
@@ -196,8 +198,6 @@ class Config:
 
 
 def _key_text(key) -> str:
-    from .safeio import key_text
-
     return key_text(key)
 
 
@@ -271,12 +271,38 @@ def resolve_paths(data: dict, folder: str | Path) -> dict:
     return data
 
 
-from .safeio import MAX_DEPTH, read_toml  # noqa: E402  (light; re-exported here)
 
 
 def load_config(path: str | Path | None = None, data: dict | None = None) -> Config:
     """Read and validate a TOML configuration; ``None`` gives the paper's case. ``data``: the file
-    already parsed (:func:`ridecontrol.safeio.read_toml`)."""
+    already parsed (:func:`ridecontrol.guards.read_toml`)."""
     if path is None:
         return Config()
     return Config.from_dict(read_toml(path) if data is None else data, Path(path).parent)
+
+
+def run_memory(config) -> list[tuple[str, float, str]]:
+    """Estimated memory of one simulation or optimisation of ``config``: ``[(key, bytes, what)]``.
+
+    Per time step: the states, RK4 stages and adjoint, road inputs at half steps, the
+    optimisers' vectors (L-BFGS memory, CG directions) and Gauss-Newton's per-step
+    Jacobians and gains, with copies for results; ISO 8608 roads add the block of sinusoids
+    evaluated at once.
+    """
+    model = MODELS[config.model_kind]
+    nz, nu, nw = len(model.state_names), len(model.input_names), len(model.road_input_names)
+    n = config.horizon.n_steps
+    per_step = 8 * (3 * nz * nz + 12 * nz + 4 * nw + 50 * nu)
+    horizon = n * per_step
+    checks = [("horizon.dt", horizon, f"a horizon of T/dt = {n} steps")]
+    road = config.road
+    if getattr(road, "kind", None) == "iso8608":
+        waves = 3 * 8 * iso_block(road.n_waves) * road.n_waves
+        checks.append(("road.n_waves", horizon + waves, f"an ISO 8608 road of {road.n_waves} waves on {n} steps"))
+    return checks
+
+
+def check_run_memory(config) -> None:
+    """:func:`check_memory` for every estimate of :func:`run_memory`."""
+    for key, nbytes, what in run_memory(config):
+        check_memory(nbytes, key, what)

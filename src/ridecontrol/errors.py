@@ -7,11 +7,13 @@ exit 2, an interrupt 130, a failed run 1).
 
 from __future__ import annotations
 
+import math
+
 __all__ = ["ConfigError", "UnsupportedModel", "SimulationDiverged", "Stop", "Interrupted", "CaseFailed",
-           "QUOTE_OPEN", "QUOTE_CLOSE"]
+           "QUOTE_OPEN", "QUOTE_CLOSE", "cost_not_finite", "finite_cost"]
 
 #: Private-use characters around a quote of an input file's content in a rule
-#: (:func:`ridecontrol.safeio.quote_content`); ``str(error)`` shows the quote without them.
+#: (:func:`ridecontrol.guards.quote_content`); ``str(error)`` shows the quote without them.
 QUOTE_OPEN, QUOTE_CLOSE = "\ue000", "\ue001"
 
 
@@ -72,3 +74,16 @@ class CaseFailed(Exception):
     def __init__(self, message: str, metrics: dict | None = None):
         super().__init__(message)
         self.metrics = metrics or {}
+
+
+def cost_not_finite(cost: float) -> ConfigError:
+    """The error for a cost ``J`` that is not finite although the simulation is (an overflow of the weights)."""
+    return ConfigError("weights", f"the cost J = {cost} is not a finite number although the simulation is: the "
+                                  "weights QT, Qz, Qu are too large for this response (J overflows); scale them down")
+
+
+def finite_cost(cost: float) -> float:
+    """``cost`` if it is finite, else :func:`cost_not_finite` raised."""
+    if not math.isfinite(cost):
+        raise cost_not_finite(cost)
+    return cost

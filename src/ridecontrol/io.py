@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
-from .safeio import excerpt, for_file, inputs_inside, provenance, quote_content, read_input_text
+from .guards import excerpt, for_file, inputs_inside, quote_content, read_input_text
+from .provenance import provenance
 
 __all__ = ["prepare_output_dir", "OutputRun", "output_run", "OutputLock", "write_text", "write_bytes",
            "write_json", "write_summary", "write_csv", "save_figure", "read_csv", "column_unit", "MANIFEST",
@@ -109,7 +110,7 @@ def _read_manifest(folder: Path) -> dict | None:
 
 
 def check_inputs_outside(folder, what: str = "--force would delete it") -> None:
-    """Refuse (``out``) a folder that holds an input file of this run (:func:`ridecontrol.safeio.inputs_read`)."""
+    """Refuse (``out``) a folder that holds an input file of this run (:func:`ridecontrol.guards.inputs_read`)."""
     inside = inputs_inside(folder)
     if inside:
         key, path = inside[0]
@@ -455,7 +456,7 @@ def write_bytes(path, data: bytes) -> Path:
 
 def json_safe(value):
     """``value`` with every non-finite float replaced by None (JSON has no NaN or infinity), and every
-    string as a result file holds it (:func:`ridecontrol.safeio.for_file`: no quote of an input file's
+    string as a result file holds it (:func:`ridecontrol.guards.for_file`: no quote of an input file's
     content, no unprintable character)."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -530,7 +531,7 @@ def write_csv(path, header, columns, units: dict | None = None) -> Path:
 def read_csv(path, key: str = "file") -> dict[str, np.ndarray]:
     """A CSV of numbers with a header line, as ``{column: values}``.
 
-    Only a regular UTF-8 file of limited size is read (:func:`ridecontrol.safeio.read_input_text`).
+    Only a regular UTF-8 file of limited size is read (:func:`ridecontrol.guards.read_input_text`).
     A malformed file is a :class:`ConfigError` under ``key`` naming the file, the line and
     the column, quoting at most a short printable excerpt of the content.
     """

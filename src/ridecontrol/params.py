@@ -41,7 +41,7 @@ NonNegative = Annotated[Real, Field(ge=0)]
 
 #: Bounds of the integer settings: every integer a user sets has a lower and an upper bound, so that
 #: no value overflows a compiled kernel's 64-bit integers or asks for an endless loop.
-from .safeio import MAX_SEED  # noqa: E402  (light, for the command line's checks)
+from .guards import MAX_SEED  # noqa: E402  (light, for the command line's checks)
 MAX_ITERATIONS = 10**6
 
 #: A seed of a random generator, 0 to :data:`MAX_SEED`.
@@ -58,7 +58,7 @@ STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, use_attribute_docstring
 
 
 def _explain(error: ValidationError, prefix: str = "", cls=None) -> ConfigError:
-    from .safeio import key_text
+    from .guards import key_text
 
     first = error.errors()[0]
     # keep field names and list indices; drop pydantic's union-member tags

@@ -280,7 +280,7 @@ class MeasuredRoad(RoadProfile):
     @model_validator(mode="after")
     def _load(self):
         from .io import read_csv
-        from .safeio import excerpt, input_exists, quote_content
+        from .guards import excerpt, input_exists, quote_content
 
         path = Path(self.file)
         if not self.file or not input_exists(path):  # a sweep's case may get the content, not the file

@@ -70,7 +70,7 @@ def check_format(args) -> None:
     """Refuse a ``--format`` that is none of :data:`FIGURE_FORMATS` (case-insensitive)."""
     fmt = args.figure_format = str(getattr(args, "figure_format", "png")).lower()
     if fmt not in FIGURE_FORMATS:
-        from ..safeio import excerpt
+        from ..guards import excerpt
 
         raise ConfigError("--format", f"must be one of {', '.join(FIGURE_FORMATS)}, got {excerpt(fmt)}")
 
@@ -83,12 +83,12 @@ def figure_name(args, stem: str) -> str:
 def load(args):
     """The configuration of ``--config`` with ``--from`` applied, refused if its run would not fit
     in memory; ``--format`` is checked here too, before anything runs."""
-    from ..safeio import read_toml
+    from ..guards import read_toml
 
     check_format(args)
     data = None if args.config is None else read_toml(args.config)  # a bad file goes before the heavy imports
     from ..config import load_config
-    from ..safeio import check_run_memory
+    from ..config import check_run_memory
 
     config = load_config(args.config, data)
     if getattr(args, "metrics_from", None) is not None:
@@ -103,7 +103,7 @@ def load(args):
 
 def name_list(text: str, option: str, available) -> list[str]:
     """Comma-separated names of ``option``: each one of ``available``, none twice, at least one."""
-    from ..safeio import excerpt
+    from ..guards import excerpt
 
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:

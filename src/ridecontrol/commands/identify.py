@@ -35,7 +35,7 @@ def register(sub) -> None:
 
 
 def _number(text: str, option: str, item: str) -> float:
-    from ..safeio import shown
+    from ..guards import shown
 
     try:
         value = float(text)
@@ -99,7 +99,7 @@ def parse_signals(text: str | None) -> list[str] | None:
 
 
 def _shown(text) -> str:
-    from ..safeio import shown
+    from ..guards import shown
 
     return shown(text, 40)
 
@@ -120,7 +120,7 @@ def run(args) -> int:
 
 def _run(args) -> int:
     from ..identification.limits import MAX_SPREAD, MAX_STARTS
-    from ..safeio import MAX_SEED, integer, number
+    from ..guards import MAX_SEED, integer, number
 
     # every option and input file is checked before the numerical code loads
     parameters = parse_fit(args.fit)
@@ -130,7 +130,7 @@ def _run(args) -> int:
     number(args.spread, "--spread", low=0.0, high=MAX_SPREAD)
     integer(args.seed, "--seed", low=0, high=MAX_SEED)
     if args.config is not None:  # parsed again by load(): a bad file is refused before numpy loads
-        from ..safeio import read_toml
+        from ..guards import read_toml
 
         read_toml(args.config)
     from ..identification.record import read_record_columns

@@ -43,7 +43,7 @@ def register(sub) -> None:
 
 
 def _lengths(text: str, config) -> list[float]:
-    from ..safeio import number
+    from ..guards import number
 
     items = [x.strip() for x in text.split(",") if x.strip()]
     if not items:
@@ -104,7 +104,7 @@ def run(args) -> int:
     config = load(args)
     from ..io import save_figure, write_summary, write_table
     from ..preview import check_preview, references, value_of_preview
-    from ..safeio import check_run_memory
+    from ..config import check_run_memory
 
     lengths = _lengths(args.lengths, config)
     roads = _roads(args, config)

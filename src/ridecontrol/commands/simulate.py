@@ -25,7 +25,7 @@ def run(args) -> int:
     from ..analysis import ride_metrics
     from ..io import save_figure, write_summary
     from ..plotting import response_figure
-    from ..safeio import finite_cost
+    from ..errors import finite_cost
 
     problem = config.problem()
     trajectory = problem.simulate()

@@ -43,7 +43,7 @@ MAX_WORKERS = 1024
 
 
 def run(args) -> int:
-    from ..safeio import integer, read_toml
+    from ..guards import integer, read_toml
 
     check_format(args)
     if args.resume and args.force:

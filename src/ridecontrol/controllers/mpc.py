@@ -111,13 +111,13 @@ def lqr_terminal(model, Qz, Qu, Ts) -> tuple[np.ndarray, np.ndarray]:
 
 def check_mpc_memory(model, params, n_samples: int, horizon_samples: int, n_road: int, sample_steps: int,
                      on_outputs: bool) -> None:
-    """Refuse (:func:`ridecontrol.safeio.check_memory`) an mpc whose arrays would not fit, before any is made.
+    """Refuse (:func:`ridecontrol.budget.check_memory`) an mpc whose arrays would not fit, before any is made.
 
     Per sample of a window: the plan, its gains and the Gauss-Newton work arrays; per sample of
     previewed road: its inputs at half samples; with ``[objective]`` terms a planning problem over
     the whole previewed road, step by step; with ``preview_noise`` the ISO 8608 waves added.
     """
-    from ..safeio import check_memory
+    from ..budget import check_memory
 
     nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
     window = horizon_samples * 8 * (2 * nz * nz + 4 * nu * nz + 12 * nz + 8 * nu)

@@ -229,7 +229,7 @@ def _starts(problem: _Problem, n_starts: int, spread: float, seed: int):
 def check_signals(model, record: Record, signals, validation: Record | None = None) -> tuple[str, ...]:
     """The signals to fit: ``signals`` (all of the record's by default), each a measurable signal of
     ``model``, in the record and in the validation record, none twice; else :class:`ConfigError`."""
-    from ..safeio import shown
+    from ..guards import shown
 
     names = tuple(record.signals) if signals is None else tuple(signals)
     if not names:
@@ -321,7 +321,7 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
     if jacobian not in ("exact", "2-point", "3-point"):
         raise ConfigError("identify.jacobian", f"must be 'exact', '2-point' or '3-point', got {jacobian!r}")
     from ..params import MAX_SEED
-    from ..safeio import integer, number
+    from ..guards import integer, number
 
     n_starts = integer(n_starts, "identify.starts", low=1, high=MAX_STARTS)
     spread = number(spread, "identify.spread", low=0.0, high=MAX_SPREAD)

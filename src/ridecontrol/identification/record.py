@@ -94,7 +94,7 @@ class Record:
 
 def check_record(model, columns: dict[str, np.ndarray], source: str = "record") -> Record:
     """A :class:`Record` of ``model`` from named columns; :class:`ConfigError` naming column and row."""
-    from ..safeio import quote_content
+    from ..guards import quote_content
 
     if "t" not in columns:
         raise ConfigError("record", f"{source} has no column t (time [s]); its columns are "
@@ -175,7 +175,7 @@ def record_units(path, key: str = "record") -> dict:
     import json
 
     from ..io import units_path
-    from ..safeio import read_input_text, shown
+    from ..guards import read_input_text, shown
 
     sidecar = units_path(path)
     if not (sidecar.exists() or sidecar.is_symlink()):
@@ -193,7 +193,7 @@ def record_units(path, key: str = "record") -> dict:
 
 def to_si(model, columns: dict, units: dict, source: str) -> dict:
     """``columns`` converted to SI from ``units`` (column -> unit); a unit of another quantity is refused."""
-    from ..safeio import shown
+    from ..guards import shown
 
     out = dict(columns)
     for name, unit in units.items():

@@ -31,10 +31,10 @@ def split_keys(model, keys) -> tuple[list[str], list[str]]:
 
 
 def check_record_memory(model, record: Record, substeps: int, n_theta: int, n_signals: int) -> None:
-    """Refuse (:func:`ridecontrol.safeio.check_memory`, under ``horizon.dt``) a record whose simulation
+    """Refuse (:func:`ridecontrol.budget.check_memory`, under ``horizon.dt``) a record whose simulation
     would not fit: the inputs on the RK4 grid (``substeps`` per sample), the states, signals,
     sensitivities and the fit's residual Jacobians (a few kept) at the samples."""
-    from ..safeio import check_memory
+    from ..budget import check_memory
 
     n_steps = (record.n - 1) * substeps
     nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)

@@ -80,7 +80,7 @@ def solve(problem, method=None, u0=None, *, options: SolverOptions | None = None
                                            "warm-start from this control to go on")
     if outcome is None or obj.best_x is None or not np.isfinite(obj.best_cost):
         problem.simulate(obj.to_u(x0))  # the initial control diverges: raises SimulationDiverged, naming the time
-        from ..safeio import cost_not_finite
+        from ..errors import cost_not_finite
 
         raise cost_not_finite(obj.best_cost)  # a finite simulation whose cost overflows: the weights
     return obj.result(cls.name, *outcome)

@@ -36,7 +36,7 @@ def probe_scheduler(address: str, timeout: float | None = None) -> None:
     """
     import socket
 
-    from ..safeio import excerpt
+    from ..guards import excerpt
 
     timeout = CONNECT_TIMEOUT if timeout is None else timeout
     protocol, _, rest = address.rpartition("://")

@@ -50,12 +50,13 @@ from typing import Any
 
 import numpy as np
 
-from ..config import (COMMON_SECTIONS, FILE_KEYS, Config, _table, absolute_path, file_values, read_toml,
+from ..guards import read_toml
+from ..config import (COMMON_SECTIONS, FILE_KEYS, Config, _table, absolute_path, file_values,
                       resolve_paths)
 from ..models import MODELS
 from ..optimizers.base import SolverOptions, resolve_method
 from ..params import ConfigError, validated
-from ..safeio import key_text
+from ..guards import key_text
 from .works import Work, WORKS
 
 
@@ -152,7 +153,8 @@ class Sweep:
         The cases get these bytes, not the paths (:func:`ridecontrol.sweeps.task.run_case`): a worker
         on another machine needs no shared file system, and every case reads what was hashed.
         """
-        from ..safeio import check_memory, read_input_bytes
+        from ..budget import check_memory
+        from ..guards import read_input_bytes
 
         found = {}
         for dotted, path in file_values(self.config.to_dict()).items():  # the base's: validated already
@@ -256,7 +258,7 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
         config = Config.from_dict(base)
     except ConfigError as error:
         raise ConfigError(error.key, f"{error.rule} (in the base configuration of the sweep)") from None
-    from ..safeio import check_run_memory
+    from ..config import check_run_memory
 
     check_run_memory(config)
     work_table = dict(_table(data.get("work", {}), "work"))
@@ -335,7 +337,7 @@ def _spec_length(spec) -> int | None:
 def _check_size(axes: dict, combine: str) -> None:
     """Refuse at once a sweep whose cases do not fit (before any case or axis value is built);
     ``axes``: key -> its values, or their number."""
-    from ..safeio import check_memory
+    from ..budget import check_memory
 
     lengths = [v if isinstance(v, int) else len(v) for v in axes.values()]
     if combine == "zip" and len(set(lengths)) > 1:

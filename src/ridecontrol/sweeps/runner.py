@@ -220,7 +220,7 @@ def check_output_folder(out, *, resume: bool = False, force: bool = False) -> Pa
     folder is refused: nothing is written through a link ridecontrol did not create.
     """
     from ..io import check_names, check_replaceable, prepare_output_dir
-    from ..safeio import excerpt
+    from ..guards import excerpt
 
     out = Path(out)
     check_names(out)
@@ -279,7 +279,7 @@ _STATUSES = ("ok", "failed")
 
 def _read_json(path: Path, limit: int = MAX_RECORD_BYTES):
     """Parsed JSON of a regular file (not a symlink); :class:`ConfigError` naming the file otherwise."""
-    from ..safeio import read_input_text
+    from ..guards import read_input_text
 
     if path.is_symlink():
         raise ConfigError("resume", f"{path} is a symlink; ridecontrol reads back only files it wrote")

@@ -28,7 +28,8 @@ def run_case(case: Case, config: dict, run: Callable, options, files: dict | Non
               "metrics": {}}
     started = time.perf_counter()
     try:
-        from ..safeio import check_run_memory, provided_files
+        from ..config import check_run_memory
+        from ..guards import provided_files
 
         with provided_files(files):
             case_config = Config.from_dict(config)
@@ -43,7 +44,7 @@ def run_case(case: Case, config: dict, run: Callable, options, files: dict | Non
     except Exception as error:  # a bug or an unforeseen failure: still only this case fails
         record |= {"status": "failed", "error": f"{type(error).__name__}: {error}"}
     if record["error"] is not None:  # a case record is a result file: no quote of an input file's content
-        from ..safeio import for_file
+        from ..guards import for_file
 
         record["error"] = for_file(record["error"])
     record["metrics"] = {k: _finite_or_none(v) for k, v in record["metrics"].items()}

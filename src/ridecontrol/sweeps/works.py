@@ -98,7 +98,7 @@ def simulate_case(config: Config, options: SimulateOptions) -> dict:
     quarter-car), the cost ``J(0)`` and the ride metrics of ``ridecontrol simulate`` (over
     ``t >= [analysis] metrics_from``)."""
     from ..analysis import ride_metrics
-    from ..safeio import finite_cost
+    from ..errors import finite_cost
 
     problem = config.problem()
     trajectory = problem.simulate()

@@ -1,18 +1,17 @@
-"""Guarded reading of input files, memory estimates, short excerpts and provenance.
+"""Input guards: guarded reading of the files a user names, and what messages may show of them.
 
 Every file a user names (configurations, sweep files, measured roads, warm-start controls)
 is read through :func:`read_input_text`: only a regular file, at most
 :data:`MAX_INPUT_BYTES`, UTF-8; anything else is a :class:`ConfigError` naming the file.
 A FIFO, ``/dev/zero`` or a folder is refused without reading from it (no hang, no endless
-read). Messages quote file contents only through :func:`excerpt` (short, printable).
+read). Messages quote file contents only through :func:`excerpt` (short, printable), and
+result files never (:func:`for_file`). Light on purpose: bad input is refused before anything
+numerical loads.
 """
 
 from __future__ import annotations
 
 import contextvars
-import datetime
-import hashlib
-import json
 import os
 import stat
 from contextlib import contextmanager
@@ -20,20 +19,16 @@ from pathlib import Path
 
 from .errors import QUOTE_CLOSE, QUOTE_OPEN, ConfigError
 
-__all__ = ["MAX_INPUT_BYTES", "key_text", "read_input_bytes", "read_input_text", "read_toml", "excerpt",
-           "quote_content", "shown", "for_terminal", "for_file", "number", "integer", "memory_budget",
-           "check_memory", "provenance", "config_hash", "format_bytes", "tracked_inputs", "inputs_read",
-           "inputs_inside"]
+__all__ = ["MAX_INPUT_BYTES", "MAX_SEED", "MAX_DEPTH", "key_text", "read_input_bytes", "read_input_text", "read_toml",
+           "excerpt", "quote_content", "shown", "escaped", "for_terminal", "for_file", "number", "integer",
+           "format_bytes", "tracked_inputs", "note_input", "inputs_read", "inputs_inside", "provided_files",
+           "input_exists"]
 
 #: Largest seed of a random generator (every integer setting has an upper bound).
 MAX_SEED = 2**63 - 1
 
 #: Largest input file read [bytes].
 MAX_INPUT_BYTES = 64 * 1024 * 1024
-
-#: Fraction of the physical memory a run may plan to use unless RIDECONTROL_MEMORY_BUDGET_MB says otherwise.
-MEMORY_FRACTION = 0.5
-BUDGET_ENV = "RIDECONTROL_MEMORY_BUDGET_MB"
 
 
 def excerpt(text, limit: int = 40) -> str:
@@ -321,122 +316,9 @@ def read_toml(path, key: str = "config_file") -> dict:
     return data
 
 
-# --- memory ---------------------------------------------------------------------------
-
-
 def format_bytes(n: float) -> str:
     for unit in ("bytes", "KiB", "MiB", "GiB", "TiB", "PiB"):
         if abs(n) < 1024 or unit == "PiB":
             return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
         n /= 1024
     return f"{n:.3g} EiB"  # pragma: no cover
-
-
-def physical_memory() -> int | None:
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
-def memory_budget() -> int:
-    """Bytes a run may plan to use: ``$RIDECONTROL_MEMORY_BUDGET_MB`` MiB, else half the physical memory."""
-    text = os.environ.get(BUDGET_ENV)
-    if text is not None and text.strip():
-        try:
-            mb = float(text)
-        except ValueError:
-            mb = float("nan")
-        if not mb > 0 or mb == float("inf"):
-            raise ConfigError(BUDGET_ENV, f"must be a positive number of MiB, got {excerpt(text)}")
-        return int(mb * 1024 * 1024)
-    physical = physical_memory()
-    return int(MEMORY_FRACTION * physical) if physical else 8 * 1024 ** 3
-
-
-def check_memory(nbytes: float, key: str, what: str) -> None:
-    """Refuse (:class:`ConfigError` under ``key``) a run whose estimate ``nbytes`` exceeds the budget."""
-    budget = memory_budget()
-    if nbytes > budget:
-        source = f"${BUDGET_ENV}" if os.environ.get(BUDGET_ENV, "").strip() else \
-            f"{MEMORY_FRACTION:.0%} of the physical memory; set ${BUDGET_ENV} to change it"
-        raise ConfigError(key, f"{what} needs about {format_bytes(nbytes)} of memory, more than the budget of "
-                               f"{format_bytes(budget)} ({source})")
-
-
-def run_memory(config) -> list[tuple[str, float, str]]:
-    """Estimated memory of one simulation or optimisation of ``config``: ``[(key, bytes, what)]``.
-
-    Per time step: the states, RK4 stages and adjoint, road inputs at half steps, the
-    optimisers' vectors (L-BFGS memory, CG directions) and Gauss-Newton's per-step
-    Jacobians and gains, with copies for results; ISO 8608 roads add the block of sinusoids
-    evaluated at once.
-    """
-    from .models import MODELS
-
-    model = MODELS[config.model_kind]
-    nz, nu, nw = len(model.state_names), len(model.input_names), len(model.road_input_names)
-    n = config.horizon.n_steps
-    per_step = 8 * (3 * nz * nz + 12 * nz + 4 * nw + 50 * nu)
-    horizon = n * per_step
-    checks = [("horizon.dt", horizon, f"a horizon of T/dt = {n} steps")]
-    road = config.road
-    if getattr(road, "kind", None) == "iso8608":
-        from .roads import iso_block
-
-        waves = 3 * 8 * iso_block(road.n_waves) * road.n_waves
-        checks.append(("road.n_waves", horizon + waves, f"an ISO 8608 road of {road.n_waves} waves on {n} steps"))
-    return checks
-
-
-def check_run_memory(config) -> None:
-    """:func:`check_memory` for every estimate of :func:`run_memory`."""
-    for key, nbytes, what in run_memory(config):
-        check_memory(nbytes, key, what)
-
-
-def cost_not_finite(cost: float) -> ConfigError:
-    """The error for a cost ``J`` that is not finite although the simulation is (an overflow of the weights)."""
-    return ConfigError("weights", f"the cost J = {cost} is not a finite number although the simulation is: the "
-                                  "weights QT, Qz, Qu are too large for this response (J overflows); scale them down")
-
-
-def finite_cost(cost: float) -> float:
-    """``cost`` if it is finite, else :func:`cost_not_finite` raised."""
-    import math
-
-    if not math.isfinite(cost):
-        raise cost_not_finite(cost)
-    return cost
-
-
-# --- provenance -----------------------------------------------------------------------
-
-
-def config_hash(data) -> str:
-    """SHA-256 of the canonical JSON of a configuration dict (first 16 hex digits)."""
-    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def _version(name: str) -> str | None:
-    from importlib import metadata
-
-    try:
-        return metadata.version(name)
-    except metadata.PackageNotFoundError:
-        return None
-
-
-def provenance(config: dict | None = None) -> dict:
-    """What produced a result: versions of ridecontrol and its numerical stack, the date, the config hash."""
-    from . import __version__
-
-    return {
-        "ridecontrol": __version__,
-        "numpy": _version("numpy"),
-        "scipy": _version("scipy"),
-        "numba": _version("numba"),
-        "config_sha256": None if config is None else config_hash(config),
-        "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-    }

@@ -262,8 +262,10 @@ def test_force_replaces_only_a_folder_that_ridecontrol_wrote(tmp_path, capsys):
 # =========================================================================================
 
 
+# (a start inside wide bounds, k2 = 1e9 in 5000:2e9, is refused before the fit: its 847 Hz mode is
+# beyond what the record's 2 ms samples resolve; tests/test_input_rules.py)
 @pytest.mark.parametrize("bounds, starts", [("5000:30000", 1),  # the start is clipped into the bounds
-                                            ("5000:2e9", 6)])  # the first start itself diverges
+                                            ("5000:30000", 6)])  # and further starts drawn around it
 def test_a_fit_from_a_diverging_start_is_published(bounds, starts, tmp_path, capsys):
     from ridecontrol.config import Config, load_config
     from ridecontrol.params import Horizon

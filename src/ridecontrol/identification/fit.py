@@ -329,11 +329,13 @@ def identify(config, record: Record, parameters: dict, *, signals=None, weights:
     model = config.model()
     split_keys(model, parameters)
     signals = check_signals(model, record, signals, validation)
-    check_sampling(model, record, "record")
-    if validation is not None:
-        check_sampling(model, validation, "identify.validate")
     params = _parameters(config, model, dict(parameters))
     problem = _Problem(config, record, params, signals, weights)
+    # the records must resolve the model the fit starts from: the configured values brought into the bounds
+    first = config.with_values(dict(zip(problem.keys, map(float, next(_starts(problem, 1, 0.0, 0)))))).model()
+    check_sampling(first, record, "record")
+    if validation is not None:
+        check_sampling(first, validation, "identify.validate")
     problem.jacobian_with_residuals = jacobian == "exact"
     if record.n * len(problem.sim.signals) <= len(params):
         raise ConfigError("record", f"{record.n} samples of {len(problem.sim.signals)} signals cannot determine "

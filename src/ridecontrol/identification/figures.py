@@ -9,11 +9,7 @@ from ..results import SimulationDiverged
 from ..plotting import draw_with_zoom, new_axes, time_axes, zoom_window
 from .simulator import RecordSimulator
 
-__all__ = ["fit_figure", "hysteresis_figure", "LOOPS"]
-
-#: Model -> (x, y) of its hysteresis loop: a state or output name each, from the simulation.
-LOOPS = {"quarter_car": ("deflection", "restoring_force"), "half_car": ("deflection_front", "restoring_force_front"),
-         "bouc_wen_benchmark": ("y", "z")}
+__all__ = ["fit_figure", "hysteresis_figure"]
 
 
 def fit_figure(result, model):
@@ -54,13 +50,13 @@ def _loop(model, record, dt, z0, names):
 
 
 def hysteresis_figure(result, start_config):
-    """The hysteresis loop along the estimation record: the start model, the fitted model, and
-    (quarter-car records with body acceleration and deflection) the spring's force seen in the
-    measurements, ``u - m2 a_body - r2 dd`` against the measured deflection (``m2``, ``r2`` and the
-    deflection rate ``dd`` of the fitted model)."""
+    """The hysteresis loop the model declares (:attr:`Model.identification_loop`) along the estimation
+    record: the start model, the fitted model, and the loop seen in the measurements where the model
+    can tell it (:meth:`Model.measured_loop`, e.g. the quarter-car's spring force from its body's
+    force balance)."""
     fitted = result.config
     model = fitted.model()
-    names = LOOPS.get(model.name)
+    names = model.identification_loop
     fig, ax = new_axes(size=(6.0, 4.5))
     if names is None:
         ax.set_title(f"{model.name} declares no hysteresis loop")
@@ -77,13 +73,10 @@ def hysteresis_figure(result, start_config):
             ax.plot([], [], label=f"{label}: not drawn, its simulation diverges at t = {error.t:g} s", **style)
             continue
         ax.plot(x, y, label=label, **style)
-    if model.name == "quarter_car" and {"deflection", "body_acceleration"} <= set(record.signals):
-        # the body's force balance on the measured acceleration, less the fitted damper's force
-        rate, _ = _loop(model, record, dt, np.array(fitted.initial_state), ("deflection_rate", "deflection_rate"))
-        v = model.vehicle
-        force = record.u[:, 0] - v.m2 * record.signals["body_acceleration"] - v.r2 * rate
-        ax.plot(record.signals["deflection"], force, ".", ms=1.5, color="C0", alpha=0.5,
-                label=r"from the measurements: $u - m_2 \ddot x_2 - r_2 \dot d$ (fitted $m_2$, $r_2$)")
+    z0 = np.array(fitted.initial_state)
+    measured = model.measured_loop(record.signals, record.u, lambda name: _loop(model, record, dt, z0, (name, name))[0])
+    if measured is not None:
+        ax.plot(measured[0], measured[1], ".", ms=1.5, color="C0", alpha=0.5, label=measured[2])
     ax.set_xlabel(f"{model.label(names[0])} [{model.unit(names[0])}]")
     ax.set_ylabel(f"{model.label(names[1])} [{model.unit(names[1])}]")
     ax.set_title("Hysteresis loop along the estimation record")

@@ -139,6 +139,8 @@ class Model(ABC):
     #: ``(signal, road signal or None)`` per panel of the controlled-versus-uncontrolled figure;
     #: the signals are also those whose steady-state amplitudes ``reproduce`` reports
     response_panels: tuple = ()
+    #: ``(x, y)`` of the hysteresis loop an identification figure draws (states or outputs); None: none
+    identification_loop: tuple[str, str] | None = None
     #: units of the signals that are not states or standard outputs (inputs, road inputs), for labels
     signal_units: dict[str, str] = {}
     #: words for figure labels and legends, by signal name
@@ -247,6 +249,12 @@ class Model(ABC):
                 name = name[: -len(suffix)]
                 break
         return OUTPUT_UNITS.get(name, "-")
+
+    def measured_loop(self, signals: dict, u, simulated):
+        """The hysteresis loop seen in a record's measured ``signals`` (``u`` the applied force;
+        ``simulated(name)`` this model's signal along the record): ``(x, y, label)``, or None when
+        the model cannot tell it from what was measured."""
+        return None
 
     def label(self, name: str) -> str:
         """Words for ``name`` in figures (the name itself unless the model says more)."""

@@ -134,6 +134,7 @@ class BoucWenBenchmark(Model):
     default_initial_state = (0.001, 0.0, 0.0)
     plot_signals = ("u", "y")
     response_panels = (("y", None),)
+    identification_loop = ("y", "z")
     signal_units = {"u": "N", "restoring_force": "N"}
     signal_labels = {"y": "displacement $y$", "v": "velocity $y'$", "z": "hysteretic force $z$",
                      "u": "applied force $u$", "restoring_force": "restoring force $k_L y + z$"}

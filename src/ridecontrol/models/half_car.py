@@ -278,6 +278,7 @@ class HalfCar(Model):
     signal_units = {"u_front": "N", "u_rear": "N", "hf": "m", "hr": "m", "hfdot": "m/s", "hrdot": "m/s"}
     plot_signals = (("hf", "hr"), ("x1f", "x1r"), "zb", "theta")
     response_panels = (("x1f", "hf"), ("x1r", "hr"), ("zb", None), ("theta", None))
+    identification_loop = ("deflection_front", "restoring_force_front")
     signal_labels = {"x1f": "front wheel $x_{1f}$", "x1r": "rear wheel $x_{1r}$", "zb": "body heave $z_b$",
                      "theta": r"body pitch $\theta$ (nose down)", "hf": "front road $h_f$", "hr": "rear road $h_r$",
                      "u_front": "front actuator force $u_f$", "u_rear": "rear actuator force $u_r$",

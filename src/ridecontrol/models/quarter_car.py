@@ -252,6 +252,7 @@ class QuarterCar(Model):
     hysteresis_states = (4,)
     plot_signals = ("h", "x1", "x2")
     response_panels = (("x1", "h"), ("x2", "h"))
+    identification_loop = ("deflection", "restoring_force")
     signal_units = {"u": "N", "h": "m", "hdot": "m/s"}
     signal_labels = {"x1": "wheel displacement $x_1$", "x2": "body displacement $x_2$", "h": "road $h$",
                      "u": "actuator force $u$", "s": "hysteretic $s$",
@@ -299,6 +300,16 @@ class QuarterCar(Model):
     def static_tyre_loads(self) -> tuple[float]:
         """Tyre load at rest, ``(m1 + m2) g`` [N]; the ``tyre_load`` output is the change from it."""
         return ((self.vehicle.m1 + self.vehicle.m2) * STANDARD_GRAVITY,)
+
+    def measured_loop(self, signals, u, simulated):
+        """The spring's force from the body's force balance on the measured acceleration, less this
+        model's damper, ``u - m2 a_body - r2 dd``, against the measured deflection."""
+        if not {"deflection", "body_acceleration"} <= set(signals):
+            return None
+        v = self.vehicle
+        force = u[:, 0] - v.m2 * signals["body_acceleration"] - v.r2 * simulated("deflection_rate")
+        label = r"from the measurements: $u - m_2 \ddot x_2 - r_2 \dot d$ (the fitted model's $m_2$, $r_2$)"
+        return signals["deflection"], force, label
 
     def deflection_matrix(self):
         """``d = x2 - x1``."""

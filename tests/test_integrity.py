@@ -19,21 +19,13 @@ import pytest
 from ridecontrol import interrupts
 from ridecontrol.cli import main
 
+from .conftest import hidden, write
+
 SHORT = "[horizon]\nT = 0.3\ndt = 0.001\n"
 STEEPEST = SHORT + "[controllers]\nmethod = \"steepest\"\nmax_iter = 100000\ntol = 0.0\n"
 OBJECTIVE = SHORT + ("[weights]\nQT = 0.0\nQz = 0.0\nQu = 1e-8\n"
                      "[objective]\nwk_body_acceleration = 1000.0\n"
                      "[controllers]\nmpc_horizon = 0.05\n")
-
-
-def write(folder: Path, text: str, name: str) -> Path:
-    path = Path(folder) / name
-    path.write_text(text)
-    return path
-
-
-def hidden(folder: Path) -> list[str]:
-    return sorted(p.name for p in Path(folder).iterdir() if p.name.startswith("."))
 
 
 # =========================================================================================

@@ -28,20 +28,11 @@ from ridecontrol.config import Config, load_config
 from ridecontrol.io import OutputLock, read_csv
 from ridecontrol.params import ConfigError
 
+from .conftest import hidden, write
+
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = "[horizon]\nT = 0.3\ndt = 0.001\n"
 LONG_STEEPEST = ["optimize", "--method", "steepest", "--max-iter", "100000", "--tol", "0"]
-
-
-def write(folder: Path, text: str, name: str) -> Path:
-    path = Path(folder) / name
-    path.write_text(text)
-    return path
-
-
-def hidden(folder: Path) -> list[str]:
-    """Hidden entries (temporary folders, lock files) in ``folder``."""
-    return sorted(p.name for p in Path(folder).iterdir() if p.name.startswith("."))
 
 
 def cli(*args, timeout=120, env=None):

@@ -34,7 +34,7 @@ from numba.extending import intrinsic
 
 from .jit import njit
 from .types import JAC_TYPE, RHS_TYPE
-from .riccati import riccati_sweep_boxed, step_jacobians
+from .riccati import MIN_STEP, MU_START, riccati_sweep_boxed, step_jacobians
 from .rk4 import quadratic_cost, rk4_sweep
 
 __all__ = ["mpc_sample", "mpc_closed_loop", "monotonic_ns", "thread_cpu_ns", "ROLLOUT_DIVERGED", "RICCATI_FAILED"]
@@ -49,8 +49,6 @@ _cube = types.float64[:, :, ::1]
 #: Status of :func:`mpc_sample` (otherwise the number of Gauss-Newton iterations done).
 ROLLOUT_DIVERGED = -1
 RICCATI_FAILED = -2
-_MIN_STEP = 1e-10
-_MU_START = 1e-8  # Levenberg-Marquardt regularisation, relative to Ts * max(Qu)
 
 
 def _clock(clock_id: int, what: str):
@@ -160,7 +158,7 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
         mu = 0.0
         while not riccati_sweep_boxed(A[:n], B[:n], Z[:n + 1], U[:n], Ts, terminal, Qz, Qu, mu, lower, upper, kff[:n],
                                       K[:n], expected):
-            mu = max(10.0 * mu, _MU_START * mu_scale)
+            mu = max(10.0 * mu, MU_START * mu_scale)
             if mu > 1e6 * mu_scale:
                 return RICCATI_FAILED
         for j in range(n):  # the rollouts' sign: u = u_ff - K (z - z_ref)
@@ -171,7 +169,7 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
         if iterations >= n_iter or -expected[0] <= tol * f:
             break
         alpha, f_try = 1.0, f
-        while alpha >= _MIN_STEP:
+        while alpha >= MIN_STEP:
             for j in range(n):
                 for i in range(nu):
                     Uff[j, i] = U[j, i] + alpha * kff[j, i]
@@ -180,7 +178,7 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
                 if f_try < f:
                     break
             alpha *= 0.5
-        if alpha < _MIN_STEP:  # no decrease along this step: keep it as the plan, stop here
+        if alpha < MIN_STEP:  # no decrease along this step: keep it as the plan, stop here
             break
         f = f_try
         Z, Zt = Zt, Z

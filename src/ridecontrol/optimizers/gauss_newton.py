@@ -25,14 +25,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import quadratic_cost, riccati_sweep_boxed, step_jacobians
+from ..kernels.riccati import MIN_STEP, MU_START
 from ..results import SimulationDiverged
 from .base import Optimizer, register_method
 
 __all__ = ["GaussNewton"]
 
 ACCEPT = 1e-4  # accepted if the actual decrease is at least this fraction of the predicted one
-MIN_STEP = 1e-10
-MU_START = 1e-8  # Levenberg-Marquardt regularisation, relative to the scale of Q_uu
 
 
 @register_method

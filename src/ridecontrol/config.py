@@ -50,6 +50,9 @@ class Config:
     initial_state: tuple[float, ...] | None = None
     sections: dict = field(default_factory=dict)
     """Common section name -> parameter object."""
+    at_rest: bool = False
+    """Start at rest on the road (``[initial_state] at_rest = true``): ``initial_state`` is the
+    static equilibrium on the road's height at t = 0 (:func:`ridecontrol.analysis.equilibrium.rest_state`)."""
 
     def __post_init__(self):
         model_cls = MODELS[self.model_kind]
@@ -57,7 +60,18 @@ class Config:
         object.__setattr__(self, "model_params", params)
         if self.road is None:
             object.__setattr__(self, "road", ROADS["harmonic"]())
-        if self.initial_state is None:
+        if self.at_rest:
+            from .analysis.equilibrium import rest_state
+
+            if self.initial_state is not None:
+                raise ConfigError("initial_state.at_rest", "fixes every state (at rest on the road); "
+                                                           "give no state values with it")
+            try:
+                z0 = rest_state(MODELS[self.model_kind](**params), self.road)
+            except ValueError as error:
+                raise ConfigError("initial_state.at_rest", str(error)) from None
+            object.__setattr__(self, "initial_state", tuple(float(x) for x in z0))
+        elif self.initial_state is None:
             object.__setattr__(self, "initial_state", tuple(model_cls.default_initial_state))
         common = {name: cls() for name, cls in COMMON_SECTIONS.items()} | self.sections
         object.__setattr__(self, "sections", common)
@@ -121,8 +135,15 @@ class Config:
     def with_values(self, values: dict) -> "Config":
         """A copy with single keys set by dotted name, e.g. ``{"vehicle.m2": 360.0}`` (validated)."""
         data = self.to_dict()
+        states = dict(zip(MODELS[self.model_kind].state_names, self.initial_state))
         for key, value in values.items():
             section, name = key.split(".")
+            if section == "initial_state":  # a state set on a start at rest: the rest state, that state changed
+                if name == "at_rest":
+                    data[section] = {"at_rest": value} if value is True else states
+                    continue
+                if "at_rest" in data[section]:
+                    data[section] = dict(states)
             if section not in data or name not in data[section]:
                 raise ConfigError(key, "unknown key")
             data[section] = {**data[section], name: value}
@@ -145,20 +166,22 @@ class Config:
                         for name, section_cls in model_cls.sections.items()}
         road = dict(_table(data.pop("road", {}), "road"))
         road = validated(ROADS[_kind(road, "road", ROADS, "harmonic")], "road", **road)
-        z0 = _initial_state(_table(data.pop("initial_state", {}), "initial_state"), model_cls)
+        z0, at_rest = _initial_state(_table(data.pop("initial_state", {}), "initial_state"), model_cls)
         sections = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
                     for name, section_cls in COMMON_SECTIONS.items()}
         if data:
             raise ConfigError(_key_text(next(iter(data))), f"unknown section; sections are "
                                                 f"{['model', *model_cls.sections, 'road', 'initial_state', *COMMON_SECTIONS]}")
-        return cls(model_kind=kind, model_params=model_params, road=road, initial_state=z0, sections=sections)
+        return cls(model_kind=kind, model_params=model_params, road=road, initial_state=z0, sections=sections,
+                   at_rest=at_rest)
 
     def to_dict(self) -> dict:
         model_cls = MODELS[self.model_kind]
         data = {"model": {"kind": self.model_kind}}
         data |= {name: _section_dict(obj) for name, obj in self.model_params.items()}
         data["road"] = {"kind": self.road.kind, **_section_dict(self.road)}
-        data["initial_state"] = dict(zip(model_cls.state_names, self.initial_state))
+        data["initial_state"] = {"at_rest": True} if self.at_rest else dict(zip(model_cls.state_names,
+                                                                                 self.initial_state))
         data |= {name: _section_dict(obj) for name, obj in self.sections.items()}
         return data
 
@@ -166,7 +189,8 @@ class Config:
         """The configuration as commented TOML, accepted back by :func:`load_config`."""
         model_cls = MODELS[self.model_kind]
         units = dict(zip(model_cls.state_names, model_cls.state_units))
-        docs = {"initial_state": {name: f"initial {name} [{units[name]}]" for name in model_cls.state_names}}
+        docs = {"initial_state": {name: f"initial {name} [{units[name]}]" for name in model_cls.state_names}
+                                 | {"at_rest": AT_REST_DOC}}
         objects = {**self.model_params, "road": self.road, **self.sections}
         lines = ["# ridecontrol configuration; every key is optional and defaults to the value shown.", ""]
         # file paths absolute: the file loads from any working folder, wherever it is written
@@ -205,14 +229,30 @@ def _kind(table: dict, section: str, registry: dict, default: str) -> str:
     return kind
 
 
-def _initial_state(values: dict, model_cls) -> tuple[float, ...]:
+#: What ``[initial_state] at_rest`` means, for the commented TOML.
+AT_REST_DOC = ("start at rest on the road: every state the static equilibrium on the road's height at t = 0 "
+               "(wheels and body lifted by h(0), velocities and hysteresis zero); no state values with it")
+
+
+def _initial_state(values: dict, model_cls) -> tuple[tuple[float, ...] | None, bool]:
+    """The initial state of ``[initial_state]`` and whether it is ``at_rest`` (then the state is ``None``)."""
     names = model_cls.state_names
+    values = dict(values)
+    at_rest = values.pop("at_rest", False)
+    if not isinstance(at_rest, bool):
+        raise ConfigError("initial_state.at_rest", f"must be true or false, got {at_rest!r}")
+    if at_rest and values:
+        raise ConfigError("initial_state.at_rest", f"fixes every state (at rest on the road); give no state "
+                                                   f"values with it, got {[_key_text(k) for k in values]}")
     for key, value in values.items():
         if key not in names:
-            raise ConfigError(f"initial_state.{_key_text(key)}", f"unknown key; states are {list(names)}")
+            raise ConfigError(f"initial_state.{_key_text(key)}", f"unknown key; states are {list(names)} "
+                                                                 f"(or at_rest = true)")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ConfigError(f"initial_state.{key}", "must be a finite number")
-    return tuple(float(values.get(n, d)) for n, d in zip(names, model_cls.default_initial_state))
+    if at_rest:
+        return None, True
+    return tuple(float(values.get(n, d)) for n, d in zip(names, model_cls.default_initial_state)), False
 
 
 def _section_dict(obj) -> dict:

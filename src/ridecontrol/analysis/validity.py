@@ -14,7 +14,7 @@ import numpy as np
 from .modal import modes
 
 __all__ = ["ValidityWarning", "case_warnings", "run_warnings", "STEPS_PER_PERIOD", "CONTACT_LOSS_LIMIT",
-           "DEFAULT_TRAVEL_LIMIT", "ROAD_ELEVATION_LIMIT", "ROAD_FREQUENCY_LIMIT"]
+           "DEFAULT_TRAVEL_LIMIT", "INITIAL_LOAD_FRACTION", "dividing_dt", "ROAD_ELEVATION_LIMIT", "ROAD_FREQUENCY_LIMIT"]
 
 #: Fewest time steps per period of the fastest road content or mode before the step is too coarse.
 STEPS_PER_PERIOD = 20
@@ -30,6 +30,8 @@ ROAD_ELEVATION_LIMIT = 0.5
 #: wavelength (1/2.83 m = 0.35 m, about two contact patches, which the tyre envelops) met at
 #: 50 m/s (180 km/h) is 141 Hz; faster content is a unit slip (rad/s for Hz, a wrong speed).
 ROAD_FREQUENCY_LIMIT = 150.0
+#: A dynamic tyre load at t0 beyond this fraction of the static load: the car does not start at rest on its road.
+INITIAL_LOAD_FRACTION = 0.1
 #: Share of the road's rate variance below the frequency taken as its highest content.
 _CONTENT_SHARE = 0.999
 
@@ -68,6 +70,19 @@ def road_content_frequency(problem) -> float:
     return float(freq[min(np.searchsorted(share, _CONTENT_SHARE), len(freq) - 1)])
 
 
+def dividing_dt(T: float, dt_max: float) -> float:
+    """A time step ``<= dt_max`` that divides ``T`` into a whole number of steps (what
+    ``[horizon]`` accepts): the largest of at most 3 significant digits down to a tenth of
+    ``dt_max``, else ``T`` over the fewest steps."""
+    exponent = int(np.floor(np.log10(dt_max))) - 2
+    for mantissa in range(int(dt_max / 10.0**exponent * (1 + 1e-12)), 99, -1):
+        dt = float(f"{mantissa}e{exponent}")
+        ratio = T / dt
+        if dt <= dt_max and abs(ratio - round(ratio)) <= 1e-9 * max(ratio, 1.0):
+            return dt
+    return T / max(1, int(np.ceil(T / dt_max * (1 - 1e-12))))
+
+
 def case_warnings(problem) -> list[ValidityWarning]:
     """Warnings about a case before it runs: the time step, the force limit, the road's height and content."""
     found = []
@@ -78,8 +93,23 @@ def case_warnings(problem) -> list[ValidityWarning]:
         if f > 0 and 1.0 / (f * dt) < STEPS_PER_PERIOD:
             found.append(ValidityWarning(
                 "horizon.dt", dt, f"dt = {dt:g} s gives {1.0 / (f * dt):.1f} steps per period of {what} at "
-                                  f"{f:.3g} Hz (fewer than {STEPS_PER_PERIOD}); reduce dt to {1 / (STEPS_PER_PERIOD * f):.2g} s"))
+                                  f"{f:.3g} Hz (fewer than {STEPS_PER_PERIOD}); reduce dt to "
+                                  f"{dividing_dt(problem.n_steps * dt, 1 / (STEPS_PER_PERIOD * f)):.12g} s (it divides T)"))
     loads = model.static_tyre_loads
+    if loads is not None and problem.W.shape[1]:
+        from .equilibrium import initial_tyre_load, rest_road_inputs
+
+        load = initial_tyre_load(model, problem.z0, rest_road_inputs(model, problem.road, problem.t0))
+        worst = int(np.argmax(np.abs(load) / np.asarray(loads)))
+        if load is not None and abs(load[worst]) > INITIAL_LOAD_FRACTION * loads[worst]:
+            corner = model.corners[worst] if len(model.corners) == len(loads) else ""
+            found.append(ValidityWarning(
+                "initial_state", float(load[worst]),
+                f"the car does not start at rest on its road: the initial state puts a tyre load of "
+                f"{load[worst]:.4g} N{' at corner ' + corner.lstrip('_') if corner else ''} on it at t = "
+                f"{problem.t0:g} s, {100 * abs(load[worst]) / loads[worst]:.0f} % of the static load "
+                f"(the road is at {rest_road_inputs(model, problem.road, problem.t0)[0]:.4g} m); "
+                f"[initial_state] at_rest = true starts it in static equilibrium"))
     if problem.u_max is not None and loads is not None:
         smallest = min(loads)
         if np.min(problem.u_max) < FORCE_LIMIT_FRACTION * smallest:

@@ -88,3 +88,64 @@ class TestDtAdvice:
         advised = float(warning.message.split("reduce dt to ")[1].split(" s")[0])
         assert advised == 0.0008
         Horizon(T=config.horizon.T, dt=advised)
+
+
+class TestMeasuredRoads:
+    """Local interpolants, and delayed copies of a measured road that start before it."""
+
+    @pytest.fixture()
+    def profile(self, tmp_path):
+        t = np.arange(0.0, 2.0001, 0.01)
+        h = 0.01 * np.sin(2 * np.pi * 1.3 * t) + 0.002 * np.cos(2 * np.pi * 7 * t)
+        path = tmp_path / "p.csv"
+        path.write_text("t,h\n" + "\n".join(f"{a:.17g},{b:.17g}" for a, b in zip(t, h)) + "\n")
+        return path, t, h
+
+    @pytest.mark.parametrize("interpolation", ["linear", "pchip", "akima"])
+    def test_local_interpolants_do_not_look_ahead(self, profile, tmp_path, interpolation):
+        from ridecontrol.roads import MeasuredRoad
+
+        path, t, h = profile
+        road = MeasuredRoad(file=str(path), interpolation=interpolation)
+        assert np.allclose(road.h(t), h, atol=1e-15)
+        h2 = h.copy()
+        h2[150:] += 0.05  # change the profile from t = 1.5 s on
+        changed = tmp_path / "q.csv"
+        changed.write_text("t,h\n" + "\n".join(f"{a:.17g},{b:.17g}" for a, b in zip(t, h2)) + "\n")
+        other = MeasuredRoad(file=str(changed), interpolation=interpolation)
+        before = np.linspace(0.0, 1.45, 300)  # 50 ms and more ahead of the change: the same road
+        assert np.array_equal(road.h(before), other.h(before)) and np.array_equal(road.hdot(before), other.hdot(before))
+        cubic = MeasuredRoad(file=str(path)), MeasuredRoad(file=str(changed))
+        assert not np.array_equal(cubic[0].h(before), cubic[1].h(before))  # the global spline looks ahead
+        # hdot is the derivative of h
+        mid = t[10:190] + 0.0037  # between samples
+        eps = 1e-7
+        slope = (road.h(mid + eps) - road.h(mid - eps)) / (2 * eps)
+        assert np.allclose(road.hdot(mid), slope, atol=1e-5 if interpolation != "linear" else 1e-3)
+
+    @pytest.mark.parametrize("delay", [0.02, 0.5])
+    def test_a_delayed_measured_road_holds_its_first_sample(self, profile, delay):
+        from ridecontrol.roads import DelayedRoad, MeasuredRoad
+
+        path, t, h = profile
+        for interpolation in ("cubic", "pchip"):
+            late = DelayedRoad(MeasuredRoad(file=str(path), interpolation=interpolation), delay)
+            early = np.linspace(0.0, delay, 20, endpoint=False)
+            assert np.all(late.h(early) == h[0]) and np.all(late.hdot(early) == 0.0)
+            assert late.h(np.array([delay + 0.3]))[0] == pytest.approx(np.interp(0.3, t, h), abs=1e-4)
+
+    def test_preview_delay_and_road_delay_run_on_a_profile_that_starts_at_0(self, profile, tmp_path, capsys):
+        import json
+
+        from ridecontrol.cli import main
+
+        path, _, _ = profile
+        config = tmp_path / "c.toml"
+        config.write_text(f'[road]\nkind = "measured"\nfile = "{path}"\n[horizon]\nT = 0.3\n'
+                          '[initial_state]\nat_rest = true\n[controllers]\npreview_delay = 0.02\nmpc_horizon = 0.05\n')
+        assert main(["compare", "--config", str(config), "--controllers", "passive,mpc",
+                     "--out", str(tmp_path / "o")]) == 0
+        assert main(["preview", "--config", str(config), "--lengths", "0.01", "--out", str(tmp_path / "p")]) == 0
+        err = capsys.readouterr().err
+        assert "PCHIP" in err  # the preview study takes the local interpolant
+        assert json.loads((tmp_path / "p" / "summary.json").read_text())

@@ -383,10 +383,22 @@ def plot_sweep(x, y, groups=None, x_label="", y_label="", group_label=None, ax=N
                       bbox_to_anchor=(1.01, 1.0))  # beside the axes: never over the data
     if x_ticks is not None:
         ax.set_xticks(range(len(x_ticks)), x_ticks, rotation=20, fontsize=8)
-    ax.set_xlabel(x_label)
+    elif _geometric(xs):  # a log-spaced axis (log = true, loguniform) on a log scale
+        ax.set_xscale("log")
+    ax.set_xlabel(textwrap.fill(x_label, 60))
     ax.set_ylabel(y_label)
     ax.grid(True, alpha=0.3)
     return ax
+
+
+def _geometric(values) -> bool:
+    """Whether positive numbers spread over more than a factor 10 are spaced evenly on a log scale
+    rather than a linear one."""
+    v = np.unique(np.asarray(values, dtype=float))
+    if len(v) < 3 or not np.all(v > 0) or v[-1] < 10 * v[0]:
+        return False
+    return float(np.std(np.diff(np.log(v)))) < float(np.std(np.diff(v)) / np.mean(np.diff(v))) * \
+        float(np.mean(np.diff(np.log(v))))
 
 
 def _capitalised(text: str) -> str:

@@ -5,6 +5,10 @@ configured) the receding-horizon controller runs the configured plant; passive, 
 preview) and the open-loop optimum (the whole road, the bound no causal controller beats)
 are the references. Every run is scored on the problem's cost ``J`` (the whole horizon) and
 the ISO 2631-1 Wk-weighted RMS body acceleration (over ``t >= [analysis] metrics_from``).
+
+A measured road interpolated by the global cubic spline is studied with PCHIP instead
+(:func:`causal_road`): the spline makes the road at ``t`` depend on samples far ahead, so a
+study of how far ahead the controller sees would not be exactly causal.
 """
 
 from __future__ import annotations
@@ -15,9 +19,9 @@ from dataclasses import dataclass
 from .comparison import compare, evaluate
 from .controllers import build_controllers
 from .mpc import MPC
-from .roads import ISO8608Road
+from .roads import ISO8608Road, MeasuredRoad
 
-__all__ = ["PreviewPoint", "REFERENCES", "iso_variant", "references", "value_of_preview"]
+__all__ = ["PreviewPoint", "REFERENCES", "iso_variant", "references", "value_of_preview", "causal_road"]
 
 #: The reference controllers of the curves.
 REFERENCES = ("passive", "lqr", "optimal")
@@ -40,7 +44,18 @@ class PreviewPoint:
 def iso_variant(config, road_class: str = "C", speed: float = 20.0, seed: int = 1):
     """``config`` on an ISO 8608 road of ``road_class`` at ``speed`` (everything else kept)."""
     road = ISO8608Road(road_class=road_class, speed=speed, seed=seed)
-    return dataclasses.replace(config, road=road)
+    # a start at rest is at rest on the new road
+    return dataclasses.replace(config, road=road, initial_state=None if config.at_rest else config.initial_state)
+
+
+def causal_road(config):
+    """``config`` with a measured road's global cubic spline replaced by the local PCHIP
+    interpolant (the same samples; a road of another kind or interpolation is kept)."""
+    road = config.road
+    if not isinstance(road, MeasuredRoad) or road.interpolation in MeasuredRoad.LOCAL:
+        return config
+    local = dataclasses.replace(road, interpolation="pchip")
+    return dataclasses.replace(config, road=local, initial_state=None if config.at_rest else config.initial_state)
 
 
 def references(config, progress=None) -> dict:

@@ -258,9 +258,16 @@ class MeasuredRoad(RoadProfile):
     """A measured profile read from a CSV file with a header line: columns ``t,h``
     (time [s], elevation [m]) or ``x,h`` (distance [m], elevation [m], needs ``speed``).
 
-    Interpolated by a cubic spline (``hdot`` its exact derivative, continuous) or
-    piecewise linearly (``hdot`` the slope of each segment). Evaluating outside the
-    measured range is an error, never a silent extrapolation. A relative ``file`` in a
+    Interpolated by a global not-a-knot cubic spline (``"cubic"``, ``hdot`` its exact
+    derivative, continuous), or locally: piecewise linearly (``"linear"``, ``hdot`` the slope
+    of each segment), by PCHIP (``"pchip"``, monotone piecewise cubic Hermite, C1) or by
+    Akima's piecewise cubic (``"akima"``, C1). The global spline makes ``h(t)`` depend on
+    every sample, also those far ahead of ``t`` (by about 1e-14 m 50 ms ahead): a causal
+    study on it is not exactly causal. A local interpolant depends only on the samples next
+    to ``t`` (linear: the two around it; PCHIP and Akima: two and three on each side), so the
+    ``preview`` study takes PCHIP for a cubic profile. Evaluating outside the measured range
+    is an error, never a silent extrapolation; a delayed copy of the road
+    (:class:`DelayedRoad`: a late preview, a late plant) holds the first sample before it. A relative ``file`` in a
     configuration file is relative to that file's folder (:func:`ridecontrol.config.load_config`).
     """
 
@@ -274,8 +281,11 @@ class MeasuredRoad(RoadProfile):
     """CSV file with columns t,h or x,h."""
     speed: Positive | None = None
     """Vehicle speed [m/s]; required for an x,h profile, not allowed for t,h."""
-    interpolation: Literal["cubic", "linear"] = "cubic"
-    """Interpolant between samples: a not-a-knot cubic spline, or piecewise linear."""
+    interpolation: Literal["cubic", "linear", "pchip", "akima"] = "cubic"
+    """Interpolant between samples: "cubic" (a global not-a-knot spline: h(t) depends on samples far ahead), or a local one that depends only on the neighbouring samples: "linear", "pchip" (monotone cubic Hermite) or "akima"."""
+
+    #: the interpolants that depend only on the samples next to t
+    LOCAL: ClassVar[tuple[str, ...]] = ("linear", "pchip", "akima")
 
     @model_validator(mode="after")
     def _load(self):
@@ -328,19 +338,20 @@ class MeasuredRoad(RoadProfile):
 
     @cached_property
     def _spline(self):
-        from scipy.interpolate import CubicSpline
+        from scipy.interpolate import Akima1DInterpolator, CubicSpline, PchipInterpolator
 
-        return CubicSpline(*self._samples)
+        cls = {"cubic": CubicSpline, "pchip": PchipInterpolator, "akima": Akima1DInterpolator}[self.interpolation]
+        return cls(*self._samples)
 
     def h(self, t):
         t = self._check(t)
-        if self.interpolation == "cubic":
+        if self.interpolation != "linear":
             return self._spline(t)
         return np.interp(t, *self._samples)
 
     def hdot(self, t):
         t = self._check(t)
-        if self.interpolation == "cubic":
+        if self.interpolation != "linear":
             return self._spline(t, 1)
         ts, hs = self._samples
         slope = np.diff(hs) / np.diff(ts)
@@ -352,18 +363,33 @@ class MeasuredRoad(RoadProfile):
 
 
 class DelayedRoad(RoadProfile):
-    """``road`` reached ``delay`` seconds later: ``h(t) = road.h(t - delay)``."""
+    """``road`` reached ``delay`` seconds later: ``h(t) = road.h(t - delay)``.
+
+    A road that starts at a time (a measured profile's first sample, :attr:`MeasuredRoad.t_range`)
+    is held at its first height before it (``hdot = 0``), as the half-car's rear wheel holds
+    ``h(0)`` until it reaches the front wheel's start: behind its start the road is not known.
+    A road given for every time (harmonic, ISO 8608, bump) is read at ``t - delay`` throughout.
+    """
 
     kind = "delayed"
 
     def __init__(self, road: RoadProfile, delay: float):
         self.road, self.delay = road, float(delay)
 
+    def _shifted(self, t):
+        """``t - delay``, and where it falls before the road's start (held there)."""
+        shifted = np.asarray(t, dtype=float) - self.delay
+        start = getattr(self.road, "t_range", (-np.inf,))[0]
+        before = shifted < start
+        return np.where(before, start, shifted), before
+
     def h(self, t):
-        return self.road.h(np.asarray(t, dtype=float) - self.delay)
+        shifted, _ = self._shifted(t)
+        return self.road.h(shifted)
 
     def hdot(self, t):
-        return self.road.hdot(np.asarray(t, dtype=float) - self.delay)
+        shifted, before = self._shifted(t)
+        return np.where(before, 0.0, self.road.hdot(shifted))
 
     def describe(self) -> dict:
         return {"kind": self.kind, "delay": self.delay, "road": self.road.describe()}

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from . import SUMMARIES
@@ -56,13 +58,17 @@ def _lengths(text: str, config) -> list[float]:
 
 
 def _roads(args, config):
-    from ..preview import iso_variant
+    from ..preview import causal_road, iso_variant
 
     if not (np.isfinite(args.iso_speed) and args.iso_speed > 0):
         raise ConfigError("--iso-speed", f"must be a finite speed > 0, got {args.iso_speed}")
     if args.iso_class.strip().upper() not in "ABCDEFGH" or len(args.iso_class.strip()) != 1:
         raise ConfigError("--iso-class", f"must be one of A-H, got {args.iso_class!r}")
-    return {"configured": config, "iso8608": iso_variant(config, args.iso_class.strip().upper(), args.iso_speed)}
+    configured = causal_road(config)
+    if configured is not config:
+        print(f"the measured road is interpolated by PCHIP (local) in place of the cubic spline, whose road "
+              f"at t depends on samples far ahead", file=sys.stderr)
+    return {"configured": configured, "iso8608": iso_variant(config, args.iso_class.strip().upper(), args.iso_speed)}
 
 
 def figure(curves: dict, refs: dict, titles: dict):

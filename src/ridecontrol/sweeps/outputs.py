@@ -119,8 +119,8 @@ def summary_figure(run: SweepRun):
         x=[r["overrides"][x_key] for r in ok],
         y=[r["metrics"][metric] for r in ok],
         groups=None if group_key is None else [r["overrides"][group_key] for r in ok],
-        x_label=_axis_label(sweep, x_key), y_label=_metric_label(sweep, metric),
-        group_label=None if group_key is None else _axis_label(sweep, group_key),
+        x_label=_tex(_axis_label(sweep, x_key)), y_label=_metric_label(sweep, metric),
+        group_label=None if group_key is None else _tex(_axis_label(sweep, group_key)),
     )
     n_failed = len(run.records) - len(ok)
     note = f"; {n_failed} failed case{'s' if n_failed != 1 else ''} not shown" if n_failed else ""
@@ -150,6 +150,13 @@ def _metric_words(sweep: Sweep, metric: str) -> str:
     return METRIC_WORDS.get(metric) or other.get(metric) or metric.replace("_", " ")
 
 
+def _tex(label: str) -> str:
+    """Powers in a figure label as superscripts: ``1/(N^2 s)`` -> ``1/(N$^2$ s)``."""
+    import re
+
+    return re.sub(r"\^(-?\d+)", r"$^{\1}$", label)
+
+
 def _metric_label(sweep: Sweep, metric: str) -> str:
     return f"{_metric_words(sweep, metric)} [{sweep.units.get(metric, '-')}]".replace("^2", "$^2$")
 
@@ -171,7 +178,11 @@ def _axis_label(sweep: Sweep, key: str) -> str:
         if "[" in doc:
             unit = doc[doc.rindex("[") + 1:doc.rindex("]")]
             words = doc[:doc.rindex("[")].strip().rstrip(",;")
+            # the first clause only: a label, not the docstring
+            for stop in (", ", " (", "; ", ": "):
+                words = words.split(stop)[0]
             words = words[:1].lower() + words[1:]
+            unit = unit.replace("**", "^")
     elif section == "initial_state":
         units = dict(zip(MODELS[config.model_kind].state_names, MODELS[config.model_kind].state_units))
         unit, words = units.get(name, "-"), f"initial {name}"

@@ -149,3 +149,38 @@ class TestMeasuredRoads:
         err = capsys.readouterr().err
         assert "PCHIP" in err  # the preview study takes the local interpolant
         assert json.loads((tmp_path / "p" / "summary.json").read_text())
+
+
+class TestComfortPoint:
+    """ISO 2631 at the seat (configurable), and a_w above each axle reported beside it."""
+
+    @pytest.mark.parametrize("seat_x", [0.0, 0.6, -1.0])
+    def test_a_w_at_the_seat_and_above_each_axle(self, seat_x):
+        from ridecontrol.analysis import ride_metrics
+        from ridecontrol.analysis.iso2631 import wk_filter
+
+        config = load_config(os.path.join(EXAMPLES, "comfort_halfcar_iso_c.toml")).with_values(
+            {"horizon.T": 0.5, "vehicle.seat_x": seat_x})
+        trajectory = config.problem().simulate()
+        metrics = ride_metrics(trajectory)
+        dt = config.horizon.dt
+        v = config.model().vehicle
+        seat = trajectory["body_acceleration"] - seat_x * trajectory["pitch_acceleration"]
+        rms = lambda x: float(np.sqrt(np.mean(x ** 2)))
+        assert metrics["wk_rms_body_acceleration"] == pytest.approx(rms(wk_filter(seat, dt)), rel=1e-12)
+        for corner, lever in (("front", -v.a), ("rear", v.b)):
+            point = trajectory["body_acceleration"] + lever * trajectory["pitch_acceleration"]
+            assert metrics[f"wk_rms_body_acceleration_{corner}"] == pytest.approx(rms(wk_filter(point, dt)), rel=1e-12)
+        quarter = ride_metrics(Config().replace(horizon=Horizon(T=0.5)).problem().simulate())
+        assert not [k for k in quarter if k.startswith("wk_rms_body_acceleration_")]  # one corner: one a_w
+
+    @pytest.mark.parametrize("seat_x", [1.3, -1.5, "front"])
+    def test_a_seat_off_the_body_is_refused(self, tmp_path, capsys, seat_x):
+        from ridecontrol.cli import main
+
+        path = tmp_path / "c.toml"
+        value = f'"{seat_x}"' if isinstance(seat_x, str) else seat_x
+        path.write_text(f'[model]\nkind = "half_car"\n[vehicle]\nseat_x = {value}\n')
+        assert main(["simulate", "--config", str(path), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert "vehicle.seat_x" in err and "Traceback" not in err

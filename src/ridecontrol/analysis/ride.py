@@ -19,8 +19,9 @@ __all__ = ["ride_metrics", "METRICS", "at_bound_fraction"]
 METRICS: dict[str, tuple[str, str]] = {
     "rms_body_acceleration": ("m/s^2", "RMS body acceleration"),
     "peak_body_acceleration": ("m/s^2", "peak |body acceleration|"),
-    "wk_rms_body_acceleration": ("m/s^2", "ISO 2631-1 Wk-weighted RMS body acceleration a_w "
-                                          "(NaN when dt > 5 ms: the filter needs 200 samples per second)"),
+    "wk_rms_body_acceleration": ("m/s^2", "ISO 2631-1 Wk-weighted RMS body acceleration a_w at the seat (half-car: "
+                                          "below [vehicle] seat_x, the centre of mass by default; NaN when dt > 5 ms: "
+                                          "the filter needs 200 samples per second)"),
     "rms_suspension_travel": ("m", "RMS suspension deflection (x2 - x1 for the quarter-car; worst corner)"),
     "max_suspension_travel": ("m", "max |suspension deflection| (worst corner)"),
     "rms_tyre_load_ratio": ("-", "RMS dynamic tyre load / static tyre load ((m1 + m2) g for the quarter-car)"),
@@ -71,7 +72,8 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
     keep = trajectory.t >= t_from - 1e-12
     dt = float(trajectory.t[1] - trajectory.t[0])
     model = trajectory.model
-    acc = trajectory["body_acceleration"]
+    # ISO 2631-1 at the seat, where the model names one (the half-car's seat_x); else the body
+    acc = trajectory["seat_acceleration" if "seat_acceleration" in trajectory.outputs else "body_acceleration"]
     u = trajectory.u_grid[keep]
     deflection = [trajectory[f"deflection{c}"] for c in model.corners]
     travel = [d[keep] for d in deflection]
@@ -81,10 +83,14 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
         tyre, static = [np.full(keep.sum(), np.nan) for _ in model.corners], [np.nan] * len(model.corners)
     else:
         tyre = [trajectory[f"tyre_load{c}"][keep] for c in model.corners]
-    return {
+    wk_ok = 1.0 / dt >= 2 * WK["f2"]
+    # a_w above each corner too (the body points an objective's per-corner terms weight), with corners
+    above = {f"wk_rms_body_acceleration{c}": _rms(wk_filter(trajectory[f"body_acceleration{c}"], dt)[keep])
+             if wk_ok else float("nan") for c in model.corners if c and len(model.corners) > 1}
+    return above | {
         "rms_body_acceleration": _rms(acc[keep]),
         "peak_body_acceleration": float(np.max(np.abs(acc[keep]))),
-        "wk_rms_body_acceleration": _rms(wk_filter(acc, dt)[keep]) if 1.0 / dt >= 2 * WK["f2"] else float("nan"),
+        "wk_rms_body_acceleration": _rms(wk_filter(acc, dt)[keep]) if wk_ok else float("nan"),
         "rms_suspension_travel": max(_rms(d) for d in travel),
         "max_suspension_travel": max(float(np.max(np.abs(d))) for d in travel),
         "rms_tyre_load_ratio": max(_rms(f) / f0 for f, f0 in zip(tyre, static)),

@@ -38,9 +38,10 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+from pydantic import model_validator
 from pydantic.dataclasses import dataclass
 
-from ..params import STRICT, BoucWenParams, NonNegative, Positive
+from ..params import STRICT, BoucWenParams, NonNegative, Positive, Real
 from ..kernels.jit import njit
 from ..kernels.types import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE
 from .base import Model, Perturbation
@@ -99,6 +100,15 @@ class HalfCarParams:
     """Suspension travel beyond which the bump stops act, at both corners [m]; no bump stops when omitted."""
     bump_stop_stiffness: Positive = 200000.0
     """Stiffness of the bump stops beyond their travel [N/m]."""
+    seat_x: Real = 0.0
+    """Position of the driver's seat ahead of the centre of mass [m] (negative: behind it), between the axles: the ISO 2631-1 ride metrics (a_w) are taken at the body point below it; 0, the default, is the centre of mass."""
+
+    @model_validator(mode="after")
+    def _seat_on_the_body(self):
+        if not -self.b <= self.seat_x <= self.a:
+            raise ValueError(f"seat_x: must lie between the axles, -b = {-self.b:g} m to a = {self.a:g} m, "
+                             f"got {self.seat_x:g}")
+        return self
 
     @property
     def wheelbase(self) -> float:
@@ -275,7 +285,8 @@ class HalfCar(Model):
     input_names = ("u_front", "u_rear")
     corners = ("_front", "_rear")
     road_input_names = ("hf", "hfdot", "hr", "hrdot")
-    signal_units = {"u_front": "N", "u_rear": "N", "hf": "m", "hr": "m", "hfdot": "m/s", "hrdot": "m/s"}
+    signal_units = {"u_front": "N", "u_rear": "N", "hf": "m", "hr": "m", "hfdot": "m/s", "hrdot": "m/s",
+                    "seat_acceleration": "m/s^2"}
     plot_signals = (("hf", "hr"), ("x1f", "x1r"), "zb", "theta")
     response_panels = (("x1f", "hf"), ("x1r", "hr"), ("zb", None), ("theta", None))
     signal_labels = {"x1f": "front wheel $x_{1f}$", "x1r": "rear wheel $x_{1r}$", "zb": "body heave $z_b$",
@@ -399,7 +410,9 @@ class HalfCar(Model):
         ``Phi_c + r2c dd_c`` [N] (compression positive on the wheel), ``tyre_load`` (dynamic,
         positive pushing the wheel up) [N], ``body_acceleration`` of the body point above
         the axle and ``wheel_acceleration`` [m/s**2]. Body: ``body_acceleration`` (heave at
-        the centre of mass) [m/s**2] and ``pitch_acceleration`` [rad/s**2].
+        the centre of mass) [m/s**2], ``pitch_acceleration`` [rad/s**2] and
+        ``seat_acceleration``, the vertical acceleration of the body below the driver's seat
+        (``[vehicle] seat_x`` ahead of the centre of mass) [m/s**2].
         """
         v, bw = self.vehicle, self.bouc_wen
         zb, th, vb, om = z[:, _ZB], z[:, _TH], z[:, _VB], z[:, _OM]
@@ -430,4 +443,5 @@ class HalfCar(Model):
         out["pitch_acceleration"] = pitch
         out["body_acceleration_front"] = heave - v.a * pitch
         out["body_acceleration_rear"] = heave + v.b * pitch
+        out["seat_acceleration"] = heave - v.seat_x * pitch
         return out

@@ -123,7 +123,7 @@ def benchmark_system(periods: int, repeat: int, fits: int) -> None:
     start = benchmark_config(**{k: truth[k] * f for k, f in BENCHMARK_START.items()})
     parameters = {k: (-10.0, 10.0) if k == "benchmark.delta" else None for k in BENCHMARK_START}
     noisy, clean = benchmark_record(n=8192, periods=periods, seed=0)
-    sweep, _ = benchmark_record("sweep", n=8192, seed=10)
+    sweep, _ = benchmark_record("sweep", seed=10)  # the benchmark's sine-sweep length, 153,000 samples
     identify(start, benchmark_record(n=64)[1], parameters, max_nfev=2)  # compile outside the clocks
     identify(start, benchmark_record(n=64)[1], parameters, max_nfev=2, jacobian="2-point")
     sweep_costs("benchmark record", start, noisy,

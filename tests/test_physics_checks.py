@@ -184,3 +184,72 @@ class TestComfortPoint:
         assert main(["simulate", "--config", str(path), "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err
         assert "vehicle.seat_x" in err and "Traceback" not in err
+
+
+class TestFailureMessages:
+    """An OSError says what failed; a shutdown that fails after the results are written does not fail the run."""
+
+    @pytest.mark.parametrize("error, words", [(TimeoutError(), "TimeoutError: no message"),
+                                              (OSError(28, "No space left on device", "/x/results.csv"),
+                                               "OSError: No space left on device (/x/results.csv)"),
+                                              (ConnectionResetError("peer closed"), "ConnectionResetError: peer closed")])
+    def test_an_os_error_names_what_failed(self, monkeypatch, capsys, error, words):
+        from ridecontrol import cli
+        from ridecontrol.commands import modal
+
+        def fail(args):
+            raise error
+
+        monkeypatch.setattr(modal, "run", fail)
+        assert cli.main(["modal"]) == 1
+        err = capsys.readouterr().err
+        assert words in err and "error: ;" not in err
+
+    def test_shutdown_after_the_body(self, capsys):
+        from ridecontrol.sweeps.cluster import _shut_down_after
+
+        def close(timeout):
+            raise TimeoutError()
+
+        with _shut_down_after(close, 1.0, "the local cluster"):
+            pass  # the results are written: a failed shutdown is a warning
+        assert "warning: the local cluster did not shut down cleanly (TimeoutError" in capsys.readouterr().err
+        with pytest.raises(ValueError):  # a failed body: its own error, not the shutdown's
+            with _shut_down_after(close, 1.0, "the local cluster"):
+                raise ValueError("case")
+
+    def test_a_sweep_whose_cluster_times_out_on_shutdown_succeeds(self, tmp_path, monkeypatch, capsys):
+        pytest.importorskip("dask.distributed")
+        import distributed
+
+        from ridecontrol.cli import main
+
+        original = distributed.LocalCluster.close
+
+        def close(self, *args, **kwargs):
+            original(self, *args, **kwargs)
+            raise TimeoutError()
+
+        monkeypatch.setattr(distributed.LocalCluster, "close", close)
+        path = tmp_path / "s.toml"
+        path.write_text('[config.horizon]\nT = 0.1\n[work]\nkind = "simulate"\n[axes]\n"vehicle.m2" = [250.0, 300.0]\n')
+        assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]) == 0
+        err = capsys.readouterr().err
+        assert "did not shut down cleanly" in err and "nothing was published" not in err
+        assert (tmp_path / "o" / "results.csv").read_text().count("\n") == 3
+
+
+class TestBenchmarkRecords:
+    """The generated benchmark records have the benchmark's lengths."""
+
+    def test_sweep_and_multisine_lengths(self):
+        from ridecontrol.identification.generate import (BENCHMARK_MULTISINE_SAMPLES, BENCHMARK_SWEEP_SAMPLES,
+                                                         benchmark_record)
+
+        assert BENCHMARK_SWEEP_SAMPLES == 153000 and BENCHMARK_MULTISINE_SAMPLES == 8192
+        sweep, _ = benchmark_record("sweep", noise=0.0)
+        multisine, _ = benchmark_record(noise=0.0)
+        assert sweep.n == 153000 and multisine.n == 8192
+        assert benchmark_record("sweep", n=600)[0].n == 600  # adjustable
+        docs = open(os.path.join(EXAMPLES, "..", "docs", "identification.md")).read()
+        assert "153,000 samples" in docs

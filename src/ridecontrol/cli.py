@@ -126,7 +126,9 @@ def _run(args, command: str) -> int:
         return 1
     except OSError as error:  # e.g. a full disk while writing results
         where = f" ({error.filename})" if getattr(error, "filename", None) else ""
-        print(f"{command}: error: {error.strerror or error}{where}; nothing was published", file=sys.stderr)
+        # what failed, also for an error without a message (a TimeoutError, say)
+        what = error.strerror or str(error) or "no message"
+        print(f"{command}: error: {type(error).__name__}: {what}{where}; nothing was published", file=sys.stderr)
         return 1
     finally:
         finish_output(args, False)  # the command raised: its unfinished folder goes

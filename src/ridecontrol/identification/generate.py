@@ -16,12 +16,17 @@ from .record import Record
 from .simulator import RecordSimulator
 
 __all__ = ["multisine", "sine_sweep", "generate_record", "benchmark_record", "BENCHMARK_FS", "BENCHMARK_NOISE",
-           "BENCHMARK_SUBSTEPS"]
+           "BENCHMARK_SUBSTEPS", "BENCHMARK_MULTISINE_SAMPLES", "BENCHMARK_SWEEP_SAMPLES"]
 
 #: Sampling frequency of the benchmark's records [Hz].
 BENCHMARK_FS = 750.0
 #: RK4 sub-steps per sample (the benchmark integrates at 15 kHz).
 BENCHMARK_SUBSTEPS = 20
+#: Samples a period of the benchmark's multisine (its estimation and multisine test records).
+BENCHMARK_MULTISINE_SAMPLES = 8192
+#: Samples of the benchmark's sine-sweep test record (``uval_sinesweep``, ``yval_sinesweep``:
+#: 153,000 samples at 750 Hz, 204 s).
+BENCHMARK_SWEEP_SAMPLES = 153000
 #: Standard deviation of the benchmark's output noise [m] (8e-3 mm).
 BENCHMARK_NOISE = 8e-6
 
@@ -91,15 +96,19 @@ def benchmark_config(**values):
     return config.with_values({"initial_state.y": 0.0} | values)
 
 
-def benchmark_record(excitation: str = "multisine", n: int = 8192, periods: int = 1, seed: int = 0,
+def benchmark_record(excitation: str = "multisine", n: int | None = None, periods: int = 1, seed: int = 0,
                      noise: float = BENCHMARK_NOISE, config=None, sweep=(5.0, 150.0), amplitude: float = 50.0):
     """A record of the benchmark system: ``(noisy, clean)``.
 
-    ``excitation``: ``"multisine"`` (``n`` samples a period, ``periods`` periods, 5-150 Hz,
-    RMS ``amplitude``; phases from ``seed``) or ``"sweep"`` (``n * periods`` samples, linear
-    from ``sweep[0]`` to ``sweep[1]`` Hz, peak ``amplitude``). Output ``y`` with white noise
-    of standard deviation ``noise`` [m] (from ``seed + 1``).
+    ``excitation``: ``"multisine"`` (``n`` samples a period, 8192 by default, ``periods``
+    periods, 5-150 Hz, RMS ``amplitude``; phases from ``seed``) or ``"sweep"`` (``n * periods``
+    samples, 153,000 by default as the benchmark's sine-sweep test record, linear from
+    ``sweep[0]`` to ``sweep[1]`` Hz, peak ``amplitude``: the band and amplitude of the
+    benchmark's sweep are not stated in the sources at hand, see docs/identification.md).
+    Output ``y`` with white noise of standard deviation ``noise`` [m] (from ``seed + 1``).
     """
+    if n is None:
+        n = BENCHMARK_SWEEP_SAMPLES if excitation == "sweep" else BENCHMARK_MULTISINE_SAMPLES
     config = config or benchmark_config()
     if excitation == "multisine":
         u = multisine(n, BENCHMARK_FS, 5.0, 150.0, amplitude, periods=periods, seed=seed)

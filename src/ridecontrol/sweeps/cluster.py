@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 import time
 from contextlib import contextmanager
 from importlib import metadata
@@ -101,10 +102,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
         except Exception as error:  # e.g. a server that speaks another protocol
             raise ConfigError("scheduler", f"cannot connect to {scheduler}: {type(error).__name__}: "
                                              f"{str(error)[:200]}") from None
-        try:
+        with _shut_down_after(client.close, timeout, f"the connection to {scheduler}"):
             yield client
-        finally:
-            client.close(timeout=timeout)
         return
     n = default_workers() if workers is None else workers
     if n < 1:
@@ -119,8 +118,40 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
     except BaseException:  # e.g. Ctrl-C while the workers start: stop what started, quietly
         _close_unfinished_clusters()
         raise
-    with cluster, Client(cluster, timeout=timeout) as client:
+    try:
+        client = Client(cluster, timeout=timeout)
+    except BaseException:
+        cluster.close(timeout=timeout)
+        raise
+
+    def close(timeout):
+        try:
+            client.close(timeout=timeout)
+        finally:
+            cluster.close(timeout=timeout)
+
+    with _shut_down_after(close, timeout, "the local cluster"):
         yield client
+
+
+@contextmanager
+def _shut_down_after(close, timeout: float, what: str):
+    """Run the body, then ``close(timeout)``. A shutdown that fails (a timeout, a closed
+    connection) after the body finished does not fail the run, whose results are written by
+    then: it is one warning on stderr. After a failed body the body's error is the one raised."""
+    try:
+        yield
+    except BaseException:
+        try:
+            close(timeout)
+        except Exception:
+            pass  # the body's error is the one to report
+        raise
+    try:
+        close(timeout)
+    except (OSError, TimeoutError, RuntimeError) as error:  # asyncio's and Dask's timeouts are TimeoutError
+        print(f"sweep: warning: {what} did not shut down cleanly ({type(error).__name__}: "
+              f"{str(error)[:200] or 'no message'}); the results are complete", file=sys.stderr)
 
 
 def _close_unfinished_clusters() -> None:

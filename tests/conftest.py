@@ -1,3 +1,6 @@
+import contextlib
+import signal
+
 import numpy as np
 import pytest
 
@@ -30,3 +33,31 @@ def config_with(**sections):
 SMOOTH_BOUC_WEN = BoucWenParams(alpha=0.5, a=1.0, beta=0.0, gamma=100.0, p=2.0)
 """Bouc-Wen data without the sign() term and with an even integer exponent: a smooth
 (polynomial) but still nonlinear right-hand side, for convergence-order tests."""
+
+
+#: The signals the interrupt tests send, to this process or to the commands they start.
+SIGNALS_SENT = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1",
+                                                        "SIGUSR2", "SIGALRM") if hasattr(signal, name))
+
+
+@contextlib.contextmanager
+def default_signals():
+    """The default disposition of every signal in :data:`SIGNALS_SENT` (SIGINT: KeyboardInterrupt)
+    while the block runs, whatever the suite was started under (``nohup`` ignores SIGHUP, a
+    background job of a script ignores SIGINT); a command started in the block inherits it. The
+    dispositions before are restored afterwards."""
+    previous = {sig: signal.getsignal(sig) for sig in SIGNALS_SENT}
+    try:
+        for sig in SIGNALS_SENT:
+            signal.signal(sig, signal.default_int_handler if sig == signal.SIGINT else signal.SIG_DFL)
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+
+
+@pytest.fixture
+def signal_dispositions():
+    """:func:`default_signals` for the duration of a test that sends signals."""
+    with default_signals():
+        yield

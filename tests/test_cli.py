@@ -13,6 +13,9 @@ import pytest
 from ridecontrol.cli import main
 from ridecontrol.io import read_csv
 
+# the tests send signals: their dispositions are the defaults, also under nohup (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("signal_dispositions")
+
 SHORT = "[horizon]\nT = 0.5\ndt = 0.001\n"
 
 

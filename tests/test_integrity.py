@@ -19,6 +19,9 @@ import pytest
 from ridecontrol import interrupts
 from ridecontrol.cli import main
 
+# the tests send signals: their dispositions are the defaults, also under nohup (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("signal_dispositions")
+
 SHORT = "[horizon]\nT = 0.3\ndt = 0.001\n"
 STEEPEST = SHORT + "[controllers]\nmethod = \"steepest\"\nmax_iter = 100000\ntol = 0.0\n"
 OBJECTIVE = SHORT + ("[weights]\nQT = 0.0\nQz = 0.0\nQu = 1e-8\n"

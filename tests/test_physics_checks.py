@@ -253,3 +253,44 @@ class TestBenchmarkRecords:
         assert benchmark_record("sweep", n=600)[0].n == 600  # adjustable
         docs = open(os.path.join(EXAMPLES, "..", "docs", "identification.md")).read()
         assert "153,000 samples" in docs
+
+
+class TestSignalDispositions:
+    """Tests that send signals set the dispositions they rely on: they hold under nohup too."""
+
+    def test_ignored_signals_are_defaults_inside_and_restored_after(self):
+        import signal
+        import subprocess
+        import sys
+
+        from tests.conftest import SIGNALS_SENT, default_signals
+
+        before = {sig: signal.getsignal(sig) for sig in SIGNALS_SENT}
+        try:
+            for sig in SIGNALS_SENT:  # as nohup and a script's background job leave them
+                signal.signal(sig, signal.SIG_IGN)
+            with default_signals():
+                child = subprocess.run([sys.executable, "-c", "import signal, sys; print(*[int(signal.getsignal(s) "
+                                        f"is signal.SIG_IGN) for s in {[int(s) for s in SIGNALS_SENT]}])"],
+                                       capture_output=True, text=True, check=True)
+                assert child.stdout.split() == ["0"] * len(SIGNALS_SENT)  # the child can be signalled
+                assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+            assert all(signal.getsignal(sig) is signal.SIG_IGN for sig in SIGNALS_SENT)
+        finally:
+            for sig, handler in before.items():
+                signal.signal(sig, handler)
+
+    def test_a_sighup_under_nohup_still_interrupts_the_command(self, tmp_path):
+        """The suite's own SIGHUP test, run with SIGHUP ignored in the runner (as under nohup)."""
+        import signal
+        import subprocess
+        import sys
+
+        code = ("import signal, sys, pytest\n"
+                "signal.signal(signal.SIGHUP, signal.SIG_IGN)\n"
+                "sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', 'tests/test_reliability.py::"
+                f"test_a_signal_during_the_solve_keeps_a_complete_result_marked_not_converged[{int(signal.SIGHUP)}]']))\n")
+        root = os.path.join(os.path.dirname(__file__), "..")
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root, timeout=600)
+        assert proc.returncode == 0, proc.stdout[-2000:]
+        assert "1 passed" in proc.stdout

@@ -28,6 +28,9 @@ from ridecontrol.config import Config, load_config
 from ridecontrol.io import OutputLock, read_csv
 from ridecontrol.params import ConfigError
 
+# the tests send signals: their dispositions are the defaults, also under nohup (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("signal_dispositions")
+
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = "[horizon]\nT = 0.3\ndt = 0.001\n"
 LONG_STEEPEST = ["optimize", "--method", "steepest", "--max-iter", "100000", "--tol", "0"]

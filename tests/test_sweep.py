@@ -19,6 +19,9 @@ from ridecontrol.params import ConfigError
 from ridecontrol.sweeps import (WORKS, CaseFailed, Work, case_id, load_sweep, parse_sweep, register_work,
                                run_case)
 
+# the tests send signals: their dispositions are the defaults, also under nohup (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("signal_dispositions")
+
 pytest.importorskip("dask.distributed")
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sweep.toml"

@@ -27,7 +27,14 @@ class Registry(dict):
         self.what, self.base, self.key = what, base, key
 
     def register(self, cls: type) -> type:
-        """Add ``cls`` under ``cls.<key>`` (replacing a class of that name) and return it."""
+        """Make ``cls`` available by its name and return it (usable as a class decorator).
+
+        The name is the class attribute this registry keys on: ``name`` for a model (its
+        ``[model] kind``), a controller (``[controllers] names``, ``--controllers``) and an
+        optimiser (``--method``), ``kind`` for a road (``[road] kind``). A class registered
+        under a name already taken replaces the earlier one. ``cls`` must derive from the
+        registry's base class and set its name, else :class:`TypeError`.
+        """
         if not (isinstance(cls, type) and issubclass(cls, self.base)):
             raise TypeError(f"a {self.what} must be a subclass of {self.base.__module__}.{self.base.__qualname__}, "
                             f"got {cls!r}")

@@ -294,3 +294,36 @@ class TestSignalDispositions:
         proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root, timeout=600)
         assert proc.returncode == 0, proc.stdout[-2000:]
         assert "1 passed" in proc.stdout
+
+
+class TestFigureLabels:
+    """Figure labels are words and units, not docstrings or bare units; log-spaced axes are drawn on log scales."""
+
+    def test_sweep_axis_labels_and_scales(self):
+        from ridecontrol.plotting import plot_sweep
+        from ridecontrol.sweeps import parse_sweep
+        from ridecontrol.sweeps.outputs import _axis_label, _tex
+
+        sweep = parse_sweep({"config": {"horizon": {"T": 0.1}}, "work": {"kind": "simulate"},
+                             "axes": {"objective.tyre_load": [1e-4, 1e-3], "vehicle.m2": [250.0, 300.0],
+                                      "horizon.dt": [0.001, 0.0005]}})
+        for key in sweep.axes:
+            label = _tex(_axis_label(sweep, key))
+            assert len(label) < 80 and "**" not in label, label
+        assert _tex(_axis_label(sweep, "objective.tyre_load")) == \
+            "weight of the dynamic tyre load (objective.tyre_load) [1/(N$^{2}$ s)]"
+        log = plot_sweep(np.geomspace(1e-4, 1e-3, 6), np.arange(6.0), x_label="w")
+        linear = plot_sweep(np.linspace(1e-4, 1e-3, 6), np.arange(6.0), x_label="w")
+        assert log.get_xscale() == "log" and linear.get_xscale() == "linear"
+
+    @pytest.mark.parametrize("kind", ["half_car", "quarter_car"])
+    def test_force_panels_name_the_force(self, kind):
+        from ridecontrol.plotting import plot_signals
+
+        config = Config.from_dict({"model": {"kind": kind}, "horizon": {"T": 0.05}})
+        trajectory = config.problem().simulate()
+        names = list(config.model().input_names)
+        ax = plot_signals(trajectory, names)
+        assert ax.get_ylabel().endswith("[N]") and len(ax.get_ylabel()) > 4
+        if len(names) > 1:
+            assert ax.get_ylabel() == "actuator force [N]"

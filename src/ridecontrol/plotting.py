@@ -116,7 +116,13 @@ def plot_signals(trajectory, names, ax=None, t_from: float = 0.0, t_to: float | 
         ax.plot(trajectory.t[keep], _display(name, trajectory, keep)[0], label=_words(name, trajectory), **style)
     ax.set_xlabel("time $t$ [s]")
     unit = {_unit(n, trajectory) for n in names}
-    ax.set_ylabel(_label(names[0], trajectory) if len(names) == 1 else f"[{unit.pop()}]" if len(unit) == 1 else "")
+    if len(names) == 1:
+        ax.set_ylabel(_label(names[0], trajectory))
+    elif len(unit) == 1:  # several signals of one unit: what they are, when they are all forces of the actuators
+        inputs = set(getattr(trajectory.model, "input_names", ()))
+        ax.set_ylabel(f"{'actuator force' if set(names) <= inputs else 'value'} [{unit.pop()}]")
+    else:
+        ax.set_ylabel("")
     ax.grid(True, alpha=0.3)
     if len(names) > 1:
         ax.legend(loc="upper right")

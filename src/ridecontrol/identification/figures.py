@@ -82,8 +82,15 @@ def hysteresis_figure(result, start_config):
         rate, _ = _loop(model, record, dt, np.array(fitted.initial_state), ("deflection_rate", "deflection_rate"))
         v = model.vehicle
         force = record.u[:, 0] - v.m2 * record.signals["body_acceleration"] - v.r2 * rate
+        # which of m2 and r2 were fitted, and which are the configuration's
+        fitted_keys = set(getattr(result, "keys", ()))
+        said = {True: [], False: []}
+        for key, tex in (("vehicle.m2", "$m_2$"), ("vehicle.r2", "$r_2$")):
+            said[key in fitted_keys].append(tex)
+        where = "; ".join(part for part in (f"fitted {', '.join(said[True])}" if said[True] else "",
+                                            f"{', '.join(said[False])} as configured" if said[False] else "") if part)
         ax.plot(record.signals["deflection"], force, ".", ms=1.5, color="C0", alpha=0.5,
-                label=r"from the measurements: $u - m_2 \ddot x_2 - r_2 \dot d$ (fitted $m_2$, $r_2$)")
+                label=r"from the measurements: $u - m_2 \ddot x_2 - r_2 \dot d$" + f" ({where})")
     ax.set_xlabel(f"{model.label(names[0])} [{model.unit(names[0])}]")
     ax.set_ylabel(f"{model.label(names[1])} [{model.unit(names[1])}]")
     ax.set_title("Hysteresis loop along the estimation record")

@@ -20,10 +20,11 @@ SHORT = {
 }
 
 
-def add_controllers_option(parser, default: str | None = None) -> None:
+def add_controllers_option(parser, default: str | None = None, available: str | None = None) -> None:
+    """``--controllers``; ``available`` says which controllers the command takes (all registered ones by default)."""
     parser.add_argument("--controllers", metavar="LIST", default=default,
                         help=f"comma-separated controllers (default: {default or '[controllers] names'}); "
-                             f"available: {','.join(CONTROLLERS)}")
+                             f"available: {available or ','.join(CONTROLLERS)}")
 
 
 def chosen_controllers(args, config, model):

@@ -24,7 +24,8 @@ def register(sub) -> None:
                     "policy is a constant state feedback). Writes transmissibility.csv (|H| per "
                     "controller and output), transmissibility.png and summary.json (modes, peaks).")
     add_config(parser)
-    add_controllers_option(parser, default="passive,skyhook,lqr")
+    add_controllers_option(parser, default="passive,skyhook,lqr",
+                           available="those whose policy is a constant state feedback (passive, skyhook, lqr)")
     parser.add_argument("--fmin", type=float, default=0.1, metavar="HZ", help="lowest frequency (default 0.1)")
     parser.add_argument("--fmax", type=float, default=50.0, metavar="HZ", help="highest frequency (default 50)")
     parser.add_argument("--points", type=int, default=600, metavar="N",

@@ -29,7 +29,15 @@ class Registry(dict):
         self.what, self.base, self.key, self.instances = what, base, key, instances
 
     def register(self, cls):
-        """Make ``cls`` available by its name, its attribute :attr:`key` (``name``), replacing one of that name; return it."""
+        """Make ``cls`` available by its name and return it (usable as a class decorator).
+
+        The name is the attribute this registry keys on: ``name`` for a model (its
+        ``[model] kind``), a controller (``[controllers] names``, ``--controllers``), an
+        optimiser (``--method``) and a sweep's work type (``[work] kind``), ``kind`` for a road
+        (``[road] kind``). One registered under a name already taken replaces the earlier one.
+        ``cls`` must derive from the registry's base class (be an instance of it, for a registry
+        of instances) and set its name, else :class:`TypeError`.
+        """
         if self.instances and not isinstance(cls, self.base):
             raise TypeError(f"a {self.what} must be a {self.base.__module__}.{self.base.__qualname__}, got {cls!r}")
         if not self.instances and not (isinstance(cls, type) and issubclass(cls, self.base)):

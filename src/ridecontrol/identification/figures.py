@@ -74,7 +74,8 @@ def hysteresis_figure(result, start_config):
             continue
         ax.plot(x, y, label=label, **style)
     z0 = np.array(fitted.initial_state)
-    measured = model.measured_loop(record.signals, record.u, lambda name: _loop(model, record, dt, z0, (name, name))[0])
+    measured = model.measured_loop(record.signals, record.u, lambda name: _loop(model, record, dt, z0, (name, name))[0],
+                                   fitted=tuple(getattr(result, "keys", ())))
     if measured is not None:
         ax.plot(measured[0], measured[1], ".", ms=1.5, color="C0", alpha=0.5, label=measured[2])
     ax.set_xlabel(f"{model.label(names[0])} [{model.unit(names[0])}]")

@@ -250,10 +250,10 @@ class Model(ABC):
                 break
         return OUTPUT_UNITS.get(name, "-")
 
-    def measured_loop(self, signals: dict, u, simulated):
+    def measured_loop(self, signals: dict, u, simulated, fitted=()):
         """The hysteresis loop seen in a record's measured ``signals`` (``u`` the applied force;
-        ``simulated(name)`` this model's signal along the record): ``(x, y, label)``, or None when
-        the model cannot tell it from what was measured."""
+        ``simulated(name)`` this model's signal along the record; ``fitted`` the parameter keys the
+        fit estimated): ``(x, y, label)``, or None when the model cannot tell it from what was measured."""
         return None
 
     def label(self, name: str) -> str:

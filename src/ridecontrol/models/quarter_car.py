@@ -301,15 +301,19 @@ class QuarterCar(Model):
         """Tyre load at rest, ``(m1 + m2) g`` [N]; the ``tyre_load`` output is the change from it."""
         return ((self.vehicle.m1 + self.vehicle.m2) * STANDARD_GRAVITY,)
 
-    def measured_loop(self, signals, u, simulated):
+    def measured_loop(self, signals, u, simulated, fitted=()):
         """The spring's force from the body's force balance on the measured acceleration, less this
         model's damper, ``u - m2 a_body - r2 dd``, against the measured deflection."""
         if not {"deflection", "body_acceleration"} <= set(signals):
             return None
         v = self.vehicle
         force = u[:, 0] - v.m2 * signals["body_acceleration"] - v.r2 * simulated("deflection_rate")
-        label = r"from the measurements: $u - m_2 \ddot x_2 - r_2 \dot d$ (the fitted model's $m_2$, $r_2$)"
-        return signals["deflection"], force, label
+        said = {True: [], False: []}  # which of m2 and r2 were fitted, which are the configuration's
+        for key, tex in (("vehicle.m2", "$m_2$"), ("vehicle.r2", "$r_2$")):
+            said[key in fitted].append(tex)
+        where = "; ".join(part for part in (f"fitted {', '.join(said[True])}" if said[True] else "",
+                                            f"{', '.join(said[False])} as configured" if said[False] else "") if part)
+        return signals["deflection"], force, r"from the measurements: $u - m_2 \ddot x_2 - r_2 \dot d$" + f" ({where})"
 
     def deflection_matrix(self):
         """``d = x2 - x1``."""

@@ -111,7 +111,7 @@ def run(args) -> int:
     print(table)
     above = [c for c in problem.model.corners if f"wk_rms_body_acceleration{c}" in evaluations[0].metrics]
     if above:  # the body points the per-corner objective terms weight, beside the seat's a_w of the table
-        seat = getattr(problem.model.vehicle, "seat_x", None)
+        seat = getattr(getattr(problem.model, "vehicle", None), "seat_x", None)  # a model may have no seat
         where = "the centre of mass" if not seat else f"the seat, {seat:g} m ahead of the centre of mass"
         print(f"\na_w(Wk) [m/s^2] above each axle (the table's a_w is at {where}):")
         first = evaluations[0].metrics

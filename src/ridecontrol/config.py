@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -39,11 +38,6 @@ COMMON_SECTIONS: dict[str, type] = {
     "controllers": ControllerParams,
     "robustness": RobustnessParams,
 }
-
-
-#: The per-corner weights of ``[objective]`` (a number, or a list of one per corner).
-CORNER_WEIGHTS = ("body_acceleration", "wk_body_acceleration", "travel", "travel_excess", "tyre_load", "force",
-                  "power")
 
 
 @dataclass(frozen=True)
@@ -91,11 +85,7 @@ class Config:
         resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method")
         # weights are checked against the model's sizes here, at load time
         self.weights.matrices(len(model_cls.state_names), len(model_cls.input_names))
-        objective = self.sections["objective"]
-        n_corners = len(model_cls.corners)
-        for name in CORNER_WEIGHTS:  # a list must have one entry per corner, on or off
-            if isinstance(getattr(objective, name), tuple):
-                objective.corner_weights(name, n_corners)
+        self.sections["objective"].check_corners(len(model_cls.corners))
         if self.sections["objective"].terms:
             from .costs import OutputCost
 
@@ -172,7 +162,7 @@ class Config:
         model = dict(_table(data.pop("model", {}), "model"))
         kind = _kind(model, "model", MODELS, "quarter_car")
         if model:
-            raise ConfigError(f"model.{_key_text(next(iter(model)))}", 'unknown key; [model] has "kind"')
+            raise ConfigError(f"model.{key_text(next(iter(model)))}", 'unknown key; [model] has "kind"')
         model_cls = MODELS[kind]
         model_params = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
                         for name, section_cls in model_cls.sections.items()}
@@ -182,7 +172,7 @@ class Config:
         sections = {name: validated(section_cls, name, **_table(data.pop(name, {}), name))
                     for name, section_cls in COMMON_SECTIONS.items()}
         if data:
-            raise ConfigError(_key_text(next(iter(data))), f"unknown section; sections are "
+            raise ConfigError(key_text(next(iter(data))), f"unknown section; sections are "
                                                 f"{['model', *model_cls.sections, 'road', 'initial_state', *COMMON_SECTIONS]}")
         return cls(model_kind=kind, model_params=model_params, road=road, initial_state=z0, sections=sections,
                    at_rest=at_rest)
@@ -221,10 +211,6 @@ class Config:
         return "\n".join(lines)
 
 
-def _key_text(key) -> str:
-    return key_text(key)
-
-
 def _table(value, name) -> dict:
     if not isinstance(value, dict):
         raise ConfigError(name, "must be a table (a [section] of keys)")
@@ -253,10 +239,10 @@ def _initial_state(values: dict, model_cls) -> tuple[tuple[float, ...] | None, b
         raise ConfigError("initial_state.at_rest", f"must be true or false, got {at_rest!r}")
     if at_rest and values:
         raise ConfigError("initial_state.at_rest", f"fixes every state (at rest on the road); give no state "
-                                                   f"values with it, got {[_key_text(k) for k in values]}")
+                                                   f"values with it, got {[key_text(k) for k in values]}")
     for key, value in values.items():
         if key not in names:
-            raise ConfigError(f"initial_state.{_key_text(key)}", f"unknown key; states are {list(names)} "
+            raise ConfigError(f"initial_state.{key_text(key)}", f"unknown key; states are {list(names)} "
                                                                  f"(or at_rest = true)")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ConfigError(f"initial_state.{key}", "must be a finite number")
@@ -309,8 +295,6 @@ def resolve_paths(data: dict, folder: str | Path) -> dict:
         section, key = dotted.split(".")
         data[section] = {**data[section], key: absolute_path(path, folder)}
     return data
-
-
 
 
 def load_config(path: str | Path | None = None, data: dict | None = None) -> Config:

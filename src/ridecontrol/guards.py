@@ -12,7 +12,10 @@ numerical loads.
 from __future__ import annotations
 
 import contextvars
+import math
+import numbers
 import os
+import re
 import stat
 from contextlib import contextmanager
 from pathlib import Path
@@ -44,7 +47,7 @@ def excerpt(text, limit: int = 40) -> str:
 # QUOTE_OPEN, QUOTE_CLOSE: private-use characters around a quote of a file's content
 # (:func:`quote_content`). They are not printable, so a quote (made by :func:`excerpt`) never holds
 # them: content cannot forge them.
-_QUOTED = None
+_QUOTED = re.compile(f"{QUOTE_OPEN}[^{QUOTE_CLOSE}]*{QUOTE_CLOSE}")
 
 
 def quote_content(text, limit: int = 40, quotes: bool = True) -> str:
@@ -83,19 +86,12 @@ def for_terminal(message: str) -> str:
 
 def for_file(message: str) -> str:
     """``message`` as stored in a result file: quotes of file content left out, non-printables escaped."""
-    global _QUOTED
-    import re
-
-    if _QUOTED is None:
-        _QUOTED = re.compile(f"{QUOTE_OPEN}[^{QUOTE_CLOSE}]*{QUOTE_CLOSE}")
     return escaped(_QUOTED.sub("(content not stored)", str(message)), keep="\n\t")
 
 
 def number(value, key: str, *, low: float | None = None, high: float | None = None, low_open: bool = False) -> float:
     """``value`` as a finite float within ``[low, high]`` (``(low, high]`` with ``low_open``), else a
     :class:`ConfigError` under ``key`` naming the rule."""
-    import math
-
     try:
         x = float(value)
     except (TypeError, ValueError, OverflowError):
@@ -112,16 +108,9 @@ def number(value, key: str, *, low: float | None = None, high: float | None = No
 def integer(value, key: str, *, low: int, high: int) -> int:
     """``value`` as an integer in ``[low, high]`` (every integer setting has both bounds), else a
     :class:`ConfigError` under ``key``."""
-    if isinstance(value, bool) or not isinstance(value, int):
-        try:
-            import numpy as np
-
-            if isinstance(value, np.integer):
-                value = int(value)
-            else:
-                raise TypeError
-        except TypeError:
-            raise ConfigError(key, f"must be an integer, got {shown(value)}") from None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):  # numpy's integers are Integral
+        raise ConfigError(key, f"must be an integer, got {shown(value)}")
+    value = int(value)
     if not low <= value <= high:
         shown_value = f"{value}" if abs(value) < 10 ** 30 else f"an integer of {len(str(abs(value)))} digits"
         raise ConfigError(key, f"must be an integer from {low} to {high}, got {shown_value}")

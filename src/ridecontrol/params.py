@@ -8,7 +8,7 @@ Defaults are the data of Guida and Pappalardo (2013), Table 1.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
 from pydantic import ConfigDict, Field, Strict, ValidationError, model_validator
@@ -228,14 +228,24 @@ class ObjectiveParams:
     power: CornerWeight = 0.0
     """Weight of the actuator power, force times deflection rate [1/(W**2 s)]."""
 
+    #: The per-corner weights (a number, or a list of one per corner); ``travel_excess`` acts with ``travel_max``.
+    CORNER_WEIGHTS: ClassVar[tuple[str, ...]] = ("body_acceleration", "wk_body_acceleration", "travel",
+                                                 "travel_excess", "tyre_load", "force", "power")
+
     @property
     def terms(self) -> dict[str, float | tuple[float, ...]]:
         """The output terms that are on: name -> weight (``travel_excess`` only with ``travel_max``)."""
-        names = ("body_acceleration", "wk_body_acceleration", "travel", "tyre_load", "force", "power")
+        names = [name for name in self.CORNER_WEIGHTS if name != "travel_excess"]
         on = {name: getattr(self, name) for name in names if np.any(np.asarray(getattr(self, name)) > 0)}
         if self.travel_max is not None and np.any(np.asarray(self.travel_excess) > 0):
             on["travel_excess"] = self.travel_excess
         return on
+
+    def check_corners(self, n_corners: int) -> None:
+        """Refuse a per-corner list of any weight, on or off, that has not one entry per corner."""
+        for name in self.CORNER_WEIGHTS:
+            if isinstance(getattr(self, name), tuple):
+                self.corner_weights(name, n_corners)
 
     def corner_weights(self, name: str, n_corners: int) -> np.ndarray:
         """The weight ``name`` for each of ``n_corners`` corners, shape (n_corners,)."""

@@ -87,8 +87,7 @@ def load(args):
 
     check_format(args)
     data = None if args.config is None else read_toml(args.config)  # a bad file goes before the heavy imports
-    from ..config import load_config
-    from ..config import check_run_memory
+    from ..config import check_run_memory, load_config
 
     config = load_config(args.config, data)
     if getattr(args, "metrics_from", None) is not None:

@@ -49,7 +49,7 @@ from ..interrupts import raise_if_interrupted
 from ..optimizers import GaussNewton
 from ..params import ConfigError, Horizon
 from ..results import SimulationDiverged, Trajectory
-from ..roads import DelayedRoad, ISO8608Road, SumRoad
+from ..roads import DelayedRoad, ISO8608Road, SumRoad, iso_block
 
 __all__ = ["MPC", "MPCPolicy", "ObjectiveMPCPolicy", "PlanFailed", "preview_road", "lqr_terminal", "NOISE_SPEED"]
 
@@ -125,8 +125,6 @@ def check_mpc_memory(model, params, n_samples: int, horizon_samples: int, n_road
     if on_outputs:
         road += n_road * sample_steps * 8 * (3 * nz * nz + 12 * nz + 4 * nw + 50 * nu)
     if params.preview_noise is not None:
-        from ..roads import iso_block
-
         road += 3 * 8 * iso_block(1000) * 1000
     what = (f"an mpc window of {horizon_samples:.4g} samples on {n_road:.4g} samples of previewed road"
             + (" (mpc_fixed_horizon: every window is mpc_horizon long)" if params.mpc_fixed_horizon else ""))
@@ -170,7 +168,7 @@ class MPCPolicy(SampledPolicy):
         self.n_samples = _whole(problem.n_steps / self.sample_steps, "controllers.mpc_sample_time",
                                 f"must divide T = {problem.horizon.T:g} s into whole samples")
         self.horizon_samples = _whole(params.mpc_horizon / Ts, "controllers.mpc_horizon",
-                                                          f"must be a whole number of samples of {Ts:g} s")
+                                      f"must be a whole number of samples of {Ts:g} s")
         if not params.mpc_fixed_horizon:
             self.horizon_samples = min(self.horizon_samples, self.n_samples)
         # samples of previewed road: to T, or a whole horizon past it for windows of fixed length

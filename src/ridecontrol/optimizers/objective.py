@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import threading
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,19 +31,10 @@ class IterationInfo:
     u: np.ndarray
 
 
-
-
-@contextmanager
-def deferred_interrupt():
-    """Turn the first Ctrl-C into a flag that the optimiser reads between evaluations.
-
-    An interrupt then never lands inside a compiled sweep or numba's dispatch, and the
-    optimiser stops cleanly with the best point so far. A second Ctrl-C interrupts at once.
-    The handler and the flag are those of the command (:mod:`ridecontrol.interrupts`): a
-    solve nested in a study sees an interrupt that arrived before it started.
-    """
-    with interrupts.deferred() as flag:
-        yield flag
+#: Turn the first Ctrl-C into a flag that the optimiser reads between evaluations (the command's
+#: handler and flag, :func:`ridecontrol.interrupts.deferred`): an interrupt never lands inside a
+#: compiled sweep, and a solve nested in a study sees one that arrived before it started.
+deferred_interrupt = interrupts.deferred
 
 
 class Objective:

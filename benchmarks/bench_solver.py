@@ -234,7 +234,6 @@ t0 = time.perf_counter()
 import numpy as np
 from ridecontrol.config import Config
 from ridecontrol import kernels
-from ridecontrol.models import quarter_car as qc
 t_import = time.perf_counter() - t0
 problem = Config().problem()
 u = np.zeros(problem.control_shape)
@@ -244,9 +243,9 @@ t_first = time.perf_counter() - t1
 t2 = time.perf_counter()
 problem.cost_and_gradient(u)
 t_second = time.perf_counter() - t2
-fns = {"forward": kernels.forward, "adjoint_vjp": kernels.adjoint_vjp, "quadratic_cost": kernels.quadratic_cost,
-       "quarter_car_rhs": qc.quarter_car_rhs, "quarter_car_jac": qc.quarter_car_jac,
-       "quarter_car_vjp": qc.quarter_car_vjp}
+model = problem.model
+fns = {"forward": kernels.forward, "adjoint": kernels.adjoint, "quadratic_cost": kernels.quadratic_cost,
+       "model rhs": model.rhs, "model jac": model.jac, "model vjp": model.vjp}
 stats = {name: [sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values())] for name, f in fns.items()}
 print(json.dumps({"import_s": t_import, "first_gradient_s": t_first, "second_gradient_s": t_second, "stats": stats}))
 """

@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .kernels.closed_loop import closed_loop
-from .kernels.rk4 import adjoint, adjoint_vjp, forward, quadratic_cost
+from .kernels.rk4 import adjoint, forward, no_vjp, quadratic_cost
 from .params import ConfigError, Horizon, ObjectiveParams, Weights
 from .results import SimulationDiverged, Trajectory
 
@@ -312,12 +312,9 @@ class OptimalControlProblem:
         else:
             J_out, Lz, Lu = self.output_cost.cost_and_stage_gradients(model, Z, U, self.W)
             J += J_out
-        if model.vjp is not None:
-            adjoint_vjp(model.vjp, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
-                                Lz, Lu, self._G)
-        else:
-            adjoint(model.jac, Z, self._Y, U, self.W, model.p, self.dt, self.QT, self.Qz, self.Qu,
-                            Lz, Lu, self._G)
+        vjp = model.vjp
+        adjoint(model.jac, no_vjp if vjp is None else vjp, vjp is not None, Z, self._Y, U, self.W, model.p, self.dt,
+                self.QT, self.Qz, self.Qu, Lz, Lu, self._G)
         return J, self._G.copy()
 
     def gradient(self, u) -> np.ndarray:

@@ -6,9 +6,9 @@ Road inputs come precomputed on the half-step grid: ``W[j]`` is ``w(j*dt/2)``, s
 ``k`` reads ``W[2k]``, ``W[2k+1]`` and ``W[2k+2]``.
 
 The kernels know the stepper, not the car: the model enters through its compiled
-``rhs``/``jac`` function pointers (see :mod:`ridecontrol.models.base`), or its optional
-``vjp`` (Jacobian-transpose products, :func:`adjoint_vjp`), which skips forming the dense
-Jacobians. Nothing is allocated inside the time loops; the model is called with scratch
+``rhs``/``jac`` function pointers (see :mod:`ridecontrol.models.base`), and its optional
+``vjp`` (Jacobian-transpose products), with which :func:`adjoint` skips forming the dense
+Jacobians. One step, :func:`rk4_step`, is inlined into every sweep. Nothing is allocated inside the time loops; the model is called with scratch
 buffers, never with row views (a view costs a reference-count round trip per call).
 """
 
@@ -20,12 +20,55 @@ from numba import types
 from .jit import njit
 from .types import JAC_TYPE, RHS_TYPE, VJP_TYPE
 
-__all__ = ["rk4_sweep", "forward", "adjoint", "adjoint_vjp", "quadratic_cost"]
+__all__ = ["rk4_step", "rk4_sweep", "forward", "adjoint", "no_vjp", "quadratic_cost"]
 
 _f8 = types.float64
 _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
 _cube = types.float64[:, :, ::1]
+
+
+@njit(inline="always")
+def rk4_step(rhs, z, u, w0, w1, w2, p, dt, k1, k2, k3, k4, y, Y, row, z_next):
+    """The one RK4 step: ``z_next`` from ``z`` under ``u`` held, with the road ``w0, w1, w2`` at
+    ``t_k``, ``t_k + dt/2`` and ``t_k + dt``; ``k1 .. k4`` its stages.
+
+    The stage states ``z + c_i dt k_{i-1}`` of stages 2-4 go to ``Y[row]`` when ``Y`` is not
+    empty (the adjoint and the tangent sweeps take their Jacobians there); ``y`` is scratch.
+    Inlined into every sweep, so the model is called with scratch buffers, never row views
+    (a view costs a reference-count round trip per call, most of a step of a small model).
+    Returns whether ``z_next`` is finite.
+    """
+    nz = z.shape[0]
+    store = Y.shape[0] > 0
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    rhs(z, u, w0, p, k1)
+    for i in range(nz):
+        y[i] = z[i] + half * k1[i]
+    if store:
+        for i in range(nz):
+            Y[row, 0, i] = y[i]
+    rhs(y, u, w1, p, k2)
+    for i in range(nz):
+        y[i] = z[i] + half * k2[i]
+    if store:
+        for i in range(nz):
+            Y[row, 1, i] = y[i]
+    rhs(y, u, w1, p, k3)
+    for i in range(nz):
+        y[i] = z[i] + dt * k3[i]
+    if store:
+        for i in range(nz):
+            Y[row, 2, i] = y[i]
+    rhs(y, u, w2, p, k4)
+    finite = True
+    for i in range(nz):
+        zi = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        z_next[i] = zi
+        if not (abs(zi) < 1e300):  # also catches NaN
+            finite = False
+    return finite
 
 
 @njit(
@@ -35,8 +78,8 @@ _cube = types.float64[:, :, ::1]
 def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
     """The RK4 sweep under the control ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))`` held on each step.
 
-    The one definition of the step: :func:`forward` (open loop) and
-    :func:`ridecontrol.kernels.closed_loop` (feedback) are this sweep, so they agree bit for bit.
+    :func:`forward` (open loop) and :func:`ridecontrol.kernels.closed_loop` (feedback) are
+    this sweep, so they agree bit for bit; its step is :func:`rk4_step`, as every sweep's.
 
     Parameters
     ----------
@@ -62,12 +105,8 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
     """
     n, nu = Uff.shape
     nz, nw = z0.shape[0], W.shape[1]
-    store = Y.shape[0] > 0
     feedback = K.shape[0] > 0
     varying = K.shape[0] > 1
-    # The model is called through contiguous scratch buffers rather than row views of
-    # Z, U and W: a view costs a reference-count increment and decrement per call,
-    # which on this small system is most of the cost of a step.
     k1 = np.empty(nz)
     k2 = np.empty(nz)
     k3 = np.empty(nz)
@@ -83,8 +122,6 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
         Z[0, i] = z0[i]
     for j in range(nw):
         w2[j] = W[0, j]
-    half = 0.5 * dt
-    sixth = dt / 6.0
     for k in range(n):
         g = k if varying else 0
         for j in range(nu):
@@ -98,32 +135,9 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
             w0[j] = w2[j]
             w1[j] = W[2 * k + 1, j]
             w2[j] = W[2 * k + 2, j]
-        rhs(z, u, w0, p, k1)
+        finite = rk4_step(rhs, z, u, w0, w1, w2, p, dt, k1, k2, k3, k4, y, Y, k, z)
         for i in range(nz):
-            y[i] = z[i] + half * k1[i]
-        if store:
-            for i in range(nz):
-                Y[k, 0, i] = y[i]
-        rhs(y, u, w1, p, k2)
-        for i in range(nz):
-            y[i] = z[i] + half * k2[i]
-        if store:
-            for i in range(nz):
-                Y[k, 1, i] = y[i]
-        rhs(y, u, w1, p, k3)
-        for i in range(nz):
-            y[i] = z[i] + dt * k3[i]
-        if store:
-            for i in range(nz):
-                Y[k, 2, i] = y[i]
-        rhs(y, u, w2, p, k4)
-        finite = True
-        for i in range(nz):
-            zi = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            z[i] = zi
-            Z[k + 1, i] = zi
-            if not (abs(zi) < 1e300):  # also catches NaN
-                finite = False
+            Z[k + 1, i] = z[i]
         if not finite:
             return k
     return -1
@@ -143,33 +157,26 @@ def forward(rhs, z0, U, W, p, dt, Z, Y):
                      W, p, dt, Z, U, Y)
 
 
-@njit(nogil=True)
-def _accumulate_transpose(A, B, lam, zbar, ubar, ybar):
-    """``ybar = A' lam``, ``zbar += ybar``, ``ubar += B' lam``."""
-    nz, nu = B.shape
-    for j in range(nz):
-        acc = 0.0
-        for i in range(nz):
-            acc += A[i, j] * lam[i]
-        ybar[j] = acc
-        zbar[j] += acc
-    for j in range(nu):
-        acc = 0.0
-        for i in range(nz):
-            acc += B[i, j] * lam[i]
-        ubar[j] += acc
+@njit(types.void(_vec, _vec, _vec, _vec, _vec, _vec, _vec))
+def no_vjp(z, u, w, p, lam, zbar, ubar):
+    """The ``vjp`` argument of :func:`adjoint` for a model that has none (the adjoint then forms ``jac``)."""
 
 
 @njit(
-    types.void(JAC_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat, _mat, _mat),
+    types.void(JAC_TYPE, VJP_TYPE, types.boolean, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat, _mat,
+               _mat),
     nogil=True, error_model="numpy",
 )
-def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
+def adjoint(jac, vjp, use_vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
     """Reverse sweep through the RK4 stages: the exact gradient of the discrete cost.
 
     Parameters
     ----------
-    jac : compiled model Jacobian
+    jac, vjp : the model's compiled Jacobian and Jacobian-transpose products ``vjp(z, u, w, p,
+        lam, zbar, ubar)`` (writing ``zbar = f_z' lam`` and ``ubar = f_u' lam``)
+    use_vjp : take the stages' transposed products from ``vjp`` (one call per stage and no
+        dense Jacobian, half the reverse sweep of the quarter-car); else form them from ``jac``
+        (``vjp`` is then :func:`no_vjp`)
     Z, Y : states and stage states from :func:`forward` (``Y`` must be stored)
     U, W, p, dt : as for :func:`forward`
     QT, Qz : shape (nz, nz); Qu : shape (nu, nu), the cost weights
@@ -195,59 +202,57 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
     A = np.empty((nz, nz))
     B = np.empty((nz, nu))
     lam = np.empty(nz)
-    kb1 = np.empty(nz)
-    kb2 = np.empty(nz)
-    kb3 = np.empty(nz)
-    kb4 = np.empty(nz)
+    kbar = np.empty((4, nz))  # the adjoints of the stages k_1 .. k_4
+    kb = np.empty(nz)  # scratch copies instead of row views, as in rk4_step
     zbar = np.empty(nz)
     ybar = np.empty(nz)
     ubar = np.empty(nu)
-    # Scratch copies instead of row views, as in forward().
+    ub = np.empty(nu)
     y = np.empty(nz)
     u = np.empty(nu)
-    w0 = np.empty(nw)
-    w1 = np.empty(nw)
-    w2 = np.empty(nw)
+    w = np.empty(nw)
+    b_dt = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)  # the step's weights and stage offsets, times dt
+    c_dt = (0.0, 0.5 * dt, 0.5 * dt, dt)
     for i in range(nz):
         acc = 0.0
         for j in range(nz):
             acc += QT[i, j] * Z[n, j]
         lam[i] = acc
-    for j in range(nw):
-        w0[j] = W[2 * n, j]
     for k in range(n - 1, -1, -1):
         for j in range(nu):
             u[j] = U[k, j]
             ubar[j] = 0.0
-        for j in range(nw):
-            w2[j] = w0[j]
-            w1[j] = W[2 * k + 1, j]
-            w0[j] = W[2 * k, j]
         for i in range(nz):
-            kb1[i] = dt / 6.0 * lam[i]
-            kb2[i] = dt / 3.0 * lam[i]
-            kb3[i] = dt / 3.0 * lam[i]
-            kb4[i] = dt / 6.0 * lam[i]
             zbar[i] = lam[i]
-            y[i] = Y[k, 2, i]
-        jac(y, u, w2, p, A, B)
-        _accumulate_transpose(A, B, kb4, zbar, ubar, ybar)
-        for i in range(nz):
-            kb3[i] += dt * ybar[i]
-            y[i] = Y[k, 1, i]
-        jac(y, u, w1, p, A, B)
-        _accumulate_transpose(A, B, kb3, zbar, ubar, ybar)
-        for i in range(nz):
-            kb2[i] += 0.5 * dt * ybar[i]
-            y[i] = Y[k, 0, i]
-        jac(y, u, w1, p, A, B)
-        _accumulate_transpose(A, B, kb2, zbar, ubar, ybar)
-        for i in range(nz):
-            kb1[i] += 0.5 * dt * ybar[i]
-            y[i] = Z[k, i]
-        jac(y, u, w0, p, A, B)
-        _accumulate_transpose(A, B, kb1, zbar, ubar, ybar)
-        for j in range(nu):
+            for s in range(4):
+                kbar[s, i] = b_dt[s] * lam[i]
+        for s in range(3, -1, -1):
+            for i in range(nz):
+                y[i] = Y[k, s - 1, i] if s > 0 else Z[k, i]
+                kb[i] = kbar[s, i]
+            for j in range(nw):
+                w[j] = W[2 * k + (s + 1) // 2, j]
+            if use_vjp:
+                vjp(y, u, w, p, kb, ybar, ub)
+            else:
+                jac(y, u, w, p, A, B)
+                for j in range(nz):
+                    acc = 0.0
+                    for i in range(nz):
+                        acc += A[i, j] * kb[i]
+                    ybar[j] = acc
+                for j in range(nu):
+                    acc = 0.0
+                    for i in range(nz):
+                        acc += B[i, j] * kb[i]
+                    ub[j] = acc
+            for i in range(nz):
+                zbar[i] += ybar[i]
+                if s > 0:
+                    kbar[s - 1, i] += c_dt[s] * ybar[i]
+            for j in range(nu):
+                ubar[j] += ub[j]
+        for j in range(nu):  # y holds z_k
             acc = 0.0
             for i in range(nu):
                 acc += Qu[j, i] * u[i]
@@ -259,91 +264,6 @@ def adjoint(jac, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
             for j in range(nz):
                 acc += Qz[i, j] * y[j]
             lam[i] = zbar[i] + dt * acc
-            if extra:
-                lam[i] += Lz[k, i]
-
-
-@njit(
-    types.void(VJP_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat, _mat, _mat),
-    nogil=True, error_model="numpy",
-)
-def adjoint_vjp(vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
-    """:func:`adjoint` through the model's Jacobian-transpose products.
-
-    Same arguments and result as :func:`adjoint`, with ``vjp(z, u, w, p, lam, zbar,
-    ubar)`` (writing ``zbar = f_z' lam`` and ``ubar = f_u' lam``) in place of ``jac``:
-    one call per stage and no dense Jacobian, which halves the reverse sweep of the
-    quarter-car.
-    """
-    n, nu = U.shape
-    nz, nw = Z.shape[1], W.shape[1]
-    extra = Lz.shape[0] > 0
-    lam = np.empty(nz)
-    kb1 = np.empty(nz)
-    kb2 = np.empty(nz)
-    kb3 = np.empty(nz)
-    kb4 = np.empty(nz)
-    zbar = np.empty(nz)
-    ybar = np.empty(nz)
-    ubar = np.empty(nu)
-    ub = np.empty(nu)
-    y = np.empty(nz)
-    u = np.empty(nu)
-    w0 = np.empty(nw)
-    w1 = np.empty(nw)
-    w2 = np.empty(nw)
-    for i in range(nz):
-        acc = 0.0
-        for j in range(nz):
-            acc += QT[i, j] * Z[n, j]
-        lam[i] = acc
-    for j in range(nw):
-        w0[j] = W[2 * n, j]
-    for k in range(n - 1, -1, -1):
-        for j in range(nu):
-            u[j] = U[k, j]
-        for j in range(nw):
-            w2[j] = w0[j]
-            w1[j] = W[2 * k + 1, j]
-            w0[j] = W[2 * k, j]
-        for i in range(nz):
-            kb1[i] = dt / 6.0 * lam[i]
-            kb2[i] = dt / 3.0 * lam[i]
-            kb3[i] = dt / 3.0 * lam[i]
-            kb4[i] = dt / 6.0 * lam[i]
-            y[i] = Y[k, 2, i]
-        vjp(y, u, w2, p, kb4, ybar, ubar)
-        for i in range(nz):
-            zbar[i] = lam[i] + ybar[i]
-            kb3[i] += dt * ybar[i]
-            y[i] = Y[k, 1, i]
-        vjp(y, u, w1, p, kb3, ybar, ub)
-        for j in range(nu):
-            ubar[j] += ub[j]
-        for i in range(nz):
-            zbar[i] += ybar[i]
-            kb2[i] += 0.5 * dt * ybar[i]
-            y[i] = Y[k, 0, i]
-        vjp(y, u, w1, p, kb2, ybar, ub)
-        for j in range(nu):
-            ubar[j] += ub[j]
-        for i in range(nz):
-            zbar[i] += ybar[i]
-            kb1[i] += 0.5 * dt * ybar[i]
-            y[i] = Z[k, i]
-        vjp(y, u, w0, p, kb1, ybar, ub)
-        for j in range(nu):
-            acc = 0.0
-            for i in range(nu):
-                acc += Qu[j, i] * u[i]
-            G[k, j] = ubar[j] + ub[j] + dt * acc
-            if extra:
-                G[k, j] += Lu[k, j]
-        for i in range(nz):
-            acc = 0.0
-            for j in range(nz):
-                acc += Qz[i, j] * y[j]
-            lam[i] = zbar[i] + ybar[i] + dt * acc
             if extra:
                 lam[i] += Lz[k, i]
 

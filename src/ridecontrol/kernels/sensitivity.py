@@ -18,11 +18,14 @@ Only what a fit needs leaves the kernel: at every ``every``-th grid point (the r
 samples) the states and the measured signals ``y = C z + D f(z)`` with their derivatives
 ``C S_k + D dk_1`` (``dk_1`` is the first stage's, computed anyway).
 
-Speed (docs/identification.md, section 6): the sweep is one loop over the four stages with
-no helper call taking arrays (a numba call or inlined helper with array arguments costs a
-pair of atomic reference-count updates per array, which made the stage products cost more
-than the model), the zero entries of ``f_z`` are skipped, and ``dfdp`` is not asked for its
-last column, the Bouc-Wen exponent's (a ``log``), unless it is fitted.
+The step itself is :func:`ridecontrol.kernels.rk4.rk4_step`, the step of every sweep; the
+tangent follows it through the stage states the step keeps.
+
+Speed (docs/identification.md, section 6): the helpers are inlined by numba (a compiled call
+with array arguments costs a pair of atomic reference-count updates per array, which made
+the stage products cost more than the model), the zero entries of ``f_z`` are skipped, and
+``dfdp`` is not asked for its last column, the Bouc-Wen exponent's (a ``log``), unless it is
+fitted.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import numpy as np
 from numba import types
 
 from .jit import njit
+from .rk4 import rk4_step
 from .types import DFDP_TYPE, JAC_TYPE, RHS_TYPE
 
 __all__ = ["sensitivity_sweep", "sampled_sweep", "no_dfdp"]
@@ -41,6 +45,20 @@ _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
 _cube = types.float64[:, :, ::1]
 _ivec = types.int64[::1]
+
+
+@njit(inline="always")
+def _signals(C, D, z, f, r, Z, Y):
+    """The kept point ``r``: its states ``z`` and its signals ``C z + D f``."""
+    nz, nsig = z.shape[0], C.shape[0]
+    for i in range(nz):
+        Z[r, i] = z[i]
+    for q in range(nsig):
+        cz, df = 0.0, 0.0
+        for i in range(nz):
+            cz += C[q, i] * z[i]
+            df += D[q, i] * f[i]
+        Y[r, q] = cz + df
 
 
 @njit(
@@ -73,14 +91,20 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     """
     n_steps, nu = U.shape[0] - 1, U.shape[1]
     nz, nw, nt, nsig = z0.shape[0], W.shape[1], S0.shape[1], C.shape[0]
-    sens = nt > 0
     forced = n_dfdp > 0
     z = z0.copy()
+    z_next = np.empty(nz)
     y = np.empty(nz)
     u = np.empty(nu)
+    w0 = np.empty(nw)
+    w1 = np.empty(nw)
+    w2 = np.empty(nw)
     w = np.empty(nw)
-    k = np.empty(nz)
-    K = np.empty((4, nz))  # the stages k_1 .. k_4
+    k1 = np.empty(nz)
+    k2 = np.empty(nz)
+    k3 = np.empty(nz)
+    k4 = np.empty(nz)
+    stages = np.empty((1, 3, nz))  # the stage states of stages 2-4 (from rk4_step)
     A = np.empty((nz, nz))
     B = np.empty((nz, nu))
     P = np.zeros((nz, n_dfdp))
@@ -89,65 +113,60 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     dK = np.empty((4, nz, nt))  # the stages' derivatives dk_1 .. dk_4
     c_dt = (0.0, 0.5 * dt, 0.5 * dt, dt)  # stage i is at z + c_i dt k_{i-1}
     sixth = dt / 6.0
+    finite = True
     for step in range(n_steps + 1):
+        last = step == n_steps
         for j in range(nu):
             u[j] = U[step, j]
-        last = step == n_steps
-        for s in range(4):
-            c = c_dt[s]
+        for j in range(nw):
+            w0[j] = W[2 * step, j]
+        if last:  # the last point: its f for the signals, no step
+            rhs(z, u, w0, p, k1)
+        else:
+            for j in range(nw):
+                w1[j] = W[2 * step + 1, j]
+                w2[j] = W[2 * step + 2, j]
+            finite = rk4_step(rhs, z, u, w0, w1, w2, p, dt, k1, k2, k3, k4, y, stages, 0, z_next)
+        # the tangent of each stage, dk_i = f_z(y_i) dy_i + f_theta(y_i), at the stage states
+        for s in range(0 if nt == 0 else 1 if last else 4):
             for i in range(nz):
-                y[i] = z[i] + c * K[s - 1, i] if s > 0 else z[i]
+                y[i] = stages[0, s - 1, i] if s > 0 else z[i]
             for j in range(nw):
                 w[j] = W[2 * step + (s + 1) // 2, j]
-            rhs(y, u, w, p, k)
+            jac(y, u, w, p, A, B)
+            if forced:
+                dfdp(y, u, w, p, P)
+            c = c_dt[s]
             for i in range(nz):
-                K[s, i] = k[i]
-            if sens:
-                jac(y, u, w, p, A, B)
-                if forced:
-                    dfdp(y, u, w, p, P)
-                for i in range(nz):
-                    for j in range(nt):
-                        dy[i, j] = Sk[i, j] + c * dK[s - 1, i, j] if s > 0 else Sk[i, j]
-                for i in range(nz):
-                    for j in range(nt):
-                        col = cols[j]
-                        dK[s, i, j] = P[i, col] if col >= 0 else 0.0
-                    for m in range(nz):
-                        a = A[i, m]
-                        if a != 0.0:  # most of a mechanical model's f_z
-                            for j in range(nt):
-                                dK[s, i, j] += a * dy[m, j]
-            if s == 0 and step % every == 0:
-                r = step // every
-                for i in range(nz):
-                    Z[r, i] = z[i]
-                for q in range(nsig):
-                    cz, df = 0.0, 0.0
-                    for i in range(nz):
-                        cz += C[q, i] * z[i]
-                        df += D[q, i] * k[i]
-                    Y[r, q] = cz + df
-                    for j in range(nt):
-                        dY[q, r, j] = 0.0
-                    for i in range(nz):  # C and D are mostly zeros (a state, a difference, a rate)
-                        c_qi, d_qi = C[q, i], D[q, i]
-                        if c_qi != 0.0:
-                            for j in range(nt):
-                                dY[q, r, j] += c_qi * Sk[i, j]
-                        if d_qi != 0.0:
-                            for j in range(nt):
-                                dY[q, r, j] += d_qi * dK[0, i, j]
-            if last:
-                break
+                for j in range(nt):
+                    dy[i, j] = Sk[i, j] + c * dK[s - 1, i, j] if s > 0 else Sk[i, j]
+            for i in range(nz):
+                for j in range(nt):
+                    col = cols[j]
+                    dK[s, i, j] = P[i, col] if col >= 0 else 0.0
+                for m in range(nz):
+                    a = A[i, m]
+                    if a != 0.0:  # most of a mechanical model's f_z
+                        for j in range(nt):
+                            dK[s, i, j] += a * dy[m, j]
+        if step % every == 0:
+            r = step // every
+            _signals(C, D, z, k1, r, Z, Y)
+            for q in range(nsig):
+                for j in range(nt):
+                    dY[q, r, j] = 0.0
+                for i in range(nz):  # C and D are mostly zeros (a state, a difference, a rate)
+                    c_qi, d_qi = C[q, i], D[q, i]
+                    if c_qi != 0.0:
+                        for j in range(nt):
+                            dY[q, r, j] += c_qi * Sk[i, j]
+                    if d_qi != 0.0:
+                        for j in range(nt):
+                            dY[q, r, j] += d_qi * dK[0, i, j]
         if last:
             break
-        finite = True
         for i in range(nz):
-            zi = z[i] + sixth * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
-            z[i] = zi
-            if not (abs(zi) < 1e300):
-                finite = False
+            z[i] = z_next[i]
             for j in range(nt):
                 Sk[i, j] += sixth * (dK[0, i, j] + 2.0 * dK[1, i, j] + 2.0 * dK[2, i, j] + dK[3, i, j])
         if not finite:
@@ -158,16 +177,15 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
 @njit(_i8(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _i8, _mat, _mat, _mat, _mat), nogil=True,
       error_model="numpy")
 def sampled_sweep(rhs, z0, U, W, p, dt, every, C, D, Z, Y):
-    """The plain RK4 sweep of :func:`ridecontrol.kernels.rk4_sweep` (open loop, the same arithmetic: the
-    tests hold them equal bit for bit) keeping only every ``every``-th point: states ``Z`` and signals ``Y``.
+    """The plain RK4 sweep (the step :func:`ridecontrol.kernels.rk4.rk4_step`, as every sweep's) keeping
+    only every ``every``-th point: states ``Z`` and signals ``Y``.
 
     Arguments and return value as :func:`sensitivity_sweep`'s (without the sensitivities). Writing the
     whole grid, as ``rk4_sweep`` does, made the benchmark record's sweep 3 % slower, and this is the
-    sweep of every finite difference (and the stage loop of :func:`sensitivity_sweep` with no column
-    15 % slower).
+    sweep of every finite difference.
     """
     n_steps, nu = U.shape[0] - 1, U.shape[1]
-    nz, nw, nsig = z0.shape[0], W.shape[1], C.shape[0]
+    nz, nw = z0.shape[0], W.shape[1]
     z = z0.copy()
     y = np.empty(nz)
     u = np.empty(nu)
@@ -178,44 +196,28 @@ def sampled_sweep(rhs, z0, U, W, p, dt, every, C, D, Z, Y):
     k2 = np.empty(nz)
     k3 = np.empty(nz)
     k4 = np.empty(nz)
-    half = 0.5 * dt
-    sixth = dt / 6.0
+    z_next = np.empty(nz)
+    no_stages = np.empty((0, 3, nz))
+    finite = True
     for k in range(n_steps + 1):
+        last = k == n_steps
         for j in range(nu):
             u[j] = U[k, j]
         for j in range(nw):
             w0[j] = W[2 * k, j]
-        rhs(z, u, w0, p, k1)
-        if k % every == 0:  # written out as in sensitivity_sweep: a helper taking arrays, called every
-            r = k // every  # step (a quarter-car record's samples), made this sweep 11 % slower
-            for i in range(nz):
-                Z[r, i] = z[i]
-            for q in range(nsig):
-                cz, df = 0.0, 0.0
-                for i in range(nz):
-                    cz += C[q, i] * z[i]
-                    df += D[q, i] * k1[i]
-                Y[r, q] = cz + df
-        if k == n_steps:
+        if last:  # the last point: its f for the signals, no step
+            rhs(z, u, w0, p, k1)
+        else:
+            for j in range(nw):
+                w1[j] = W[2 * k + 1, j]
+                w2[j] = W[2 * k + 2, j]
+            finite = rk4_step(rhs, z, u, w0, w1, w2, p, dt, k1, k2, k3, k4, y, no_stages, 0, z_next)
+        if k % every == 0:
+            _signals(C, D, z, k1, k // every, Z, Y)
+        if last:
             break
-        for j in range(nw):
-            w1[j] = W[2 * k + 1, j]
-            w2[j] = W[2 * k + 2, j]
         for i in range(nz):
-            y[i] = z[i] + half * k1[i]
-        rhs(y, u, w1, p, k2)
-        for i in range(nz):
-            y[i] = z[i] + half * k2[i]
-        rhs(y, u, w1, p, k3)
-        for i in range(nz):
-            y[i] = z[i] + dt * k3[i]
-        rhs(y, u, w2, p, k4)
-        finite = True
-        for i in range(nz):
-            zi = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            z[i] = zi
-            if not (abs(zi) < 1e300):
-                finite = False
+            z[i] = z_next[i]
         if not finite:
             return k
     return -1

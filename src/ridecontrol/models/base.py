@@ -12,7 +12,7 @@ keeps it between processes):
 ``vjp(z, u, w, p, lam, zbar, ubar)`` (optional, for speed)
     writes the Jacobian-transpose products ``zbar = (df/dz)' lam`` (nz,) and
     ``ubar = (df/du)' lam`` (nu,). A model that supplies it gets the faster reverse
-    sweep :func:`ridecontrol.kernels.adjoint_vjp`; it must agree with ``jac``.
+    sweep :func:`ridecontrol.kernels.adjoint`; it must agree with ``jac``.
 ``dfdp(z, u, w, p, out)`` (optional, for identification)
     writes ``df/dtheta`` (nz, len(parameters)) into ``out``: the derivative with respect to
     the physical parameters :attr:`Model.parameters` (configuration keys), in that order.

@@ -295,7 +295,7 @@ class OutputCost:
         Returns
         -------
         Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN
-            The arguments of :func:`ridecontrol.kernels.outputs.lq_sweep`.
+            The arguments of :func:`ridecontrol.kernels.riccati.lq_sweep`.
         """
         n, nz, nu = U.shape[0], model.n_states, model.n_inputs
         nf = self.n_filter_states

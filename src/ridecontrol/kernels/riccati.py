@@ -17,7 +17,7 @@ from .jit import njit
 from .types import JAC_TYPE
 from .boxqp import box_qp_gains
 
-__all__ = ["step_jacobians", "riccati_sweep", "riccati_sweep_boxed", "MIN_STEP", "MU_START"]
+__all__ = ["step_jacobians", "lq_sweep", "riccati_sweep", "riccati_sweep_boxed", "MIN_STEP", "MU_START"]
 
 from .types import MIN_STEP, MU_START  # noqa: E402,F401  (re-exported)
 
@@ -141,6 +141,56 @@ def _cholesky_solve(M, rhs, out, nu, ncol, L):
     return True
 
 
+@njit(inline="always")
+def stage_quadratic(Ak, Bk, lx, lu, Lxx, Lux, Luu, k, kh, mu, Vx, Vxx, VA, VB, Qx, Qxx, Qu, Quu, Qux):
+    """The quadratic model of stage ``k`` of a backward sweep, from the value function after it.
+
+    ``Q_x = lx + A' V_x``, ``Q_xx = Lxx + A' V_xx A``, ``Q_u = lu + B' V_x``,
+    ``Q_uu = Luu + B' V_xx B + mu I``, ``Q_ux = Lux + B' V_xx A``, with the stage cost's rows
+    ``lx[k], lu[k]`` and ``Lxx[kh], Lux[kh], Luu[kh]`` and ``A_k, B_k`` (``Ak, Bk``); ``VA, VB``
+    are scratch. Inlined into :func:`lq_sweep`, so its arrays cost no reference counts.
+    """
+    nx, nu = Bk.shape
+    for i in range(nx):
+        for j in range(nx):
+            VA[i, j] = 0.0
+        for j in range(nu):
+            VB[i, j] = 0.0
+        for q in range(nx):
+            v = Vxx[i, q]
+            for j in range(nx):
+                VA[i, j] += v * Ak[q, j]
+            for j in range(nu):
+                VB[i, j] += v * Bk[q, j]
+    for i in range(nx):
+        acc = lx[k, i]
+        for q in range(nx):
+            acc += Ak[q, i] * Vx[q]
+        Qx[i] = acc
+        for j in range(nx):
+            Qxx[i, j] = Lxx[kh, i, j]
+        for q in range(nx):
+            a = Ak[q, i]
+            for j in range(nx):
+                Qxx[i, j] += a * VA[q, j]
+    for i in range(nu):
+        acc = lu[k, i]
+        for q in range(nx):
+            acc += Bk[q, i] * Vx[q]
+        Qu[i] = acc
+        for j in range(nu):
+            acc = Luu[kh, i, j]
+            for q in range(nx):
+                acc += Bk[q, i] * VB[q, j]
+            Quu[i, j] = acc
+        Quu[i, i] += mu
+        for j in range(nx):
+            acc = Lux[kh, i, j]
+            for q in range(nx):
+                acc += Bk[q, i] * VA[q, j]
+            Qux[i, j] = acc
+
+
 @njit(nogil=True)
 def stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff, K, Vx, Vxx, m, M, rhs, sol, L, free, work,
                  expected) -> bool:
@@ -207,6 +257,79 @@ def stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff, K, Vx, Vxx, m,
 
 
 @njit(
+    types.boolean(_cube, _cube, _mat, _mat, _cube, _cube, _cube, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _cube, _vec),
+    nogil=True, error_model="numpy",
+)
+def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K, expected):
+    """Backward Riccati sweep of ``min sum_k l_k(dx_k, du_k) + l_N(dx_N)`` over ``du_k = kff_k + K_k dx_k``.
+
+    With ``dx_{k+1} = A_k dx_k + B_k du_k``, ``l_k = lx_k' dx + lu_k' du + 1/2 dx' Lxx_k dx +
+    du' Lux_k dx + 1/2 du' Luu_k du`` and ``l_N = lxN' dx + 1/2 dx' LxxN dx``.
+
+    Parameters
+    ----------
+    A (N, nx, nx), B (N, nx, nu) : the linear dynamics
+    lx (N, nx), lu (N, nu), Lxx (N, nx, nx), Lux (N, nu, nx), Luu (N, nu, nu) : stage costs;
+        the Hessians ``Lxx, Lux, Luu`` of shape (1, ...) for the same at every stage
+    lxN (nx,), LxxN (nx, nx) : final cost
+    mu : added to the diagonal of ``Q_uu`` (Levenberg-Marquardt), >= 0
+    lower, upper : shape (N, nu) or (1, nu), bounds on the step ``du_k`` (each stage then solves
+        its box-constrained QP, :func:`ridecontrol.kernels.boxqp.box_qp_gains`, and clamped
+        controls get no feedback); shape (0, nu): unbounded
+    U : shape (N, nu): the bounds are on the control ``U_k + du_k`` instead (the step of
+        :func:`riccati_sweep_boxed`); shape (0, nu): on the step
+    kff (N, nu), K (N, nu, nx), expected (2,) : outputs, as for :func:`riccati_sweep`
+
+    Returns
+    -------
+    bool
+        False if some ``Q_uu`` was not positive definite.
+    """
+    n, nu = lu.shape
+    nx = lx.shape[1]
+    Vx = np.empty(nx)
+    Vxx = np.empty((nx, nx))
+    VA = np.empty((nx, nx))
+    VB = np.empty((nx, nu))
+    Qx = np.empty(nx)
+    Qxx = np.empty((nx, nx))
+    Qu = np.empty(nu)
+    Quu = np.empty((nu, nu))
+    Qux = np.empty((nu, nx))
+    m = np.empty(nu)
+    M = np.empty((nu, nx))
+    rhs = np.empty((nu, nx + 1))
+    sol = np.empty((nu, nx + 1))
+    L = np.zeros((nu, nu))
+    varying = Lxx.shape[0] > 1
+    shifted = U.shape[0] > 0
+    bounded = lower.shape[0] > 0
+    per_step = lower.shape[0] > 1
+    lo = np.empty(nu)
+    hi = np.empty(nu)
+    free = np.empty(nu, dtype=np.bool_)
+    work = np.empty((5, nu))
+    for i in range(nx):
+        Vx[i] = lxN[i]
+        for j in range(nx):
+            Vxx[i, j] = LxxN[i, j]
+    expected[0] = 0.0
+    expected[1] = 0.0
+    for k in range(n - 1, -1, -1):
+        stage_quadratic(A[k], B[k], lx, lu, Lxx, Lux, Luu, k, k if varying else 0, mu, Vx, Vxx, VA, VB, Qx, Qxx, Qu,
+                        Quu, Qux)
+        if bounded:
+            b = k if per_step else 0
+            for i in range(nu):
+                lo[i] = lower[b, i] - U[k, i] if shifted else lower[b, i]
+                hi[i] = upper[b, i] - U[k, i] if shifted else upper[b, i]
+        if not stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff[k], K[k], Vx, Vxx, m, M, rhs, sol, L,
+                            free, work, expected):
+            return False
+    return True
+
+
+@njit(
     types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _mat, _mat, _cube, _vec),
     nogil=True, error_model="numpy",
 )
@@ -229,94 +352,36 @@ def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, ex
     """
     n, nu = U.shape
     nz = Z.shape[1]
-    bounded = lower.shape[0] > 0
-    per_step = lower.shape[0] > 1
-    Vx = np.empty(nz)
-    Vxx = np.empty((nz, nz))
-    VA = np.empty((nz, nz))
-    VB = np.empty((nz, nu))
-    Qx = np.empty(nz)
-    Qxx = np.empty((nz, nz))
-    Qu_ = np.empty(nu)
-    Quu = np.empty((nu, nu))
-    Qux = np.empty((nu, nz))
-    m = np.empty(nu)
-    M = np.empty((nu, nz))
-    rhs = np.empty((nu, nz + 1))
-    sol = np.empty((nu, nz + 1))
-    L = np.zeros((nu, nu))
-    lo = np.empty(nu)
-    hi = np.empty(nu)
-    free = np.empty(nu, dtype=np.bool_)
-    work = np.empty((5, nu))
+    # the cost dt (1/2 z' Qz z + 1/2 u' Qu u) + 1/2 z_N' QT z_N as lq_sweep's stage rows: the
+    # gradients at (z_k, u_k), and the Hessians, one for every stage
+    lx = np.empty((n, nz))
+    lu = np.empty((n, nu))
+    for k in range(n):
+        for i in range(nz):
+            acc = 0.0
+            for q in range(nz):
+                acc += Qz[i, q] * Z[k, q]
+            lx[k, i] = acc * dt
+        for i in range(nu):
+            acc = 0.0
+            for q in range(nu):
+                acc += Qu[i, q] * U[k, q]
+            lu[k, i] = acc * dt
+    lxN = np.empty(nz)
     for i in range(nz):
         acc = 0.0
         for j in range(nz):
             acc += QT[i, j] * Z[n, j]
-            Vxx[i, j] = QT[i, j]
-        Vx[i] = acc
-    expected[0] = 0.0
-    expected[1] = 0.0
-    for k in range(n - 1, -1, -1):
-        Ak = A[k]
-        Bk = B[k]
-        z = Z[k]
-        u = U[k]
-        # the quadratic model of the stage: Q_x = dt Qz z + A' V_x, Q_xx = dt Qz + A' V_xx A,
-        # Q_u = dt Qu u + B' V_x, Q_uu = dt Qu + B' V_xx B + mu I, Q_ux = B' V_xx A
-        for i in range(nz):
-            for j in range(nz):
-                VA[i, j] = 0.0
-            for j in range(nu):
-                VB[i, j] = 0.0
-            for q in range(nz):
-                v = Vxx[i, q]
-                for j in range(nz):
-                    VA[i, j] += v * Ak[q, j]
-                for j in range(nu):
-                    VB[i, j] += v * Bk[q, j]
-        for i in range(nz):
-            acc = 0.0
-            for q in range(nz):
-                acc += Qz[i, q] * z[q]
-            acc *= dt
-            for q in range(nz):
-                acc += Ak[q, i] * Vx[q]
-            Qx[i] = acc
-            for j in range(nz):
-                Qxx[i, j] = dt * Qz[i, j]
-            for q in range(nz):
-                a = Ak[q, i]
-                for j in range(nz):
-                    Qxx[i, j] += a * VA[q, j]
-        for i in range(nu):
-            acc = 0.0
-            for q in range(nu):
-                acc += Qu[i, q] * u[q]
-            acc *= dt
-            for q in range(nz):
-                acc += Bk[q, i] * Vx[q]
-            Qu_[i] = acc
-            for j in range(nu):
-                acc = dt * Qu[i, j]
-                for q in range(nz):
-                    acc += Bk[q, i] * VB[q, j]
-                Quu[i, j] = acc
-            Quu[i, i] += mu
-            for j in range(nz):
-                acc = 0.0
-                for q in range(nz):
-                    acc += Bk[q, i] * VA[q, j]
-                Qux[i, j] = acc
-        if bounded:
-            b = k if per_step else 0
-            for i in range(nu):
-                lo[i] = lower[b, i] - u[i]
-                hi[i] = upper[b, i] - u[i]
-        if not stage_policy(Qx, Qxx, Qu_, Quu, Qux, mu, bounded, lo, hi, kff[k], K[k], Vx, Vxx, m, M, rhs, sol, L,
-                            free, work, expected):
-            return False
-    return True
+        lxN[i] = acc
+    Lxx = np.empty((1, nz, nz))
+    Luu = np.empty((1, nu, nu))
+    for i in range(nz):
+        for j in range(nz):
+            Lxx[0, i, j] = dt * Qz[i, j]
+    for i in range(nu):
+        for j in range(nu):
+            Luu[0, i, j] = dt * Qu[i, j]
+    return lq_sweep(A, B, lx, lu, Lxx, np.zeros((1, nu, nz)), Luu, lxN, QT, mu, lower, upper, U, kff, K, expected)
 
 
 @njit(

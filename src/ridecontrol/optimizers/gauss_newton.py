@@ -59,6 +59,7 @@ class GaussNewton(Optimizer):
         self.upper = np.empty((0, nu)) if p.u_max is None else p.u_max[None, :].copy()
         self.lower = -self.upper
         self.bounded = p.u_max is not None
+        self._no_shift = np.empty((0, nu))  # lq_sweep's bounds are on the step
         self.Z_new = np.empty((n + 1, nz))
         self.U_new = np.empty((n, nu))
         self.mu_scale = p.dt * float(np.abs(np.diag(p.Qu)).max())
@@ -102,11 +103,12 @@ class GaussNewton(Optimizer):
 
     def _lq_step(self, lq) -> bool:
         """The Riccati sweep on the augmented state, then the step ``dU`` of its policy."""
-        from ..kernels.outputs import lq_direction, lq_sweep  # only output objectives load these kernels
+        from ..kernels.outputs import lq_direction  # only output objectives load these kernels
+        from ..kernels.riccati import lq_sweep
 
         # bounds on the step: the limit less the control
         lower, upper = (self.lower - self.U, self.upper - self.U) if self.bounded else (self.lower, self.upper)
-        if not lq_sweep(*lq, self.mu, lower, upper, self.kff, self.K, self.expected):
+        if not lq_sweep(*lq, self.mu, lower, upper, self._no_shift, self.kff, self.K, self.expected):
             return False
         lq_direction(lq[0], lq[1], self.kff, self.K, self.dU)
         return True

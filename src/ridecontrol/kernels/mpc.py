@@ -15,7 +15,11 @@ over each interval (as the plant receives it), with the RK4 step of docs/method.
 3. applies ``u_0 + kff_0`` and keeps ``(u + kff, K, z)`` as the plan of the next sample.
 
 With ``n_iter > 1`` steps 2-3 repeat within the sample, each new step taken by a rollout
-with the step halved until the window's cost falls. The rollouts clip the force to the limit too
+with the step halved until the window's cost falls enough. This is the Gauss-Newton of
+:mod:`ridecontrol.optimizers.gauss_newton`, compiled: the same sweeps, the same regularisation
+and acceptance rules (:mod:`ridecontrol.kernels.types`, compiled here from the same source);
+for real time, a step that no halving accepts ends the sample's iterations instead of being
+retried more regularised. The rollouts clip the force to the limit too
 (a clamped control gets no feedback from the sweep). The window's terminal weight is ``P``
 (e.g. the LQR value function), or ``QT`` when the window reaches the end of the road.
 
@@ -33,8 +37,8 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .jit import njit
-from .types import JAC_TYPE, RHS_TYPE
-from .riccati import MIN_STEP, MU_START, riccati_sweep_boxed, step_jacobians
+from .types import JAC_TYPE, MIN_STEP, MU_MAX, RHS_TYPE, raised_regularisation, sufficient_decrease
+from .riccati import riccati_sweep_boxed, step_jacobians
 from .rk4 import quadratic_cost, rk4_sweep
 
 __all__ = ["mpc_sample", "mpc_closed_loop", "monotonic_ns", "thread_cpu_ns", "ROLLOUT_DIVERGED", "RICCATI_FAILED"]
@@ -45,6 +49,10 @@ _vec = types.float64[::1]
 _ivec = types.int64[::1]
 _mat = types.float64[:, ::1]
 _cube = types.float64[:, :, ::1]
+
+# the optimiser's step rules, compiled from their one definition
+_raised_regularisation = njit(inline="always")(raised_regularisation)
+_sufficient_decrease = njit(inline="always")(sufficient_decrease)
 
 #: Status of :func:`mpc_sample` (otherwise the number of Gauss-Newton iterations done).
 ROLLOUT_DIVERGED = -1
@@ -158,8 +166,8 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
         mu = 0.0
         while not riccati_sweep_boxed(A[:n], B[:n], Z[:n + 1], U[:n], Ts, terminal, Qz, Qu, mu, lower, upper, kff[:n],
                                       K[:n], expected):
-            mu = max(10.0 * mu, MU_START * mu_scale)
-            if mu > 1e6 * mu_scale:
+            mu = _raised_regularisation(mu, mu_scale)
+            if mu > MU_MAX * mu_scale:
                 return RICCATI_FAILED
         for j in range(n):  # the rollouts' sign: u = u_ff - K (z - z_ref)
             for i in range(nu):
@@ -175,7 +183,7 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
                     Uff[j, i] = U[j, i] + alpha * kff[j, i]
             if rk4_sweep(rhs, z, Uff[:n], K[:n], Z[:n], u_max, W, p, Ts, Zt[:n + 1], Ut[:n], Yt[:n]) < 0:
                 f_try = quadratic_cost(Zt[:n + 1], Ut[:n], terminal, Qz, Qu, Ts)
-                if f_try < f:
+                if _sufficient_decrease(f, f_try, alpha, expected[0], expected[1]):
                     break
             alpha *= 0.5
         if alpha < MIN_STEP:  # no decrease along this step: keep it as the plan, stop here

@@ -24,14 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels.types import MIN_STEP, MU_START
+from ..kernels.types import MIN_STEP, MU_MAX, MU_START, raised_regularisation, sufficient_decrease
 from ..results import SimulationDiverged
 from .base import Optimizer, register_method
 
 __all__ = ["GaussNewton"]
-
-ACCEPT = 1e-4  # accepted if the actual decrease is at least this fraction of the predicted one
-
 
 @register_method
 class GaussNewton(Optimizer):
@@ -78,11 +75,11 @@ class GaussNewton(Optimizer):
             sweep, search = (lambda: self._lq_step(lq)), self._lq_line_search
         while True:  # a new step for the same linearisation, more regularised each time
             while not sweep():
-                self.mu = max(10.0 * self.mu, MU_START * self.mu_scale)
+                self.mu = raised_regularisation(self.mu, self.mu_scale)
             alpha = search(f)
             if alpha is not None:
                 break
-            if self.mu >= 1e6 * self.mu_scale:
+            if self.mu >= MU_MAX * self.mu_scale:
                 return None
             self.mu = max(100.0 * self.mu, MU_START * self.mu_scale)  # lean towards gradient descent
         obj.extra_trials -= 1  # the accepted rollout is the iteration itself, not a trial
@@ -127,15 +124,14 @@ class GaussNewton(Optimizer):
                 f_try = p.cost(self.U_new)
             except SimulationDiverged:
                 f_try = np.inf
-            change = alpha * predicted + 0.5 * alpha**2 * curvature  # < 0
-            if f_try < f and f - f_try >= -ACCEPT * change:
+            if sufficient_decrease(f, f_try, alpha, predicted, curvature):
                 return alpha
             alpha *= 0.5
         return None
 
     def _line_search(self, f):
         """Halve ``a`` until the rollout of ``u = sat(U + a kff + K (z_new - z))`` lowers J by at least
-        ``ACCEPT`` of the predicted decrease; ``Z_new, U_new`` then hold it. None if no ``a`` does."""
+        :data:`~ridecontrol.kernels.types.ACCEPT` of the predicted decrease; ``Z_new, U_new`` then hold it. None if no ``a`` does."""
         obj, p = self.obj, self.obj.problem
         predicted, curvature = self.expected
         alpha = 1.0
@@ -147,8 +143,7 @@ class GaussNewton(Optimizer):
                 from ..kernels import quadratic_cost
 
                 f_try = quadratic_cost(self.Z_new, self.U_new, p.QT, p.Qz, p.Qu, p.dt)
-                change = alpha * predicted + 0.5 * alpha**2 * curvature  # < 0
-                if f_try < f and f - f_try >= -ACCEPT * change:
+                if sufficient_decrease(f, f_try, alpha, predicted, curvature):
                     return alpha
             alpha *= 0.5
         return None

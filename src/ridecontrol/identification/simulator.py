@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels.sensitivity import no_dfdp, sampled_sweep, sensitivity_sweep
+from ..kernels.sensitivity import no_dfdp, sensitivity_sweep
 from ..params import ConfigError
 from ..results import SimulationDiverged
 from .record import Record, simulation_inputs
@@ -32,13 +32,14 @@ def split_keys(model, keys) -> tuple[list[str], list[str]]:
 
 def check_record_memory(model, record: Record, substeps: int, n_theta: int, n_signals: int) -> None:
     """Refuse (:func:`ridecontrol.budget.check_memory`, under ``horizon.dt``) a record whose simulation
-    would not fit: the inputs on the RK4 grid (``substeps`` per sample), the states, signals,
-    sensitivities and the fit's residual Jacobians (a few kept) at the samples."""
+    would not fit: the inputs, states, rates and (with sensitivities) stage states on the RK4 grid
+    (``substeps`` per sample), and the states, signals, sensitivities and the fit's residual
+    Jacobians (a few kept) at the samples."""
     from ..budget import check_memory
 
     n_steps = (record.n - 1) * substeps
     nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
-    grid = 8 * ((n_steps + 1) * nu + (2 * n_steps + 1) * (2 * nw + 1))
+    grid = 8 * ((n_steps + 1) * (nu + nz * (2 + 3 * (n_theta > 0))) + (2 * n_steps + 1) * (2 * nw + 1))
     samples = 8 * record.n * (nz + nz * n_theta + 12 * n_signals * (1 + n_theta))
     check_memory(grid + samples, "horizon.dt", f"simulating the record of {record.n} samples with {substeps} "
                                                f"RK4 steps of dt per sample ({n_steps:.4g} steps)")
@@ -91,26 +92,30 @@ class RecordSimulator:
 
     def states(self, model, z0, sensitivities: bool = True):
         """``(Z, y, dy)`` at the samples: states (n, nz), signals (n, nsignals) and, with ``sensitivities``,
-        ``dy/dtheta`` (nsignals, n, ntheta) (:func:`ridecontrol.kernels.sensitivity.sensitivity_sweep`, or
-        without sensitivities :func:`~ridecontrol.kernels.sensitivity.sampled_sweep`)."""
+        ``dy/dtheta`` (nsignals, n, ntheta) (:func:`ridecontrol.kernels.sensitivity.sensitivity_sweep`, with
+        no ``theta`` without sensitivities)."""
         n, nz, nsig = self.record.n, model.n_states, len(self.signals)
+        n_steps = self.U.shape[0] - 1
         z0 = np.ascontiguousarray(z0, dtype=float)
-        Z, y, dy = np.empty((n, nz)), np.empty((n, nsig)), None
+        Z, y = np.empty((n, nz)), np.empty((n, nsig))
         self.n_runs += 1
-        if not sensitivities:
-            failed = sampled_sweep(model.rhs, z0, self.U, self.W, model.p, self.dt, self.substeps, self.C, self.D, Z, y)
-        else:
+        if sensitivities:
             self.n_sensitivity_runs += 1
-            dy = np.empty((nsig, n, len(self.keys)))
+            S0, cols = self.S0, self.cols
             n_dfdp = 0  # dfdp's columns: none, all, or all but the last (Model.dfdp) when the fit leaves it alone
-            if np.any(self.cols >= 0):
-                n_dfdp = len(model.parameters) - (len(model.parameters) - 1 not in self.cols)
-            failed = sensitivity_sweep(model.rhs, model.jac, model.dfdp if n_dfdp else no_dfdp, z0, self.S0, self.U,
-                                       self.W, model.p, self.dt, self.cols, n_dfdp, self.substeps, self.C, self.D,
-                                       Z, y, dy)
+            if np.any(cols >= 0):
+                n_dfdp = len(model.parameters) - (len(model.parameters) - 1 not in cols)
+        else:
+            S0, cols, n_dfdp = np.zeros((nz, 0)), np.zeros(0, dtype=np.int64), 0
+        dy = np.empty((nsig, n, S0.shape[1]))
+        grid = np.empty((2, n_steps + 1, nz))  # the sweep's states and rates on the RK4 grid
+        stages = np.empty((n_steps if sensitivities else 0, 3, nz))
+        failed = sensitivity_sweep(model.rhs, model.jac, model.dfdp if n_dfdp else no_dfdp, z0, S0, self.U, self.W,
+                                   model.p, self.dt, cols, n_dfdp, self.substeps, self.C, self.D, grid[0], grid[1],
+                                   stages, Z, y, dy)
         if failed >= 0:
             raise SimulationDiverged(float(self.record.t[0] + (failed + 1) * self.dt))
-        return Z, y, dy
+        return Z, y, dy if sensitivities else None
 
     def run(self, model, z0, sensitivities: bool = True):
         """Simulated signals ``y`` (n, nsignals) and, with ``sensitivities``, ``dy/dtheta`` (n, nsignals, ntheta)

@@ -141,56 +141,6 @@ def _cholesky_solve(M, rhs, out, nu, ncol, L):
     return True
 
 
-@njit(inline="always")
-def stage_quadratic(Ak, Bk, lx, lu, Lxx, Lux, Luu, k, kh, mu, Vx, Vxx, VA, VB, Qx, Qxx, Qu, Quu, Qux):
-    """The quadratic model of stage ``k`` of a backward sweep, from the value function after it.
-
-    ``Q_x = lx + A' V_x``, ``Q_xx = Lxx + A' V_xx A``, ``Q_u = lu + B' V_x``,
-    ``Q_uu = Luu + B' V_xx B + mu I``, ``Q_ux = Lux + B' V_xx A``, with the stage cost's rows
-    ``lx[k], lu[k]`` and ``Lxx[kh], Lux[kh], Luu[kh]`` and ``A_k, B_k`` (``Ak, Bk``); ``VA, VB``
-    are scratch. Inlined into :func:`lq_sweep`, so its arrays cost no reference counts.
-    """
-    nx, nu = Bk.shape
-    for i in range(nx):
-        for j in range(nx):
-            VA[i, j] = 0.0
-        for j in range(nu):
-            VB[i, j] = 0.0
-        for q in range(nx):
-            v = Vxx[i, q]
-            for j in range(nx):
-                VA[i, j] += v * Ak[q, j]
-            for j in range(nu):
-                VB[i, j] += v * Bk[q, j]
-    for i in range(nx):
-        acc = lx[k, i]
-        for q in range(nx):
-            acc += Ak[q, i] * Vx[q]
-        Qx[i] = acc
-        for j in range(nx):
-            Qxx[i, j] = Lxx[kh, i, j]
-        for q in range(nx):
-            a = Ak[q, i]
-            for j in range(nx):
-                Qxx[i, j] += a * VA[q, j]
-    for i in range(nu):
-        acc = lu[k, i]
-        for q in range(nx):
-            acc += Bk[q, i] * Vx[q]
-        Qu[i] = acc
-        for j in range(nu):
-            acc = Luu[kh, i, j]
-            for q in range(nx):
-                acc += Bk[q, i] * VB[q, j]
-            Quu[i, j] = acc
-        Quu[i, i] += mu
-        for j in range(nx):
-            acc = Lux[kh, i, j]
-            for q in range(nx):
-                acc += Bk[q, i] * VA[q, j]
-            Qux[i, j] = acc
-
-
 @njit(nogil=True)
 def stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff, K, Vx, Vxx, m, M, rhs, sol, L, free, work,
                  expected) -> bool:
@@ -316,8 +266,49 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K
     expected[0] = 0.0
     expected[1] = 0.0
     for k in range(n - 1, -1, -1):
-        stage_quadratic(A[k], B[k], lx, lu, Lxx, Lux, Luu, k, k if varying else 0, mu, Vx, Vxx, VA, VB, Qx, Qxx, Qu,
-                        Quu, Qux)
+        # the stage's quadratic model from the value function after it: Q_x = lx + A' V_x,
+        # Q_xx = Lxx + A' V_xx A, Q_u = lu + B' V_x, Q_uu = Luu + B' V_xx B + mu I, Q_ux = Lux + B' V_xx A
+        Ak = A[k]
+        Bk = B[k]
+        h = k if varying else 0
+        for i in range(nx):
+            for j in range(nx):
+                VA[i, j] = 0.0
+            for j in range(nu):
+                VB[i, j] = 0.0
+            for q in range(nx):
+                v = Vxx[i, q]
+                for j in range(nx):
+                    VA[i, j] += v * Ak[q, j]
+                for j in range(nu):
+                    VB[i, j] += v * Bk[q, j]
+        for i in range(nx):
+            acc = lx[k, i]
+            for q in range(nx):
+                acc += Ak[q, i] * Vx[q]
+            Qx[i] = acc
+            for j in range(nx):
+                Qxx[i, j] = Lxx[h, i, j]
+            for q in range(nx):
+                a = Ak[q, i]
+                for j in range(nx):
+                    Qxx[i, j] += a * VA[q, j]
+        for i in range(nu):
+            acc = lu[k, i]
+            for q in range(nx):
+                acc += Bk[q, i] * Vx[q]
+            Qu[i] = acc
+            for j in range(nu):
+                acc = Luu[h, i, j]
+                for q in range(nx):
+                    acc += Bk[q, i] * VB[q, j]
+                Quu[i, j] = acc
+            Quu[i, i] += mu
+            for j in range(nx):
+                acc = Lux[h, i, j]
+                for q in range(nx):
+                    acc += Bk[q, i] * VA[q, j]
+                Qux[i, j] = acc
         if bounded:
             b = k if per_step else 0
             for i in range(nu):

@@ -8,7 +8,7 @@ Road inputs come precomputed on the half-step grid: ``W[j]`` is ``w(j*dt/2)``, s
 The kernels know the stepper, not the car: the model enters through its compiled
 ``rhs``/``jac`` function pointers (see :mod:`ridecontrol.models.base`), and its optional
 ``vjp`` (Jacobian-transpose products), with which :func:`adjoint` skips forming the dense
-Jacobians. One step, :func:`rk4_step`, is inlined into every sweep. Nothing is allocated inside the time loops; the model is called with scratch
+Jacobians. One sweep, :func:`rk4_sweep`, writes the step. Nothing is allocated inside the time loops; the model is called with scratch
 buffers, never with row views (a view costs a reference-count round trip per call).
 """
 
@@ -20,7 +20,7 @@ from numba import types
 from .jit import njit
 from .types import JAC_TYPE, RHS_TYPE, VJP_TYPE
 
-__all__ = ["rk4_step", "rk4_sweep", "forward", "adjoint", "no_vjp", "quadratic_cost"]
+__all__ = ["rk4_sweep", "forward", "adjoint", "no_vjp", "quadratic_cost"]
 
 _f8 = types.float64
 _vec = types.float64[::1]
@@ -28,58 +28,19 @@ _mat = types.float64[:, ::1]
 _cube = types.float64[:, :, ::1]
 
 
-@njit(inline="always")
-def rk4_step(rhs, z, u, w0, w1, w2, p, dt, k1, k2, k3, k4, y, Y, row, z_next):
-    """The one RK4 step: ``z_next`` from ``z`` under ``u`` held, with the road ``w0, w1, w2`` at
-    ``t_k``, ``t_k + dt/2`` and ``t_k + dt``; ``k1 .. k4`` its stages.
-
-    The stage states ``z + c_i dt k_{i-1}`` of stages 2-4 go to ``Y[row]`` when ``Y`` is not
-    empty (the adjoint and the tangent sweeps take their Jacobians there); ``y`` is scratch.
-    Inlined into every sweep, so the model is called with scratch buffers, never row views
-    (a view costs a reference-count round trip per call, most of a step of a small model).
-    Returns whether ``z_next`` is finite.
-    """
-    nz = z.shape[0]
-    store = Y.shape[0] > 0
-    half = 0.5 * dt
-    sixth = dt / 6.0
-    rhs(z, u, w0, p, k1)
-    for i in range(nz):
-        y[i] = z[i] + half * k1[i]
-    if store:
-        for i in range(nz):
-            Y[row, 0, i] = y[i]
-    rhs(y, u, w1, p, k2)
-    for i in range(nz):
-        y[i] = z[i] + half * k2[i]
-    if store:
-        for i in range(nz):
-            Y[row, 1, i] = y[i]
-    rhs(y, u, w1, p, k3)
-    for i in range(nz):
-        y[i] = z[i] + dt * k3[i]
-    if store:
-        for i in range(nz):
-            Y[row, 2, i] = y[i]
-    rhs(y, u, w2, p, k4)
-    finite = True
-    for i in range(nz):
-        zi = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        z_next[i] = zi
-        if not (abs(zi) < 1e300):  # also catches NaN
-            finite = False
-    return finite
-
-
 @njit(
-    types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _vec, _mat, _vec, _f8, _mat, _mat, _cube),
+    types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _vec, _mat, _vec, _f8, _mat, _mat, _cube, _mat),
     nogil=True, error_model="numpy",
 )
-def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
+def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y, F):
     """The RK4 sweep under the control ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))`` held on each step.
 
-    :func:`forward` (open loop) and :func:`ridecontrol.kernels.closed_loop` (feedback) are
-    this sweep, so they agree bit for bit; its step is :func:`rk4_step`, as every sweep's.
+    The one definition of the step. :func:`forward` (open loop), :func:`ridecontrol.kernels.closed_loop`
+    (feedback) and the identification sweeps (:mod:`ridecontrol.kernels.sensitivity`) are this sweep,
+    so they agree bit for bit; the adjoint, the step Jacobians and the sensitivities are passes
+    over the stage states it stores. (Its step is written out here, not in a helper: a compiled or
+    inlined helper's array arguments cost a pair of reference-count updates each, per call, which
+    made the sweep twice as slow.)
 
     Parameters
     ----------
@@ -96,6 +57,8 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
     U : shape (N, nu), output: the applied control (may be ``Uff`` itself in open loop)
     Y : shape (N, 3, nz) or (0, 3, nz), output: the stage states ``z_k + c_i dt k_i``
         of stages 2-4, stored for the adjoint when ``Y`` is not empty
+    F : shape (N, nz) or (0, nz), output: the first stage ``f(z_k, u_k, w(t_k))`` of each step,
+        stored when ``F`` is not empty
 
     Returns
     -------
@@ -105,8 +68,13 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
     """
     n, nu = Uff.shape
     nz, nw = z0.shape[0], W.shape[1]
+    store = Y.shape[0] > 0
+    rates = F.shape[0] > 0
     feedback = K.shape[0] > 0
     varying = K.shape[0] > 1
+    # The model is called through contiguous scratch buffers rather than row views of
+    # Z, U and W: a view costs a reference-count increment and decrement per call,
+    # which on this small system is most of the cost of a step.
     k1 = np.empty(nz)
     k2 = np.empty(nz)
     k3 = np.empty(nz)
@@ -122,6 +90,8 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
         Z[0, i] = z0[i]
     for j in range(nw):
         w2[j] = W[0, j]
+    half = 0.5 * dt
+    sixth = dt / 6.0
     for k in range(n):
         g = k if varying else 0
         for j in range(nu):
@@ -135,9 +105,35 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, Z, U, Y):
             w0[j] = w2[j]
             w1[j] = W[2 * k + 1, j]
             w2[j] = W[2 * k + 2, j]
-        finite = rk4_step(rhs, z, u, w0, w1, w2, p, dt, k1, k2, k3, k4, y, Y, k, z)
+        rhs(z, u, w0, p, k1)
+        if rates:
+            for i in range(nz):
+                F[k, i] = k1[i]
         for i in range(nz):
-            Z[k + 1, i] = z[i]
+            y[i] = z[i] + half * k1[i]
+        if store:
+            for i in range(nz):
+                Y[k, 0, i] = y[i]
+        rhs(y, u, w1, p, k2)
+        for i in range(nz):
+            y[i] = z[i] + half * k2[i]
+        if store:
+            for i in range(nz):
+                Y[k, 1, i] = y[i]
+        rhs(y, u, w1, p, k3)
+        for i in range(nz):
+            y[i] = z[i] + dt * k3[i]
+        if store:
+            for i in range(nz):
+                Y[k, 2, i] = y[i]
+        rhs(y, u, w2, p, k4)
+        finite = True
+        for i in range(nz):
+            zi = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            z[i] = zi
+            Z[k + 1, i] = zi
+            if not (abs(zi) < 1e300):  # also catches NaN
+                finite = False
         if not finite:
             return k
     return -1
@@ -154,7 +150,7 @@ def forward(rhs, z0, U, W, p, dt, Z, Y):
     """
     nu, nz = U.shape[1], z0.shape[0]
     return rk4_sweep(rhs, z0, U, np.empty((0, nu, nz)), np.empty((0, nz)), np.full(nu, np.inf),
-                     W, p, dt, Z, U, Y)
+                     W, p, dt, Z, U, Y, np.empty((0, nz)))
 
 
 @njit(types.void(_vec, _vec, _vec, _vec, _vec, _vec, _vec))
@@ -203,7 +199,7 @@ def adjoint(jac, vjp, use_vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
     B = np.empty((nz, nu))
     lam = np.empty(nz)
     kbar = np.empty((4, nz))  # the adjoints of the stages k_1 .. k_4
-    kb = np.empty(nz)  # scratch copies instead of row views, as in rk4_step
+    kb = np.empty(nz)  # scratch copies instead of row views, as in rk4_sweep
     zbar = np.empty(nz)
     ybar = np.empty(nz)
     ubar = np.empty(nu)

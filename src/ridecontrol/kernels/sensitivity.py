@@ -18,14 +18,15 @@ Only what a fit needs leaves the kernel: at every ``every``-th grid point (the r
 samples) the states and the measured signals ``y = C z + D f(z)`` with their derivatives
 ``C S_k + D dk_1`` (``dk_1`` is the first stage's, computed anyway).
 
-The step itself is :func:`ridecontrol.kernels.rk4.rk4_step`, the step of every sweep; the
-tangent follows it through the stage states the step keeps.
+The states come from :func:`ridecontrol.kernels.rk4.rk4_sweep`, the one RK4 step, which keeps
+their rates and stage states; the tangent is a pass over them, as the adjoint is a pass back.
+With no ``theta`` the sweep is the plain one of the residuals and of every finite difference.
 
-Speed (docs/identification.md, section 6): the helpers are inlined by numba (a compiled call
-with array arguments costs a pair of atomic reference-count updates per array, which made
-the stage products cost more than the model), the zero entries of ``f_z`` are skipped, and
-``dfdp`` is not asked for its last column, the Bouc-Wen exponent's (a ``log``), unless it is
-fitted.
+Speed (docs/identification.md, section 6): the pass calls no helper taking arrays (a compiled
+call with array arguments costs a pair of atomic reference-count updates per array, which
+made the stage products cost more than the model), the zero entries of ``f_z`` are skipped,
+and ``dfdp`` is not asked for its last column, the Bouc-Wen exponent's (a ``log``), unless it
+is fitted.
 """
 
 from __future__ import annotations
@@ -34,10 +35,10 @@ import numpy as np
 from numba import types
 
 from .jit import njit
-from .rk4 import rk4_step
+from .rk4 import rk4_sweep
 from .types import DFDP_TYPE, JAC_TYPE, RHS_TYPE
 
-__all__ = ["sensitivity_sweep", "sampled_sweep", "no_dfdp"]
+__all__ = ["sensitivity_sweep", "no_dfdp"]
 
 _f8 = types.float64
 _i8 = types.int64
@@ -47,32 +48,18 @@ _cube = types.float64[:, :, ::1]
 _ivec = types.int64[::1]
 
 
-@njit(inline="always")
-def _signals(C, D, z, f, r, Z, Y):
-    """The kept point ``r``: its states ``z`` and its signals ``C z + D f``."""
-    nz, nsig = z.shape[0], C.shape[0]
-    for i in range(nz):
-        Z[r, i] = z[i]
-    for q in range(nsig):
-        cz, df = 0.0, 0.0
-        for i in range(nz):
-            cz += C[q, i] * z[i]
-            df += D[q, i] * f[i]
-        Y[r, q] = cz + df
-
-
 @njit(
     _i8(RHS_TYPE, JAC_TYPE, DFDP_TYPE, _vec, _mat, _mat, _mat, _vec, _f8, _ivec, _i8, _i8, _mat, _mat, _mat, _mat,
-        _cube),
+        _cube, _mat, _mat, _cube),
     nogil=True, error_model="numpy",
 )
-def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, C, D, Z, Y, dY):
+def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, C, D, Zg, F, Yg, Z, Y, dY):
     """RK4 sweep with forward sensitivities; states, signals and their derivatives at every ``every``-th point.
 
     Parameters
     ----------
     rhs, jac, dfdp : the model's compiled functions
-    z0 : shape (nz,); S0 : shape (nz, ntheta), ``dz0/dtheta``
+    z0 : shape (nz,); S0 : shape (nz, ntheta), ``dz0/dtheta``; ``ntheta = 0`` for the plain sweep
     U : shape (N+1, nu), the control held on each step (row N: at the last instant, for ``f``)
     W : shape (2N+1, nw), road inputs on the half-step grid
     p : packed parameters; dt : step [s]
@@ -80,6 +67,8 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     n_dfdp : columns ``dfdp`` writes (all, or all but the last: :attr:`Model.dfdp`); 0 when no ``cols >= 0``
     every : keep grid points ``0, every, 2 every, ...``; ``N`` must be a multiple of it
     C, D : shape (nsig, nz), the signals ``y = C z + D f(z, u, w)``
+    Zg, F : shape (N+1, nz), work: the states and their rates on the grid
+    Yg : shape (N, 3, nz), work: the stage states (shape (0, 3, nz) when ``ntheta = 0``)
     Z : shape (n, nz), output: the states at the kept points
     Y : shape (n, nsig), output: the signals there
     dY : shape (nsig, n, ntheta), output: their derivatives, signal by signal
@@ -92,19 +81,23 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     n_steps, nu = U.shape[0] - 1, U.shape[1]
     nz, nw, nt, nsig = z0.shape[0], W.shape[1], S0.shape[1], C.shape[0]
     forced = n_dfdp > 0
-    z = z0.copy()
-    z_next = np.empty(nz)
+    failed = rk4_sweep(rhs, z0, U[:n_steps], np.empty((0, nu, nz)), np.empty((0, nz)), np.full(nu, np.inf), W, p, dt,
+                       Zg, U[:n_steps], Yg, F[:n_steps])
+    if failed >= 0:
+        return failed
     y = np.empty(nz)
     u = np.empty(nu)
-    w0 = np.empty(nw)
-    w1 = np.empty(nw)
-    w2 = np.empty(nw)
     w = np.empty(nw)
-    k1 = np.empty(nz)
-    k2 = np.empty(nz)
-    k3 = np.empty(nz)
-    k4 = np.empty(nz)
-    stages = np.empty((1, 3, nz))  # the stage states of stages 2-4 (from rk4_step)
+    f = np.empty(nz)
+    for i in range(nz):  # the last point's rate, for its signals
+        y[i] = Zg[n_steps, i]
+    for j in range(nu):
+        u[j] = U[n_steps, j]
+    for j in range(nw):
+        w[j] = W[2 * n_steps, j]
+    rhs(y, u, w, p, f)
+    for i in range(nz):
+        F[n_steps, i] = f[i]
     A = np.empty((nz, nz))
     B = np.empty((nz, nu))
     P = np.zeros((nz, n_dfdp))
@@ -113,24 +106,14 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     dK = np.empty((4, nz, nt))  # the stages' derivatives dk_1 .. dk_4
     c_dt = (0.0, 0.5 * dt, 0.5 * dt, dt)  # stage i is at z + c_i dt k_{i-1}
     sixth = dt / 6.0
-    finite = True
     for step in range(n_steps + 1):
         last = step == n_steps
         for j in range(nu):
             u[j] = U[step, j]
-        for j in range(nw):
-            w0[j] = W[2 * step, j]
-        if last:  # the last point: its f for the signals, no step
-            rhs(z, u, w0, p, k1)
-        else:
-            for j in range(nw):
-                w1[j] = W[2 * step + 1, j]
-                w2[j] = W[2 * step + 2, j]
-            finite = rk4_step(rhs, z, u, w0, w1, w2, p, dt, k1, k2, k3, k4, y, stages, 0, z_next)
-        # the tangent of each stage, dk_i = f_z(y_i) dy_i + f_theta(y_i), at the stage states
+        # the tangent of each stage, dk_i = f_z(y_i) dy_i + f_theta(y_i), at the sweep's stage states
         for s in range(0 if nt == 0 else 1 if last else 4):
             for i in range(nz):
-                y[i] = stages[0, s - 1, i] if s > 0 else z[i]
+                y[i] = Yg[step, s - 1, i] if s > 0 else Zg[step, i]
             for j in range(nw):
                 w[j] = W[2 * step + (s + 1) // 2, j]
             jac(y, u, w, p, A, B)
@@ -151,8 +134,14 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
                             dK[s, i, j] += a * dy[m, j]
         if step % every == 0:
             r = step // every
-            _signals(C, D, z, k1, r, Z, Y)
+            for i in range(nz):
+                Z[r, i] = Zg[step, i]
             for q in range(nsig):
+                cz, df = 0.0, 0.0
+                for i in range(nz):
+                    cz += C[q, i] * Zg[step, i]
+                    df += D[q, i] * F[step, i]
+                Y[r, q] = cz + df
                 for j in range(nt):
                     dY[q, r, j] = 0.0
                 for i in range(nz):  # C and D are mostly zeros (a state, a difference, a rate)
@@ -166,60 +155,8 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
         if last:
             break
         for i in range(nz):
-            z[i] = z_next[i]
             for j in range(nt):
                 Sk[i, j] += sixth * (dK[0, i, j] + 2.0 * dK[1, i, j] + 2.0 * dK[2, i, j] + dK[3, i, j])
-        if not finite:
-            return step
-    return -1
-
-
-@njit(_i8(RHS_TYPE, _vec, _mat, _mat, _vec, _f8, _i8, _mat, _mat, _mat, _mat), nogil=True,
-      error_model="numpy")
-def sampled_sweep(rhs, z0, U, W, p, dt, every, C, D, Z, Y):
-    """The plain RK4 sweep (the step :func:`ridecontrol.kernels.rk4.rk4_step`, as every sweep's) keeping
-    only every ``every``-th point: states ``Z`` and signals ``Y``.
-
-    Arguments and return value as :func:`sensitivity_sweep`'s (without the sensitivities). Writing the
-    whole grid, as ``rk4_sweep`` does, made the benchmark record's sweep 3 % slower, and this is the
-    sweep of every finite difference.
-    """
-    n_steps, nu = U.shape[0] - 1, U.shape[1]
-    nz, nw = z0.shape[0], W.shape[1]
-    z = z0.copy()
-    y = np.empty(nz)
-    u = np.empty(nu)
-    w0 = np.empty(nw)
-    w1 = np.empty(nw)
-    w2 = np.empty(nw)
-    k1 = np.empty(nz)
-    k2 = np.empty(nz)
-    k3 = np.empty(nz)
-    k4 = np.empty(nz)
-    z_next = np.empty(nz)
-    no_stages = np.empty((0, 3, nz))
-    finite = True
-    for k in range(n_steps + 1):
-        last = k == n_steps
-        for j in range(nu):
-            u[j] = U[k, j]
-        for j in range(nw):
-            w0[j] = W[2 * k, j]
-        if last:  # the last point: its f for the signals, no step
-            rhs(z, u, w0, p, k1)
-        else:
-            for j in range(nw):
-                w1[j] = W[2 * k + 1, j]
-                w2[j] = W[2 * k + 2, j]
-            finite = rk4_step(rhs, z, u, w0, w1, w2, p, dt, k1, k2, k3, k4, y, no_stages, 0, z_next)
-        if k % every == 0:
-            _signals(C, D, z, k1, k // every, Z, Y)
-        if last:
-            break
-        for i in range(nz):
-            z[i] = z_next[i]
-        if not finite:
-            return k
     return -1
 
 

@@ -7,8 +7,10 @@ Usage::
 Checks ``REV`` (default ``HEAD~1``) out into a temporary git worktree, then times the same
 workloads in fresh processes of each tree, alternating base and this tree round by round so
 that both see the same load: one forward sweep and one adjoint gradient of the paper's
-problem (5000 steps), the paper's ``gn`` solve, the solve with ``|u| <= 3 kN``, and 200
-samples of ``mpc`` with 0.5 s of preview. Each process reports the median thread CPU time and
+problem (5000 steps), the paper's ``gn`` solve, the solve with ``|u| <= 3 kN``, 200
+samples of ``mpc`` with 0.5 s of preview, and the identification sweeps of the Bouc-Wen
+benchmark's multisine record (8192 samples, 20 RK4 steps each): plain, and with the
+sensitivities of six parameters. Each process reports the median thread CPU time and
 wall time of its repetitions; the table gives the medians over rounds and the ratio
 this / base (> 1: this tree is slower). The first round of each tree also compiles its
 kernels and is not counted. The load average is printed before and after.
@@ -52,12 +54,23 @@ from ridecontrol.controllers import build_controllers
 short = config.problem(horizon=Horizon(T=0.2))
 mpc = build_controllers(config.sections["controllers"], names=["mpc"])[0]
 policy = mpc.design(short)
+from ridecontrol.identification import benchmark_config, benchmark_record
+from ridecontrol.identification.simulator import RecordSimulator
+record_config = benchmark_config()
+record_model = record_config.model()
+record = benchmark_record(n=8192, seed=0)[0]
+record_z0 = np.array(record_config.initial_state, dtype=float)
+plain = RecordSimulator(record_model, record, record_config.horizon.dt)
+fitted = ("benchmark.mL", "benchmark.cL", "benchmark.kL", "benchmark.alpha", "benchmark.gamma", "benchmark.delta")
+sensitivities = RecordSimulator(record_model, record, record_config.horizon.dt, fitted)
 results = {
     "forward sweep (5000 steps)": timed(lambda: problem.simulate(u), 20),
     "adjoint gradient (5000 steps)": timed(lambda: problem.cost_and_gradient(u), 20),
     "gn solve, paper": timed(lambda: problem.solve(), 3),
     "gn solve, |u| <= 3 kN": timed(lambda: bounded.solve(), 3),
     "mpc, 200 samples, 0.5 s preview": timed(lambda: policy.run(short), 3),
+    "record sweep (163820 steps)": timed(lambda: plain.run(record_model, record_z0, False), 5),
+    "sensitivity sweep, 6 columns": timed(lambda: sensitivities.run(record_model, record_z0, True), 5),
 }
 print(json.dumps(results))
 """

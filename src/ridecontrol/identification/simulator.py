@@ -78,6 +78,11 @@ class RecordSimulator:
         for j, name in enumerate(states):
             self.S0[model.state_index(name), len(params) + j] = 1.0
         self.U, self.W = simulation_inputs(model, record, self.substeps)
+        # the sweep's work on the RK4 grid, kept between runs (fresh pages cost a sweep some 15 %):
+        # the states and their rates, and with sensitivities the stage states
+        n_steps = self.U.shape[0] - 1
+        self._grid = np.empty((2, n_steps + 1, model.n_states))
+        self._stages = np.empty((n_steps if self.keys else 0, 3, model.n_states))
         measurable = model.measurable()
         self.signals = tuple(record.signals if signals is None else signals)
         for name in self.signals:
@@ -95,7 +100,6 @@ class RecordSimulator:
         ``dy/dtheta`` (nsignals, n, ntheta) (:func:`ridecontrol.kernels.sensitivity.sensitivity_sweep`, with
         no ``theta`` without sensitivities)."""
         n, nz, nsig = self.record.n, model.n_states, len(self.signals)
-        n_steps = self.U.shape[0] - 1
         z0 = np.ascontiguousarray(z0, dtype=float)
         Z, y = np.empty((n, nz)), np.empty((n, nsig))
         self.n_runs += 1
@@ -108,8 +112,7 @@ class RecordSimulator:
         else:
             S0, cols, n_dfdp = np.zeros((nz, 0)), np.zeros(0, dtype=np.int64), 0
         dy = np.empty((nsig, n, S0.shape[1]))
-        grid = np.empty((2, n_steps + 1, nz))  # the sweep's states and rates on the RK4 grid
-        stages = np.empty((n_steps if sensitivities else 0, 3, nz))
+        grid, stages = self._grid, self._stages if S0.shape[1] else self._stages[:0]
         failed = sensitivity_sweep(model.rhs, model.jac, model.dfdp if n_dfdp else no_dfdp, z0, S0, self.U, self.W,
                                    model.p, self.dt, cols, n_dfdp, self.substeps, self.C, self.D, grid[0], grid[1],
                                    stages, Z, y, dy)

@@ -14,6 +14,7 @@ buffers, never with row views (a view costs a reference-count round trip per cal
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import types
 
@@ -158,6 +159,120 @@ def no_vjp(z, u, w, p, lam, zbar, ubar):
     """The ``vjp`` argument of :func:`adjoint` for a model that has none (the adjoint then forms ``jac``)."""
 
 
+@njit(nogil=True)
+def _transpose(A, B, lam, ybar, ubar):
+    """``ybar = A' lam``, ``ubar = B' lam``."""
+    nz, nu = B.shape
+    for j in range(nz):
+        acc = 0.0
+        for i in range(nz):
+            acc += A[i, j] * lam[i]
+        ybar[j] = acc
+    for j in range(nu):
+        acc = 0.0
+        for i in range(nz):
+            acc += B[i, j] * lam[i]
+        ubar[j] = acc
+
+
+@njit(nogil=True, error_model="numpy")
+def _adjoint(jac, vjp, use_vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
+    """:func:`adjoint`, compiled once for each value of ``use_vjp`` (a compile-time literal: the
+    other branch is pruned, so the vjp sweep is as fast as one written for it alone)."""
+    numba.literally(use_vjp)
+    n, nu = U.shape
+    nz, nw = Z.shape[1], W.shape[1]
+    extra = Lz.shape[0] > 0
+    A = np.empty((nz, nz))  # the stages' Jacobians, without vjp
+    B = np.empty((nz, nu))
+    lam = np.empty(nz)
+    kb1 = np.empty(nz)
+    kb2 = np.empty(nz)
+    kb3 = np.empty(nz)
+    kb4 = np.empty(nz)
+    zbar = np.empty(nz)
+    ybar = np.empty(nz)
+    ubar = np.empty(nu)
+    ub = np.empty(nu)
+    y = np.empty(nz)
+    u = np.empty(nu)
+    w0 = np.empty(nw)
+    w1 = np.empty(nw)
+    w2 = np.empty(nw)
+    for i in range(nz):
+        acc = 0.0
+        for j in range(nz):
+            acc += QT[i, j] * Z[n, j]
+        lam[i] = acc
+    for j in range(nw):
+        w0[j] = W[2 * n, j]
+    for k in range(n - 1, -1, -1):
+        for j in range(nu):
+            u[j] = U[k, j]
+        for j in range(nw):
+            w2[j] = w0[j]
+            w1[j] = W[2 * k + 1, j]
+            w0[j] = W[2 * k, j]
+        for i in range(nz):
+            kb1[i] = dt / 6.0 * lam[i]
+            kb2[i] = dt / 3.0 * lam[i]
+            kb3[i] = dt / 3.0 * lam[i]
+            kb4[i] = dt / 6.0 * lam[i]
+            y[i] = Y[k, 2, i]
+        if use_vjp:
+            vjp(y, u, w2, p, kb4, ybar, ubar)
+        else:
+            jac(y, u, w2, p, A, B)
+            _transpose(A, B, kb4, ybar, ubar)
+        for i in range(nz):
+            zbar[i] = lam[i] + ybar[i]
+            kb3[i] += dt * ybar[i]
+            y[i] = Y[k, 1, i]
+        if use_vjp:
+            vjp(y, u, w1, p, kb3, ybar, ub)
+        else:
+            jac(y, u, w1, p, A, B)
+            _transpose(A, B, kb3, ybar, ub)
+        for j in range(nu):
+            ubar[j] += ub[j]
+        for i in range(nz):
+            zbar[i] += ybar[i]
+            kb2[i] += 0.5 * dt * ybar[i]
+            y[i] = Y[k, 0, i]
+        if use_vjp:
+            vjp(y, u, w1, p, kb2, ybar, ub)
+        else:
+            jac(y, u, w1, p, A, B)
+            _transpose(A, B, kb2, ybar, ub)
+        for j in range(nu):
+            ubar[j] += ub[j]
+        for i in range(nz):
+            zbar[i] += ybar[i]
+            kb1[i] += 0.5 * dt * ybar[i]
+            y[i] = Z[k, i]
+        if use_vjp:
+            vjp(y, u, w0, p, kb1, ybar, ub)
+        else:
+            jac(y, u, w0, p, A, B)
+            _transpose(A, B, kb1, ybar, ub)
+        for j in range(nu):
+            acc = 0.0
+            for i in range(nu):
+                acc += Qu[j, i] * u[i]
+            G[k, j] = ubar[j] + ub[j] + dt * acc
+            if extra:
+                G[k, j] += Lu[k, j]
+        for i in range(nz):
+            acc = 0.0
+            for j in range(nz):
+                acc += Qz[i, j] * y[j]
+            lam[i] = zbar[i] + ybar[i] + dt * acc
+            if extra:
+                lam[i] += Lz[k, i]
+
+
+
+
 @njit(
     types.void(JAC_TYPE, VJP_TYPE, types.boolean, _mat, _cube, _mat, _mat, _vec, _f8, _mat, _mat, _mat, _mat, _mat,
                _mat),
@@ -192,76 +307,10 @@ def adjoint(jac, vjp, use_vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
     ``zbar += ybar_i``, and ``ubar += f_u(y_i)' kbar_i``. Then
     ``dJ/du_k = ubar + dt Qu u_k``.
     """
-    n, nu = U.shape
-    nz, nw = Z.shape[1], W.shape[1]
-    extra = Lz.shape[0] > 0
-    A = np.empty((nz, nz))
-    B = np.empty((nz, nu))
-    lam = np.empty(nz)
-    kbar = np.empty((4, nz))  # the adjoints of the stages k_1 .. k_4
-    kb = np.empty(nz)  # scratch copies instead of row views, as in rk4_sweep
-    zbar = np.empty(nz)
-    ybar = np.empty(nz)
-    ubar = np.empty(nu)
-    ub = np.empty(nu)
-    y = np.empty(nz)
-    u = np.empty(nu)
-    w = np.empty(nw)
-    b_dt = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)  # the step's weights and stage offsets, times dt
-    c_dt = (0.0, 0.5 * dt, 0.5 * dt, dt)
-    for i in range(nz):
-        acc = 0.0
-        for j in range(nz):
-            acc += QT[i, j] * Z[n, j]
-        lam[i] = acc
-    for k in range(n - 1, -1, -1):
-        for j in range(nu):
-            u[j] = U[k, j]
-            ubar[j] = 0.0
-        for i in range(nz):
-            zbar[i] = lam[i]
-            for s in range(4):
-                kbar[s, i] = b_dt[s] * lam[i]
-        for s in range(3, -1, -1):
-            for i in range(nz):
-                y[i] = Y[k, s - 1, i] if s > 0 else Z[k, i]
-                kb[i] = kbar[s, i]
-            for j in range(nw):
-                w[j] = W[2 * k + (s + 1) // 2, j]
-            if use_vjp:
-                vjp(y, u, w, p, kb, ybar, ub)
-            else:
-                jac(y, u, w, p, A, B)
-                for j in range(nz):
-                    acc = 0.0
-                    for i in range(nz):
-                        acc += A[i, j] * kb[i]
-                    ybar[j] = acc
-                for j in range(nu):
-                    acc = 0.0
-                    for i in range(nz):
-                        acc += B[i, j] * kb[i]
-                    ub[j] = acc
-            for i in range(nz):
-                zbar[i] += ybar[i]
-                if s > 0:
-                    kbar[s - 1, i] += c_dt[s] * ybar[i]
-            for j in range(nu):
-                ubar[j] += ub[j]
-        for j in range(nu):  # y holds z_k
-            acc = 0.0
-            for i in range(nu):
-                acc += Qu[j, i] * u[i]
-            G[k, j] = ubar[j] + dt * acc
-            if extra:
-                G[k, j] += Lu[k, j]
-        for i in range(nz):
-            acc = 0.0
-            for j in range(nz):
-                acc += Qz[i, j] * y[j]
-            lam[i] = zbar[i] + dt * acc
-            if extra:
-                lam[i] += Lz[k, i]
+    if use_vjp:
+        _adjoint(jac, vjp, True, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G)
+    else:
+        _adjoint(jac, vjp, False, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G)
 
 
 @njit(_f8(_mat, _mat, _mat, _mat, _mat, _f8), nogil=True)

@@ -25,11 +25,10 @@ import numpy as np
 from numba import types
 
 from .jit import njit
+from .types import VEC as _vec, MAT as _mat
 
 __all__ = ["box_qp", "box_qp_gains", "BOX_QP_MAX_ITER"]
 
-_vec = types.float64[::1]
-_mat = types.float64[:, ::1]
 _mask = types.boolean[::1]
 
 #: Newton iterations at most (n + 1 suffice unless the free set cycles through round-off).

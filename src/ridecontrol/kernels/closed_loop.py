@@ -18,15 +18,10 @@ import numpy as np
 from numba import types
 
 from .jit import njit
-from .types import RHS_TYPE
 from .rk4 import rk4_sweep
+from .types import RHS_TYPE, F8 as _f8, VEC as _vec, MAT as _mat, CUBE as _cube
 
 __all__ = ["closed_loop"]
-
-_f8 = types.float64
-_vec = types.float64[::1]
-_mat = types.float64[:, ::1]
-_cube = types.float64[:, :, ::1]
 
 
 @njit(

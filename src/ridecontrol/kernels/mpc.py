@@ -37,18 +37,15 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .jit import njit
-from .types import JAC_TYPE, MIN_STEP, MU_MAX, RHS_TYPE, raised_regularisation, sufficient_decrease
 from .riccati import riccati_sweep_boxed, step_jacobians
 from .rk4 import quadratic_cost, rk4_sweep
+from .types import (
+    JAC_TYPE, MIN_STEP, MU_MAX, RHS_TYPE, raised_regularisation, sufficient_decrease, F8 as _f8, I8 as _i8,
+    VEC as _vec, IVEC as _ivec, MAT as _mat, CUBE as _cube,
+)
 
 __all__ = ["mpc_sample", "mpc_closed_loop", "monotonic_ns", "thread_cpu_ns", "ROLLOUT_DIVERGED", "RICCATI_FAILED"]
 
-_i8 = types.int64
-_f8 = types.float64
-_vec = types.float64[::1]
-_ivec = types.int64[::1]
-_mat = types.float64[:, ::1]
-_cube = types.float64[:, :, ::1]
 
 # the optimiser's step rules, compiled from their one definition
 _raised_regularisation = njit(inline="always")(raised_regularisation)

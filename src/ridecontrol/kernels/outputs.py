@@ -18,14 +18,9 @@ import numpy as np
 from numba import types
 
 from .jit import njit
-from .types import JAC_TYPE, RHS_TYPE
+from .types import JAC_TYPE, RHS_TYPE, F8 as _f8, VEC as _vec, MAT as _mat, CUBE as _cube
 
 __all__ = ["output_signals", "lq_direction"]
-
-_f8 = types.float64
-_vec = types.float64[::1]
-_mat = types.float64[:, ::1]
-_cube = types.float64[:, :, ::1]
 
 
 @njit(

@@ -13,19 +13,11 @@ from __future__ import annotations
 import numpy as np
 from numba import types
 
-from .jit import njit
-from .types import JAC_TYPE
 from .boxqp import box_qp_gains
+from .jit import njit
+from .types import JAC_TYPE, F8 as _f8, VEC as _vec, MAT as _mat, CUBE as _cube
 
-__all__ = ["step_jacobians", "lq_sweep", "riccati_sweep", "riccati_sweep_boxed", "MIN_STEP", "MU_START"]
-
-from .types import MIN_STEP, MU_START  # noqa: E402,F401  (re-exported)
-
-
-_f8 = types.float64
-_vec = types.float64[::1]
-_mat = types.float64[:, ::1]
-_cube = types.float64[:, :, ::1]
+__all__ = ["step_jacobians", "lq_sweep", "riccati_sweep", "riccati_sweep_boxed"]
 
 
 @njit(nogil=True)
@@ -320,6 +312,18 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K
     return True
 
 
+@njit(nogil=True)
+def _weighted_rows(M, X, scale, out):
+    """``out_k = scale M x_k`` for the rows ``x_k`` of ``X``."""
+    n, m = X.shape
+    for k in range(n):
+        for i in range(M.shape[0]):
+            acc = 0.0
+            for q in range(m):
+                acc += M[i, q] * X[k, q]
+            out[k, i] = acc * scale
+
+
 @njit(
     types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _mat, _mat, _cube, _vec),
     nogil=True, error_model="numpy",
@@ -347,32 +351,13 @@ def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, ex
     # gradients at (z_k, u_k), and the Hessians, one for every stage
     lx = np.empty((n, nz))
     lu = np.empty((n, nu))
-    for k in range(n):
-        for i in range(nz):
-            acc = 0.0
-            for q in range(nz):
-                acc += Qz[i, q] * Z[k, q]
-            lx[k, i] = acc * dt
-        for i in range(nu):
-            acc = 0.0
-            for q in range(nu):
-                acc += Qu[i, q] * U[k, q]
-            lu[k, i] = acc * dt
-    lxN = np.empty(nz)
-    for i in range(nz):
-        acc = 0.0
-        for j in range(nz):
-            acc += QT[i, j] * Z[n, j]
-        lxN[i] = acc
-    Lxx = np.empty((1, nz, nz))
-    Luu = np.empty((1, nu, nu))
-    for i in range(nz):
-        for j in range(nz):
-            Lxx[0, i, j] = dt * Qz[i, j]
-    for i in range(nu):
-        for j in range(nu):
-            Luu[0, i, j] = dt * Qu[i, j]
-    return lq_sweep(A, B, lx, lu, Lxx, np.zeros((1, nu, nz)), Luu, lxN, QT, mu, lower, upper, U, kff, K, expected)
+    lxN = np.empty((1, nz))
+    _weighted_rows(Qz, Z[:n], dt, lx)
+    _weighted_rows(Qu, U, dt, lu)
+    _weighted_rows(QT, Z[n:], 1.0, lxN)
+    Lxx = (dt * Qz).reshape((1, nz, nz))
+    Luu = (dt * Qu).reshape((1, nu, nu))
+    return lq_sweep(A, B, lx, lu, Lxx, np.zeros((1, nu, nz)), Luu, lxN[0], QT, mu, lower, upper, U, kff, K, expected)
 
 
 @njit(

@@ -19,14 +19,9 @@ import numpy as np
 from numba import types
 
 from .jit import njit
-from .types import JAC_TYPE, RHS_TYPE, VJP_TYPE
+from .types import JAC_TYPE, RHS_TYPE, VJP_TYPE, F8 as _f8, VEC as _vec, MAT as _mat, CUBE as _cube
 
 __all__ = ["rk4_sweep", "forward", "adjoint", "no_vjp", "quadratic_cost"]
-
-_f8 = types.float64
-_vec = types.float64[::1]
-_mat = types.float64[:, ::1]
-_cube = types.float64[:, :, ::1]
 
 
 @njit(
@@ -269,8 +264,6 @@ def _adjoint(jac, vjp, use_vjp, Z, Y, U, W, p, dt, QT, Qz, Qu, Lz, Lu, G):
             lam[i] = zbar[i] + ybar[i] + dt * acc
             if extra:
                 lam[i] += Lz[k, i]
-
-
 
 
 @njit(

@@ -36,16 +36,11 @@ from numba import types
 
 from .jit import njit
 from .rk4 import rk4_sweep
-from .types import DFDP_TYPE, JAC_TYPE, RHS_TYPE
+from .types import (
+    DFDP_TYPE, JAC_TYPE, RHS_TYPE, F8 as _f8, I8 as _i8, VEC as _vec, IVEC as _ivec, MAT as _mat, CUBE as _cube,
+)
 
 __all__ = ["sensitivity_sweep", "no_dfdp"]
-
-_f8 = types.float64
-_i8 = types.int64
-_vec = types.float64[::1]
-_mat = types.float64[:, ::1]
-_cube = types.float64[:, :, ::1]
-_ivec = types.int64[::1]
 
 
 @njit(

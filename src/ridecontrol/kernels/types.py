@@ -12,10 +12,13 @@ The step rules below are plain Python, used as they are by the optimiser
 
 from numba import types
 
-__all__ = ["MIN_STEP", "MU_START", "MU_MAX", "ACCEPT", "raised_regularisation", "sufficient_decrease", "VEC", "MAT", "CUBE", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE", "DFDP_SIGNATURE",
+__all__ = ["MIN_STEP", "MU_START", "MU_MAX", "ACCEPT", "raised_regularisation", "sufficient_decrease", "F8", "I8", "VEC", "IVEC", "MAT", "CUBE", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE", "DFDP_SIGNATURE",
            "RHS_TYPE", "JAC_TYPE", "VJP_TYPE", "DFDP_TYPE"]
 
+F8 = types.float64
+I8 = types.int64
 VEC = types.float64[::1]
+IVEC = types.int64[::1]
 MAT = types.float64[:, ::1]
 CUBE = types.float64[:, :, ::1]
 

@@ -8,11 +8,13 @@ from .base import (CAPABILITIES, JAC_SIGNATURE, RHS_SIGNATURE, VJP_SIGNATURE, Mo
                    UnsupportedModel, require)
 from ..elements import BoucWen
 from .bouc_wen_benchmark import BoucWenBenchmark, BoucWenBenchmarkParams
+from .full_car import FullCar, FullCarParams
 from .half_car import HalfCar, HalfCarParams
 from .quarter_car import QuarterCar
 from ..registry import Registry
 
-__all__ = ["Model", "Mode", "Perturbation", "BoucWen", "BoucWenBenchmark", "BoucWenBenchmarkParams", "QuarterCar", "HalfCar", "HalfCarParams", "MODELS",
+__all__ = ["Model", "Mode", "Perturbation", "BoucWen", "BoucWenBenchmark", "BoucWenBenchmarkParams", "QuarterCar", "HalfCar", "HalfCarParams", "FullCar",
+           "FullCarParams", "MODELS",
            "register_model", "CAPABILITIES", "UnsupportedModel", "require", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE"]
 
 class _Models(Registry):
@@ -31,5 +33,5 @@ MODELS = _Models("model", Model)
 register_model = MODELS.register
 
 
-for _cls in (QuarterCar, HalfCar, BoucWenBenchmark):
+for _cls in (QuarterCar, HalfCar, BoucWenBenchmark, FullCar):
     register_model(_cls)

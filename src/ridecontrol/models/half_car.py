@@ -121,6 +121,15 @@ class HalfCarParams:
         return (self.a + self.b) / self.V
 
 
+def later_track(road, t, delay):
+    """``(h, hdot)`` at ``t`` of a wheel that meets ``road`` ``delay`` seconds after the front wheel: flat at the
+    height ``h(0)`` until it reaches the road's start, at ``t = delay`` (behind the start the road is not known)."""
+    late = np.asarray(t, dtype=float) - delay
+    before = late < 0.0
+    late = np.where(before, 0.0, late)
+    return road.h(late), np.where(before, 0.0, road.hdot(late))
+
+
 # The car's packed parameters: body, then one block of _NC values per corner; each corner's packed
 # suspension follows from _SUSPENSION on (the templates' NPACK values each).
 _M2, _IYY, _CORNER0, _NC = 0, 1, 2, 5
@@ -377,11 +386,7 @@ class HalfCar(Car):
         wheels start on their road (behind the start the road is not known).
         """
         t = np.asarray(t, dtype=float)
-        t_rear = t - self.vehicle.delay
-        before = t_rear < 0.0
-        hr = road.h(np.where(before, 0.0, t_rear))
-        hrdot = np.where(before, 0.0, road.hdot(np.where(before, 0.0, t_rear)))
-        return np.column_stack([road.h(t), road.hdot(t), hr, hrdot])
+        return np.column_stack([road.h(t), road.hdot(t), *later_track(road, t, self.vehicle.delay)])
 
     @property
     def static_tyre_loads(self) -> tuple[float, float]:

@@ -260,3 +260,21 @@ def test_cli_modal_simulate_optimize_on_the_example(tmp_path):
     assert summary["converged"] and summary["cost_optimal"] < 0.5 * summary["cost_uncontrolled"]
     for figure in ("cost_history", "control", "displacements", "hysteresis"):
         assert (tmp_path / "opt" / f"{figure}.png").stat().st_size > 0
+
+
+def test_cli_compare_runs_every_controller_on_the_example(tmp_path):
+    short = tmp_path / "fullcar.toml"
+    short.write_text(load_config(EXAMPLE).replace(horizon=Horizon(T=0.5, dt=0.001)).to_toml())
+    names = ["passive", "skyhook", "lqr", "optimal", "mpc"]
+    ridecontrol("compare", "--config", str(short), "--controllers", ",".join(names), "--out", "cmp", cwd=tmp_path)
+    rows = json.loads((tmp_path / "cmp" / "summary.json").read_text())["controllers"]
+    assert list(rows) == names
+    cost = {name: rows[name]["J"] for name in names}
+    comfort = {name: rows[name]["rms_body_acceleration"] for name in names}
+    print("compare J:", ", ".join(f"{name} {J:.5g}" for name, J in cost.items()))
+    print("compare RMS body acceleration [m/s^2]:", ", ".join(f"{name} {a:.4g}" for name, a in comfort.items()))
+    # the open-loop optimum knows the road: no policy does better on J; the designs on J beat passive on it
+    assert cost["optimal"] <= min(cost.values()) * (1 + 1e-9)
+    assert all(cost[name] < cost["passive"] for name in ("lqr", "mpc"))
+    assert comfort["skyhook"] < comfort["passive"]  # skyhook is designed for comfort, not for J
+    assert (tmp_path / "cmp" / "comparison.png").stat().st_size > 0

@@ -14,6 +14,7 @@ import scipy.linalg
 from ridecontrol.analysis import modes
 from ridecontrol.analysis.modal import mode_shapes
 from ridecontrol.config import Config, load_config
+from ridecontrol.elements import SuspensionParams
 from ridecontrol.gradcheck import check_gradient
 from ridecontrol.models import CAPABILITIES, MODELS, FullCar, FullCarParams, HalfCar, HalfCarParams
 from ridecontrol.params import BoucWenParams, Horizon
@@ -192,12 +193,18 @@ def test_the_anti_roll_bars_stiffen_roll_alone():
 
 # --- exact derivatives ------------------------------------------------------------------
 
-@pytest.mark.parametrize("tyre", ["linear", "unilateral"])
-def test_jacobians_vjp_and_dfdp_match_finite_differences(tyre):
-    model = FullCar(FullCarParams(**asdict(CAR) | {"tyre": tyre}))
+LAGGED = SuspensionParams(elements=("bouc_wen", "linear_damper", "bump_stop", "lagged_actuator"))
+
+
+@pytest.mark.parametrize("tyre, suspension", [("linear", None), ("unilateral", None), ("linear", LAGGED)])
+def test_jacobians_vjp_and_dfdp_match_finite_differences(tyre, suspension):
+    # with LAGGED each corner has two states (s, the actuator's force) and bump stops 2 cm away
+    model = FullCar(FullCarParams(**asdict(CAR) | {"tyre": tyre, "bump_stop_travel": 0.02}), None, suspension)
     rng = np.random.default_rng(0)
     nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
-    scale = np.array([0.05] * 4 + [0.05, 0.02, 0.02] + [0.5] * 5 + [0.2, 0.2] + [0.01] * 4)
+    per_corner = {"s": 0.01, "fa": 500.0}
+    scale = np.array([0.05] * 4 + [0.05, 0.02, 0.02] + [0.5] * 5 + [0.2, 0.2]
+                     + [per_corner[n[:-2]] for n in model.state_names[14:]])
     for _ in range(3):
         z, u, w = rng.standard_normal(nz) * scale, rng.standard_normal(nu) * 2000.0, rng.standard_normal(nw) * 0.01
         if tyre == "unilateral":  # the front left wheel 8 cm above its road: no contact

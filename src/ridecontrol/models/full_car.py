@@ -63,6 +63,7 @@ __all__ = ["FullCar", "FullCarParams", "STATE_NAMES"]
 
 CORNERS = ("fl", "fr", "rl", "rr")
 _WORDS = {"fl": "front left", "fr": "front right", "rl": "rear left", "rr": "rear right"}
+_WHERE = {c: words.replace(" ", "_") for c, words in _WORDS.items()}  # in signal names
 STATE_NAMES = (*(f"x1{c}" for c in CORNERS), "zb", "theta", "phi", *(f"v1{c}" for c in CORNERS), "vb",
                "omega_theta", "omega_phi", *(f"s{c}" for c in CORNERS))
 STATE_UNITS = ("m",) * 5 + ("rad", "rad") + ("m/s",) * 5 + ("rad/s", "rad/s") + ("m",) * 4
@@ -354,8 +355,8 @@ class FullCar(Car):
     mechanical_state_names = STATE_NAMES[:14]
     mechanical_state_units = STATE_UNITS[:14]
     corner_state_suffixes = CORNERS
-    input_names = tuple(f"u_{_WORDS[c].replace(' ', '_')}" for c in CORNERS)
-    corners = tuple(f"_{_WORDS[c].replace(' ', '_')}" for c in CORNERS)
+    input_names = tuple(f"u_{_WHERE[c]}" for c in CORNERS)
+    corners = tuple(f"_{_WHERE[c]}" for c in CORNERS)
     road_input_names = tuple(f"h{c}{rate}" for c in CORNERS for rate in ("", "dot"))
     signal_units = {**{f"h{c}": "m" for c in CORNERS}, **{f"h{c}dot": "m/s" for c in CORNERS},
                     "seat_acceleration": "m/s^2", "roll_acceleration": "rad/s^2",
@@ -365,11 +366,9 @@ class FullCar(Car):
     identification_loop = ("deflection_front_left", "restoring_force_front_left")
     signal_labels = {**{f"x1{c}": f"{_WORDS[c]} wheel $x_{{1{c}}}$" for c in CORNERS},
                      **{f"h{c}": f"{_WORDS[c]} road $h_{{{c}}}$" for c in CORNERS},
-                     **{f"u_{_WORDS[c].replace(' ', '_')}": f"{_WORDS[c]} actuator force $u_{{{c}}}$" for c in CORNERS},
-                     **{f"deflection_{_WORDS[c].replace(' ', '_')}": f"{_WORDS[c]} suspension deflection"
-                        for c in CORNERS},
-                     **{f"restoring_force_{_WORDS[c].replace(' ', '_')}": rf"{_WORDS[c]} restoring force $\Phi_{{{c}}}$"
-                        for c in CORNERS},
+                     **{f"u_{_WHERE[c]}": f"{_WORDS[c]} actuator force $u_{{{c}}}$" for c in CORNERS},
+                     **{f"deflection_{_WHERE[c]}": f"{_WORDS[c]} suspension deflection" for c in CORNERS},
+                     **{f"restoring_force_{_WHERE[c]}": rf"{_WORDS[c]} restoring force $\Phi_{{{c}}}$" for c in CORNERS},
                      "zb": "body heave $z_b$", "theta": r"body pitch $\theta$ (nose down)",
                      "phi": r"body roll $\phi$ (left up)", "body_acceleration": "body heave acceleration"}
     perturbations = (
@@ -434,12 +433,16 @@ class FullCar(Car):
         """``vb + l_c omega_theta + y_c omega_phi``: the body's vertical velocity above each wheel."""
         return self._corner_rows((_VB, _OM, _OP), None)
 
+    def deflection_rate_matrix(self):
+        """``dd_c = vb + l_c omega_theta + y_c omega_phi - v1c``."""
+        return self._corner_rows((_VB, _OM, _OP), _V1)
+
     @property
     def measurable_outputs(self) -> dict:
         """Deflections and their rates per corner (rows of ``z``); heave, pitch, roll, wheel accelerations (rows of ``dz/dt``)."""
         none, eye = np.zeros(self.n_states), np.eye(self.n_states)
         rows = {}
-        for c, (d, rate) in enumerate(zip(self.deflection_matrix(), self._corner_rows((_VB, _OM, _OP), _V1))):
+        for c, (d, rate) in enumerate(zip(self.deflection_matrix(), self.deflection_rate_matrix())):
             where = self.corners[c]
             rows[f"deflection{where}"] = (d, none)
             rows[f"deflection_rate{where}"] = (rate, none)
@@ -458,7 +461,7 @@ class FullCar(Car):
             Cw[c, 2 * c], Cw[c, 2 * c + 1] = k1, r1
         return Cz, Cw
 
-    def _track_delays(self) -> tuple[tuple[float, float], ...]:
+    def _tracks(self) -> tuple[tuple[float, float], ...]:
         """``(gain, delay)`` of each corner's track against the road profile at the front left wheel."""
         v = self.vehicle
         g, tau = v.right_track_gain, v.right_delay
@@ -469,7 +472,7 @@ class FullCar(Car):
         right, ``tau_c`` the right track's and the rear wheels' delays."""
         s = np.asarray(s)
         rows = []
-        for gain, delay in self._track_delays():
+        for gain, delay in self._tracks():
             factor = gain * np.exp(-s * delay)
             rows += [factor, s * factor]
         return np.vstack(rows)
@@ -482,7 +485,7 @@ class FullCar(Car):
         """
         t = np.asarray(t, dtype=float)
         columns = []
-        for c, (gain, delay) in enumerate(self._track_delays()):
+        for c, (gain, delay) in enumerate(self._tracks()):
             h, hdot = (road.h(t), road.hdot(t)) if c == 0 else later_track(road, t, delay)
             columns += [gain * h, gain * hdot]
         return np.column_stack(columns)
@@ -518,7 +521,7 @@ class FullCar(Car):
         """
         v = self.vehicle
         bars = self.anti_roll_bar_forces(z)
-        D, V = self.deflection_matrix(), self._corner_rows((_VB, _OM, _OP), _V1)
+        D, V = self.deflection_matrix(), self.deflection_rate_matrix()
         Cz, Cw = self.tyre_load_matrices()
         out = {"anti_roll_bar_force_front": bars[0], "anti_roll_bar_force_rear": bars[1]}
         force, pitch, roll = np.zeros(len(z)), np.zeros(len(z)), np.zeros(len(z))

@@ -76,6 +76,8 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     n_steps, nu = U.shape[0] - 1, U.shape[1]
     nz, nw, nt, nsig = z0.shape[0], W.shape[1], S0.shape[1], C.shape[0]
     forced = n_dfdp > 0
+    if Zg.shape[0] != n_steps + 1 or F.shape[0] != n_steps + 1 or (nt > 0 and Yg.shape[0] != n_steps):
+        raise ValueError("sensitivity_sweep: Zg and F need N + 1 rows, Yg N rows with sensitivities")
     failed = rk4_sweep(rhs, z0, U[:n_steps], np.empty((0, nu, nz)), np.empty((0, nz)), np.full(nu, np.inf), W, p, dt,
                        Zg, U[:n_steps], Yg, F[:n_steps])
     if failed >= 0:

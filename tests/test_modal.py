@@ -65,3 +65,63 @@ def test_mode_shapes_solve_the_quadratic_eigenproblem_of_the_two_dof_system():
         assert np.allclose([shape["x1"], shape["x2"]], x.real, atol=1e-8)
     assert abs(shapes[0]["x2"]) == 1.0 and abs(shapes[0]["x1"]) < 0.1  # body bounce
     assert abs(shapes[1]["x1"]) == 1.0 and abs(shapes[1]["x2"]) < 0.1  # wheel hop
+
+
+_SUSPENSIONS = [None, ("bouc_wen", "linear_damper", "lagged_actuator"),
+                ("linear_spring", "linear_damper", "bump_stop", "actuator"), ("linear_spring", "mr_damper")]
+
+
+def _models() -> list:
+    from ridecontrol.elements import SuspensionParams
+    from ridecontrol.models import MODELS
+
+    found = []
+    for name, cls in MODELS.items():
+        if "suspension" not in cls.sections:
+            found.append(pytest.param(cls(), id=name))
+            continue
+        vehicle = cls.sections["vehicle"](bump_stop_travel=0.05)
+        found += [pytest.param(cls(vehicle=vehicle, suspension=SuspensionParams(elements=elements)),
+                               id=f"{name}-{'+'.join(elements or ('default',))}") for elements in _SUSPENSIONS]
+    return found
+
+
+@pytest.mark.parametrize("model", _models())
+def test_plain_python_linearisation_is_the_compiled_jacobian(model):
+    """linearise() runs the Jacobian's code as plain Python: the compiled Jacobian's A, B at rest,
+    and at any other point too (the same code, not a second derivation)."""
+    rest = [np.zeros(n) for n in (model.n_states, model.n_inputs, len(model.road_input_names))]
+    A, B = model.linearise()
+    A_jit, B_jit = model.jacobians(*rest)
+    np.testing.assert_allclose(A, A_jit, rtol=1e-12, atol=1e-12 * np.abs(A_jit).max())
+    np.testing.assert_allclose(B, B_jit, rtol=1e-12, atol=1e-12 * np.abs(B_jit).max())
+    rng = np.random.default_rng(3)
+    point = [0.01 * rng.standard_normal(len(x)) for x in rest]
+    for plain_part, jit_part in zip(model.jacobians(*point, plain=True), model.jacobians(*point)):
+        np.testing.assert_allclose(plain_part, jit_part, rtol=1e-12, atol=1e-12 * np.abs(jit_part).max())
+
+
+_NO_KERNEL_PROBE = """
+import gc, sys
+from ridecontrol.cli import main
+status = main(sys.argv[1:])
+from numba.core.dispatcher import Dispatcher
+used = sorted(d.py_func.__qualname__ for d in gc.get_objects() if isinstance(d, Dispatcher) and d.overloads)
+print(status, used, sorted(m for m in sys.modules if m.startswith("rc_")), file=sys.__stdout__)
+"""
+
+
+@pytest.mark.parametrize("argv", [["modal"], ["modal", "--json", "--config", "examples/halfcar.toml"],
+                                  ["modal", "--config", "examples/bump_10ms.toml"], ["config"]])
+def test_modal_and_config_run_no_compiled_code(argv):
+    """A dispatcher that was compiled or loaded from numba's cache has an overload; a car's compiled
+    functions live in a generated module named rc_*: neither happens in modal or config."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    done = subprocess.run([sys.executable, "-c", _NO_KERNEL_PROBE, *argv], cwd=root, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1] == "0 [] []", done.stdout

@@ -38,8 +38,8 @@ def rest_state(model, road, t0: float = 0.0, tol: float = 1e-13, max_iter: int =
     free = [i for i in range(model.n_states) if i not in model.hysteresis_states]
     scale = 1.0
     for _ in range(max_iter):
-        r = model.f(z, u0, w0)[free]
-        A, _ = model.jacobians(z, u0, w0)
+        r = model.f(z, u0, w0, plain=True)[free]  # plain Python: loading a configuration runs no compiled code
+        A, _ = model.jacobians(z, u0, w0, plain=True)
         step = np.linalg.lstsq(A[np.ix_(free, free)], -r, rcond=None)[0]
         z[free] += step
         scale = max(scale, float(np.max(np.abs(z))))

@@ -33,6 +33,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..kernels.jit import plain
 from ..params import validated
 from ..registry import Registry
 
@@ -101,16 +102,16 @@ class Element:
     def state_gains(self) -> tuple[float, ...]:
         """Near rest each internal state follows the deflection, ``q_j = gain_j d`` (the linear
         equivalent that LQR designs on): ``drate_j/ddd`` at rest, for states that integrate the
-        deflection rate, as a hysteresis does."""
+        deflection rate, as a hysteresis does. Plain Python: a linear study runs no compiled code."""
         if not self.n_states:
             return ()
-        rows = np.array(self.rate_partials(0.0, 0.0, 0.0, np.zeros(self.n_states), 0,
+        rows = np.array(plain(self.rate_partials)(0.0, 0.0, 0.0, np.zeros(self.n_states), 0,
                                            np.array(self.pack()), 0)).reshape(self.n_states, -1)
         return tuple(float(g) for g in rows[:, 1])
 
     def linear_equivalent(self) -> tuple[float, float]:
         """``(stiffness, damping)`` of the element linearised at rest, its states on their gains [N/m, N s/m]."""
-        fp = self.force_partials(0.0, 0.0, 0.0, np.zeros(max(self.n_states, 1)), 0, np.array(self.pack()), 0)
+        fp = plain(self.force_partials)(0.0, 0.0, 0.0, np.zeros(max(self.n_states, 1)), 0, np.array(self.pack()), 0)
         stiffness = fp[0] + sum(fp[3 + j] * g for j, g in enumerate(self.state_gains()))
         return float(stiffness), float(fp[1])
 

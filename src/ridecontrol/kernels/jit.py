@@ -8,6 +8,9 @@ version is in ``__init__.py``): any change to ridecontrol, an upgrade included, 
 
 A user's own model, element or kernel compiled with this :func:`njit` outside the package keys
 on its own file and on the package (its callees are ridecontrol's, or its own).
+
+:func:`plain` gives a compiled function's code run by the interpreter: a one-off evaluation (a
+linearisation at rest) then neither compiles nor loads compiled code, which costs about a second.
 """
 
 from __future__ import annotations
@@ -16,11 +19,13 @@ import functools
 import hashlib
 import os
 import pathlib
+import types
 
 import numba
 from numba.core import caching, config
+from numba.core.dispatcher import Dispatcher
 
-__all__ = ["njit", "package_stamp", "PackageSourceLocator"]
+__all__ = ["njit", "plain", "plain_namespace", "package_stamp", "PackageSourceLocator"]
 
 _PACKAGE = pathlib.Path(__file__).resolve().parent.parent
 
@@ -116,3 +121,39 @@ def njit(*args, **options):
     if args:
         return decorate(args[0])
     return decorate
+
+
+@functools.lru_cache(maxsize=None)
+def plain(function):
+    """The plain-Python twin of a numba dispatcher (any other callable is returned as it is): its
+    Python code, run by the interpreter, with every compiled function it calls replaced by its twin.
+
+    Nothing is compiled or loaded. The arithmetic is the same IEEE arithmetic (no ``fastmath``),
+    so the twin agrees with the compiled function to rounding; it is hundreds of times slower per
+    call, for one-off evaluations only.
+    """
+    if not isinstance(function, Dispatcher):
+        return function
+    func = function.py_func
+    return types.FunctionType(func.__code__, _plain_globals(func.__globals__), func.__name__,
+                              func.__defaults__, func.__closure__)
+
+
+_PLAIN_GLOBALS: dict[int, dict] = {}
+
+
+def _plain_globals(namespace: dict) -> dict:
+    """A copy of a module's globals with its dispatchers replaced by their twins; one per module (the
+    copy is registered before it is filled, so that functions calling each other share it)."""
+    twin = _PLAIN_GLOBALS.get(id(namespace))
+    if twin is None:
+        twin = plain_namespace(_PLAIN_GLOBALS.setdefault(id(namespace), dict(namespace)))
+    return twin
+
+
+def plain_namespace(namespace: dict) -> dict:
+    """``namespace`` with its dispatchers replaced by their twins (:func:`plain`), in place."""
+    for name, value in list(namespace.items()):
+        if isinstance(value, Dispatcher):
+            namespace[name] = plain(value)
+    return namespace

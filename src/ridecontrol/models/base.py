@@ -312,23 +312,33 @@ class Model(ABC):
 
     # --- evaluation at one point ---------------------------------------------------------
 
-    def f(self, z, u, w) -> np.ndarray:
-        """``dz/dt`` at one point (Python convenience around the compiled ``rhs``)."""
+    def plain(self, name: str):
+        """The compiled function ``name`` (``"rhs"``, ``"jac"``, ...) as plain Python
+        (:func:`ridecontrol.kernels.jit.plain`): a one-off evaluation with it compiles and loads
+        nothing (a model whose compiled functions are properties gives its own)."""
+        from ..kernels.jit import plain
+
+        return plain(getattr(self, name))
+
+    def f(self, z, u, w, plain: bool = False) -> np.ndarray:
+        """``dz/dt`` at one point (Python convenience around the compiled ``rhs``; ``plain``: its
+        plain-Python twin, :meth:`plain`)."""
         out = np.empty(self.n_states)
-        self.rhs(*(np.array(x, dtype=float) for x in (z, u, w)), self.p, out)
+        (self.plain("rhs") if plain else self.rhs)(*(np.array(x, dtype=float) for x in (z, u, w)), self.p, out)
         return out
 
-    def jacobians(self, z, u, w) -> tuple[np.ndarray, np.ndarray]:
-        """``(df/dz, df/du)`` at one point."""
+    def jacobians(self, z, u, w, plain: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """``(df/dz, df/du)`` at one point (``plain``: with the plain-Python twin of ``jac``, :meth:`plain`)."""
         A = np.empty((self.n_states, self.n_states))
         B = np.empty((self.n_states, self.n_inputs))
-        self.jac(*(np.array(x, dtype=float) for x in (z, u, w)), self.p, A, B)
+        (self.plain("jac") if plain else self.jac)(*(np.array(x, dtype=float) for x in (z, u, w)), self.p, A, B)
         return A, B
 
     def linearise(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(A, B)`` of the model linearised about the equilibrium ``z = 0, u = 0, w = 0``."""
+        """``(A, B)`` of the model linearised about the equilibrium ``z = 0, u = 0, w = 0``; in plain
+        Python, so that a linear study (``ridecontrol modal``) needs no compiled code."""
         return self.jacobians(np.zeros(self.n_states), np.zeros(self.n_inputs),
-                              np.zeros(len(self.road_input_names)))
+                              np.zeros(len(self.road_input_names)), plain=True)
 
     def reduced_linearisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The stabilisable linear model on the mechanical states (docs/method.md, section 5).

@@ -30,7 +30,7 @@ from pydantic.dataclasses import dataclass
 from typing import Annotated
 
 from ..params import STRICT, Positive, Real
-from ..kernels.jit import njit
+from ..kernels.jit import njit, plain
 from ..kernels.types import DFDP_SIGNATURE, JAC_SIGNATURE, RHS_SIGNATURE
 from .base import Model
 from ..elements.bouc_wen import abs_pow, hysteresis_partials, hysteresis_rate, sign
@@ -116,6 +116,10 @@ def _typed(dispatcher, signature):
     return dispatcher
 
 
+_FUNCTIONS = {"rhs": (benchmark_rhs, RHS_SIGNATURE), "jac": (benchmark_jac, JAC_SIGNATURE),
+              "dfdp": (benchmark_dfdp, DFDP_SIGNATURE)}
+
+
 class BoucWenBenchmark(Model):
     """The Bouc-Wen benchmark system: ``mL y'' + cL y' + kL y + z = u``, Bouc-Wen ``z``.
 
@@ -146,13 +150,16 @@ class BoucWenBenchmark(Model):
     parameters = tuple(f"benchmark.{name}" for name in ("mL", "cL", "kL", "alpha", "beta", "gamma", "delta", "nu"))
     measurable_outputs = {"body_acceleration": ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))}
     # compiled for the kernels' signatures on first use (loaded from the disk cache), not on import
-    rhs = property(lambda self: _typed(benchmark_rhs, RHS_SIGNATURE))
-    jac = property(lambda self: _typed(benchmark_jac, JAC_SIGNATURE))
-    dfdp = property(lambda self: _typed(benchmark_dfdp, DFDP_SIGNATURE))
+    rhs = property(lambda self: _typed(*_FUNCTIONS["rhs"]))
+    jac = property(lambda self: _typed(*_FUNCTIONS["jac"]))
+    dfdp = property(lambda self: _typed(*_FUNCTIONS["dfdp"]))
 
     def __init__(self, benchmark: BoucWenBenchmarkParams | None = None):
         self.benchmark = benchmark or BoucWenBenchmarkParams()
         self._p = _pack(self.benchmark)
+
+    def plain(self, name: str):
+        return plain(_FUNCTIONS[name][0])
 
     def __repr__(self):
         return f"BoucWenBenchmark(benchmark={self.benchmark!r})"

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..elements import ELEMENTS, Suspension, SuspensionParams
-from ..elements.compile import compiled
+from ..elements.compile import compiled, plain_module
 from .base import Model
 
 __all__ = ["Car"]
@@ -94,23 +94,27 @@ class Car(Model):
             cols.append(tuple(row) or (-1,))
         return {"PARAM_COLS": tuple(cols)}
 
-    def _compiled(self):
-        """The generated module, loaded on first use and kept (not pickled: a worker loads its own)."""
-        module = self.__dict__.get("_module")
+    def _compiled(self, make=compiled, key="_module"):
+        """The generated module, loaded on first use and kept (not pickled: a worker loads its own);
+        ``make=plain_module`` gives its plain-Python twin."""
+        module = self.__dict__.get(key)
         if module is None:
             helpers = {name: (name, None) for name in self.template_helpers}
-            module = compiled(type(self).__module__, self.suspensions[0].elements, self.template_constants(),
-                              helpers | self.templates)
-            self.__dict__["_module"] = module
+            module = make(type(self).__module__, self.suspensions[0].elements, self.template_constants(),
+                          helpers | self.templates)
+            self.__dict__[key] = module
         return module
 
     def __getstate__(self):
-        return {k: v for k, v in self.__dict__.items() if k != "_module"}
+        return {k: v for k, v in self.__dict__.items() if k not in ("_module", "_plain_module")}
 
     rhs = property(lambda self: self._compiled().rhs)
     jac = property(lambda self: self._compiled().jac)
     vjp = property(lambda self: self._compiled().vjp)
     dfdp = property(lambda self: self._compiled().dfdp)
+
+    def plain(self, name: str):
+        return getattr(self._compiled(plain_module, "_plain_module"), name)
 
     @property
     def p(self) -> np.ndarray:

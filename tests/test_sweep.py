@@ -451,6 +451,44 @@ kind = "optimize"
     assert len(table(out)) == 80
 
 
+def test_an_interrupted_sweep_of_a_million_cases_stops_promptly(tmp_path):
+    """SIGTERM just after the first case of 1e6 finished: exit 130 within seconds (nothing after the
+    interrupt is done per case of the sweep), the finished case kept, the summary marked unfinished."""
+    text = """
+[config.horizon]
+T = 0.01
+dt = 0.001
+[work]
+kind = "simulate"
+[axes]
+"vehicle.m2" = { start = 200.0, stop = 400.0, num = 1000 }
+"vehicle.k2" = { start = 8e3, stop = 16e3, num = 1000 }
+"""
+    path, out = write(tmp_path, text), tmp_path / "out"
+    sweep = subprocess.Popen([sys.executable, "-m", "ridecontrol.cli", "sweep", str(path), "--out", str(out),
+                              "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        for line in sweep.stderr:  # the start of a sweep this size takes minutes on a loaded machine
+            if line.startswith("[") or line.startswith("ridecontrol sweep: error"):
+                break
+        assert line.startswith("["), line
+        sweep.send_signal(signal.SIGTERM)
+        sent = time.monotonic()
+        _, stderr = sweep.communicate(timeout=120)
+        stopped = time.monotonic() - sent
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+    assert sweep.returncode == 130, stderr
+    assert stopped < 15, f"{stopped:.1f} s to stop"
+    assert "Traceback" not in stderr and "--resume" in stderr
+    saved = {p.stem for p in (out / "cases").glob("*.json")}
+    assert saved and {r["case_id"] for r in table(out)} == saved
+    marks = summary(out)
+    assert marks["cases"] == 1_000_000 and marks["finished"] == len(saved)
+    assert marks["not_finished"] == 1_000_000 - len(saved)
+
+
 def kernel_loads():
     """Per compiled kernel of this process: (loads from numba's disk cache, compilations, signatures)."""
     from ridecontrol.kernels import rk4

@@ -68,26 +68,15 @@ def run(args) -> int:
     n = len(sweep.cases)
     with OutputLock(out, create_parents=True):  # a second sweep into this folder fails at once
         done = resumed_records(sweep, out, log) if args.resume and out.is_dir() else {}
-        started = False
-        try:
-            if len(done) == n:  # nothing left to run: no cluster
-                _stderr(f"sweep: all {n} {sweep.work.name} cases are done; writing the table")
-                result = run_sweep(sweep, out, None, resume=True, log=log, done=done,
+        if len(done) == n:  # nothing left to run: no cluster
+            _stderr(f"sweep: all {n} {sweep.work.name} cases are done; writing the table")
+            result = run_sweep(sweep, out, None, resume=True, log=log, done=done, figure_format=args.figure_format)
+        else:
+            where = args.scheduler or f"a local cluster of {args.workers or default_workers()} worker processes"
+            _stderr(f"sweep: {n - len(done)} of {n} {sweep.work.name} cases to run on {where}")
+            with dask_client(args.workers, args.scheduler) as client:  # an interrupt: run_sweep says what is saved
+                result = run_sweep(sweep, out, client, resume=args.resume, log=log, done=done,
                                    figure_format=args.figure_format)
-            else:
-                where = args.scheduler or f"a local cluster of {args.workers or default_workers()} worker processes"
-                _stderr(f"sweep: {n - len(done)} of {n} {sweep.work.name} cases to run on {where}")
-                with dask_client(args.workers, args.scheduler) as client:
-                    started = True
-                    result = run_sweep(sweep, out, client, resume=args.resume, log=log, done=done,
-                                       figure_format=args.figure_format)
-        except KeyboardInterrupt:
-            cases = out / "cases"
-            if started and cases.is_dir():
-                saved = sum(1 for c in sweep.cases if (cases / f"{c.id}.json").exists())
-                _stderr(f"interrupted: {saved} of {n} cases are saved in {args.out}/cases; "
-                        f"rerun with --resume to finish the others")
-            raise
     failed = result.failed
     rate = f", {result.cases_per_second:.3g} cases/s" if result.computed else ""
     print(f"{len(result.records)} cases: {len(result.records) - len(failed)} ok, {len(failed)} failed "

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from .. import interrupts
 from ..io import write_json, write_manifest
 from ..params import ConfigError
 
@@ -94,7 +95,8 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
     Returns
     -------
     SweepRun
-        Interrupting (Ctrl-C) writes the table of what finished, then re-raises.
+        Interrupting (Ctrl-C) writes the table of what finished, logs how many cases are saved, then
+        re-raises.
     """
     log = log or (lambda line: None)
     out = Path(out)
@@ -156,7 +158,8 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
     finally:
         elapsed = time.perf_counter() - started
         pending = len(todo) - (n - len(done))  # in flight or never submitted
-        gone = isinstance(sys.exc_info()[1], ConfigError)  # the scheduler stopped answering: cancel would wait
+        error = sys.exc_info()[1]
+        gone = isinstance(error, ConfigError)  # the scheduler stopped answering: cancel would wait
         if futures and not gone:
             try:
                 client.cancel(list(futures))
@@ -166,6 +169,9 @@ def run_sweep(sweep: Sweep, out, client, *, resume: bool = False, log: Callable[
                        computed=n - len(done), skipped=len(done), elapsed_s=elapsed, workers=workers,
                        lost=lost, pending=pending, figure_format=figure_format)
         write_outputs(run)
+        if isinstance(error, KeyboardInterrupt):  # counted here, not by looking for a file per case
+            log(f"interrupted: {len(records) - len(lost)} of {len(cases)} cases are saved in {out / 'cases'}; "
+                "rerun with --resume to finish the others")
     return run
 
 
@@ -192,6 +198,8 @@ def _completed(client, futures, poll_s: float = 0.02, refill=None):
     finished = as_completed(futures)
     quiet_since = time.monotonic()
     while not finished.is_empty():
+        if interrupts.interrupted():  # its KeyboardInterrupt was raised where it is ignored (a gc callback of Dask's)
+            raise KeyboardInterrupt
         batch = finished.next_batch(block=False)
         if batch:
             quiet_since = time.monotonic()

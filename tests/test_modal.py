@@ -112,7 +112,8 @@ print(status, used, sorted(m for m in sys.modules if m.startswith("rc_")), file=
 
 
 @pytest.mark.parametrize("argv", [["modal"], ["modal", "--json", "--config", "examples/halfcar.toml"],
-                                  ["modal", "--config", "examples/bump_10ms.toml"], ["config"]])
+                                  ["modal", "--config", "examples/comfort_halfcar_iso_c.toml"],  # at rest, [objective]
+                                  ["config"], ["config", "--config", "examples/comfort_iso_c.toml"]])
 def test_modal_and_config_run_no_compiled_code(argv):
     """A dispatcher that was compiled or loaded from numba's cache has an overload; a car's compiled
     functions live in a generated module named rc_*: neither happens in modal or config."""

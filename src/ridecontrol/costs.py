@@ -34,7 +34,6 @@ import numpy as np
 from scipy import signal
 
 from .analysis.iso2631 import wk_sos
-from .kernels.outputs import output_signals
 from .params import ConfigError, ObjectiveParams
 from .registry import Registry
 
@@ -231,6 +230,8 @@ class OutputCost:
 
     def outputs(self, model, Z, U, W, jacobians: bool = False):
         """``(Y, Yz, Yu)``: the outputs (N, m) and, if asked, their Jacobians (N, m, nz), (N, m, nu)."""
+        from .kernels.outputs import output_signals  # here: validating a configuration loads no compiled kernel
+
         n, m = U.shape[0], len(self.rows)
         Y = np.empty((n, m))
         Yz = np.empty((n if jacobians else 0, m, model.n_states))

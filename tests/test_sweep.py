@@ -489,6 +489,25 @@ kind = "simulate"
     assert marks["not_finished"] == 1_000_000 - len(saved)
 
 
+def test_an_interrupt_that_python_ignored_still_stops_the_sweep():
+    """A KeyboardInterrupt raised inside a gc callback (Dask's) is printed and dropped by Python; the
+    interrupt's flag stays up, and the loop over the cases stops on it."""
+    from dask.distributed import Client
+
+    from ridecontrol import interrupts
+    from ridecontrol.sweeps.runner import _completed
+
+    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client, \
+            interrupts.handling():
+        futures = [client.submit(time.sleep, 2.0, pure=False)]
+        interrupts._State.flag.set()  # what the handler leaves behind when its exception is dropped
+        started = time.monotonic()
+        with pytest.raises(KeyboardInterrupt):
+            next(_completed(client, futures))
+        assert time.monotonic() - started < 1.0  # at once, not when the case finishes
+        client.cancel(futures)
+
+
 def kernel_loads():
     """Per compiled kernel of this process: (loads from numba's disk cache, compilations, signatures)."""
     from ridecontrol.kernels import rk4

@@ -354,8 +354,9 @@ def run_memory(config) -> list[tuple[str, float, str]]:
     horizon = n * per_step
     checks = [("horizon.dt", horizon, f"a horizon of T/dt = {n} steps")]
     road = config.road
-    if getattr(road, "kind", None) == "iso8608":
-        waves = 3 * 8 * iso_block(road.n_waves) * road.n_waves
+    if getattr(road, "kind", None) in ("iso8608", "iso8608_two_track"):
+        n_waves = road.n_waves * (2 if road.right_track is not None else 1)  # the right track's are twice as many
+        waves = 3 * 8 * iso_block(n_waves) * n_waves
         checks.append(("road.n_waves", horizon + waves, f"an ISO 8608 road of {road.n_waves} waves on {n} steps"))
     return checks
 

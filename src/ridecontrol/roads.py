@@ -7,6 +7,7 @@ vectorised over ``t``. Profiles are frozen, validated dataclasses; :data:`ROADS`
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict
 from functools import cached_property
 from pathlib import Path
@@ -19,8 +20,8 @@ from pydantic.dataclasses import dataclass
 from .params import STRICT, ConfigError, NonNegative, Positive, Real, Seed
 from .registry import Registry
 
-__all__ = ["RoadProfile", "HarmonicRoad", "FlatRoad", "ISO8608Road", "BumpRoad", "MeasuredRoad",
-           "DelayedRoad", "SumRoad", "ROADS", "register_road", "ISO8608_GD_N0", "ISO8608_N0", "ISO8608_BAND"]
+__all__ = ["RoadProfile", "HarmonicRoad", "FlatRoad", "ISO8608Road", "ISO8608TwoTrackRoad", "BumpRoad",
+           "MeasuredRoad", "MeasuredTwoTrackRoad", "SampledTrack", "WaveSum", "isotropic_coherence", "DelayedRoad", "SumRoad", "ROADS", "register_road", "ISO8608_GD_N0", "ISO8608_N0", "ISO8608_BAND"]
 
 
 class RoadProfile:
@@ -42,6 +43,13 @@ class RoadProfile:
     def title(self) -> str:
         """A short name for figure titles."""
         return f"{self.kind} road"
+
+    @property
+    def right_track(self) -> RoadProfile | None:
+        """The right track of a two-track road (``h``, ``hdot`` are then the left track's); ``None``
+        for a single-track road, whose one profile a car with two tracks maps onto both itself
+        (:class:`ridecontrol.models.FullCar`: its ``right_track_gain`` and ``right_track_offset``)."""
+        return None
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -189,25 +197,121 @@ class ISO8608Road(RoadProfile):
         phase = np.random.default_rng(self.seed).uniform(0.0, 2.0 * np.pi, self.n_waves)
         return n, amplitude, phase
 
-    def _sum(self, t, derivative: bool):
-        n, amplitude, phase = self.waves()
-        omega = 2.0 * np.pi * n * self.speed  # temporal angular frequencies [rad/s]
-        t = np.asarray(t, dtype=float)
-        flat = t.ravel()
-        out = np.empty_like(flat)
-        weights = -omega * amplitude if derivative else amplitude
-        wave = np.sin if derivative else np.cos
-        size = iso_block(self.n_waves)
-        for start in range(0, flat.size, size):
-            block = flat[start:start + size]
-            out[start:start + size] = wave(np.multiply.outer(block, omega) + phase) @ weights
-        return out.reshape(t.shape)
-
     def h(self, t):
-        return self._sum(t, derivative=False)
+        return wave_sum(t, self.speed, self.waves(), derivative=False)
 
     def hdot(self, t):
-        return self._sum(t, derivative=True)
+        return wave_sum(t, self.speed, self.waves(), derivative=True)
+
+
+def wave_sum(t, speed, waves, derivative: bool):
+    """``sum_i A_i cos(2 pi n_i speed t + phi_i)`` (or its time derivative) for ``waves = (n_i, A_i, phi_i)``,
+    in blocks of time samples (bounded memory)."""
+    n, amplitude, phase = waves
+    omega = 2.0 * np.pi * n * speed  # temporal angular frequencies [rad/s]
+    t = np.asarray(t, dtype=float)
+    flat = t.ravel()
+    out = np.empty_like(flat)
+    weights = -omega * amplitude if derivative else amplitude
+    wave = np.sin if derivative else np.cos
+    size = iso_block(len(n))
+    for start in range(0, flat.size, size):
+        block = flat[start:start + size]
+        out[start:start + size] = wave(np.multiply.outer(block, omega) + phase) @ weights
+    return out.reshape(t.shape)
+
+
+class WaveSum(RoadProfile):
+    """A sum of sinusoids in space, ``(n_i, A_i, phi_i)``, driven at ``speed``: the right track of
+    :class:`ISO8608TwoTrackRoad`."""
+
+    kind = "waves"
+
+    def __init__(self, waves, speed: float):
+        self.waves, self.speed = waves, float(speed)
+
+    def h(self, t):
+        return wave_sum(t, self.speed, self.waves, derivative=False)
+
+    def hdot(self, t):
+        return wave_sum(t, self.speed, self.waves, derivative=True)
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "speed": self.speed, "n_waves": len(self.waves[0])}
+
+
+def isotropic_coherence(n, track_width, waviness=2.0):
+    """Coherence ``rho(n) = G_lr(n)/G(n)`` of two parallel tracks ``track_width`` apart on an isotropic
+    surface whose profiles have the PSD ``G(n) ~ n**(-waviness)`` [-]; its square is the magnitude-squared
+    coherence (see :class:`ISO8608TwoTrackRoad`)."""
+    from scipy.special import gamma, kv
+
+    nu = 0.5 * waviness
+    a = 2.0 * np.pi * np.asarray(n, dtype=float) * track_width
+    with np.errstate(invalid="ignore"):  # a = 0: the limit 1 (the same track)
+        rho = 2.0 ** (1.0 - nu) / gamma(nu) * a ** nu * kv(nu, a)
+    return np.where(a > 0.0, rho, 1.0)
+
+
+@dataclass(frozen=True, config=STRICT)
+class ISO8608TwoTrackRoad(ISO8608Road):
+    """Left and right tracks of an ISO 8608 class, ``track_width`` apart, correlated as on an
+    isotropic road surface.
+
+    The left track is the :class:`ISO8608Road` of the same data (the same seed gives the same
+    left track). Isotropy (Dodds and Robson 1973; Kamash and Robson 1978) makes the surface's 2-D
+    PSD a function of ``|kappa|`` alone; the one of the profiles' ``Gd(n) ~ n**(-w)`` is
+    ``S(kappa) ~ |kappa|**(-(w+1))``. The cross-spectrum of two parallel tracks a distance ``b``
+    apart, ``G_lr(n) = int S(sqrt(n**2 + m**2)) cos(2 pi m b) dm``, is then real and
+    ``rho(n) = G_lr/Gd = 2**(1-nu)/Gamma(nu) (2 pi n b)**nu K_nu(2 pi n b)``, ``nu = w/2``
+    (Basset's integral, ``int_0^inf cos(a u) (1 + u**2)**(-nu-1/2) du``; ``K_nu`` the modified
+    Bessel function of the second kind). For ISO 8608's ``w = 2``: ``rho = 2 pi n b K_1(2 pi n b)``.
+    The magnitude-squared coherence (``scipy.signal.coherence``'s) is ``rho**2``
+    (:meth:`coherence`): at ``b = 1.55`` m, 0.92 at 0.02, 0.38 at 0.1 and 0.09 at 0.2 cycles/m.
+    The model takes the power law beyond the band ``[n_min, n_max]`` in the lateral direction.
+
+    Synthesis: band ``i`` of the left track is ``A_i cos(2 pi n_i x + phi_i)``; the right track's is
+    a common part ``rho_i A_i cos(2 pi n_i x + phi_i)`` plus an independent part
+    ``sqrt(1 - rho_i**2) A_i cos(2 pi (n_i + dn/2) x + psi_i)`` with its own phases ``psi_i``
+    (``rho_i = rho(n_i)``, ``dn`` the band width). The independent part lies half a band above the
+    common one so that the two never add at one frequency with a fixed phase (that would make the
+    right track's power per band random): each track carries exactly the class's variance per
+    band, and over a road much longer than ``2/dn`` the cross-spectrum is ``rho Gd``.
+
+    References
+    ----------
+    ISO 8608:2016. C. J. Dodds, J. D. Robson, The description of road surface roughness,
+    J. Sound Vib. 31(2), 175-183, 1973. K. M. A. Kamash, J. D. Robson, The application of
+    isotropy in road surface modelling, J. Sound Vib. 57(1), 89-100, 1978.
+    """
+
+    kind: ClassVar[str] = "iso8608_two_track"
+
+    @property
+    def title(self):
+        return f"ISO 8608 class {self.road_class} two-track road at {self.speed:g} m/s"
+
+    track_width: Positive = 1.55
+    """Lateral distance between the left and right tracks (the car's track width) [m]."""
+
+    def coherence(self, n):
+        """The model's magnitude-squared coherence of the tracks at spatial frequencies ``n`` [-]."""
+        return isotropic_coherence(n, self.track_width, self.waviness) ** 2
+
+    def right_waves(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(n_i, A_i, phi_i)`` of the right track: the common waves, then the independent ones."""
+        n, amplitude, phase = self.waves()
+        rho = isotropic_coherence(n, self.track_width, self.waviness)
+        rng = np.random.default_rng(self.seed)
+        rng.uniform(0.0, 2.0 * np.pi, self.n_waves)  # the left track's phases
+        independent = rng.uniform(0.0, 2.0 * np.pi, self.n_waves)
+        half_band = 0.5 * (self.n_max - self.n_min) / self.n_waves
+        weights = np.concatenate([rho, np.sqrt(1.0 - rho ** 2)])
+        return np.concatenate([n, n + half_band]), weights * np.tile(amplitude, 2), np.concatenate([phase, independent])
+
+    @property
+    def right_track(self) -> WaveSum:
+        return WaveSum(self.right_waves(), self.speed)
 
 
 # --- a single bump -------------------------------------------------------------------
@@ -235,10 +339,12 @@ class BumpRoad(RoadProfile):
     """Vehicle speed [m/s]."""
     start: NonNegative = 5.0
     """Distance travelled when the wheel reaches the bump [m] (at ``t = start/speed``)."""
+    side: Literal["both", "left", "right"] = "both"
+    """The track the bump lies on: "both" (one road under both sides), or only the "left" or "right" track (a two-track road, the other track flat; a single-track model rides the left)."""
 
     def _phase(self, t):
         x = self.speed * np.asarray(t, dtype=float) - self.start
-        on = (x >= 0.0) & (x <= self.length)
+        on = (x >= 0.0) & (x <= self.length) & (self.side != "right")  # h is the left track's
         return 2.0 * np.pi * x / self.length, on
 
     def h(self, t):
@@ -248,6 +354,12 @@ class BumpRoad(RoadProfile):
     def hdot(self, t):
         theta, on = self._phase(t)
         return np.where(on, np.pi * self.height * self.speed / self.length * np.sin(theta), 0.0)
+
+    @property
+    def right_track(self) -> RoadProfile | None:
+        if self.side == "both":
+            return None
+        return FlatRoad() if self.side == "left" else dataclasses.replace(self, side="both")
 
 
 # --- a measured profile --------------------------------------------------------------
@@ -286,6 +398,8 @@ class MeasuredRoad(RoadProfile):
 
     #: the interpolants that depend only on the samples next to t
     LOCAL: ClassVar[tuple[str, ...]] = ("linear", "pchip", "akima")
+    #: the file's height columns, the first the track that ``h`` reads
+    HEIGHTS: ClassVar[tuple[str, ...]] = ("h",)
 
     @model_validator(mode="after")
     def _load(self):
@@ -301,25 +415,53 @@ class MeasuredRoad(RoadProfile):
             columns = read_csv(path, key="file")
         except ConfigError as error:  # pydantic keeps str(error): its rule keeps the marks of quoted content
             raise ValueError(f"file: {error.rule}") from None
-        names = set(columns)
-        if "h" not in names or not names & {"t", "x"} or {"t", "x"} <= names:
-            raise ValueError(f"file: line 1 of {path} must name the columns t,h or x,h; found "
+        names, heights = set(columns), self.HEIGHTS
+        expected = " or ".join(",".join((along, *heights)) for along in "tx")
+        if not set(heights) <= names or not names & {"t", "x"} or {"t", "x"} <= names:
+            raise ValueError(f"file: line 1 of {path} must name the columns {expected}; found "
                              f"{quote_content(','.join(columns))}")
         if "x" in names and self.speed is None:
             raise ValueError("speed: required for a profile given against distance x")
         if "t" in names and self.speed is not None:
             raise ValueError("speed: not used for a profile given against time t; remove it")
-        t = columns["t"] if "t" in names else columns["x"] / self.speed
-        h = columns["h"]
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(h))):
-            row = int(np.flatnonzero(~(np.isfinite(t) & np.isfinite(h)))[0]) + 2  # +1 header, +1 from 1
-            raise ValueError(f"file: line {row} of {path} is not a pair of numbers")
+        along = "t" if "t" in names else "x"
+        for name in (along, *heights):
+            bad = ~np.isfinite(columns[name])
+            if bad.any():  # +1 header, +1 from 1
+                raise ValueError(f"file: line {int(np.flatnonzero(bad)[0]) + 2}, column {name} of {path} is not "
+                                 "a finite number")
+        t = columns["t"] if along == "t" else columns["x"] / self.speed
         if t.size < 4:
             raise ValueError(f"file: {path} has {t.size} samples; at least 4 are needed")
         if np.any(np.diff(t) <= 0):
-            raise ValueError(f"file: the {'t' if 't' in names else 'x'} column of {path} must increase strictly")
-        object.__setattr__(self, "_samples", (t, h))
+            raise ValueError(f"file: the {along} column of {path} must increase strictly")
+        object.__setattr__(self, "_tracks", tuple(SampledTrack(t, columns[name], self.interpolation, self.file)
+                                                  for name in heights))
         return self
+
+    @property
+    def t_range(self) -> tuple[float, float]:
+        """First and last measured instant [s]."""
+        return self._tracks[0].t_range
+
+    def h(self, t):
+        return self._tracks[0].h(t)
+
+    def hdot(self, t):
+        return self._tracks[0].hdot(t)
+
+
+class SampledTrack(RoadProfile):
+    """Samples ``h`` at instants ``t`` interpolated as :class:`MeasuredRoad` says, read from ``file``
+    (named in errors): one track of a measured road."""
+
+    kind = "sampled"
+
+    def __init__(self, t, h, interpolation: str, file: str):
+        self._samples, self.interpolation, self.file = (t, h), interpolation, file
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "file": self.file, "interpolation": self.interpolation}
 
     @property
     def t_range(self) -> tuple[float, float]:
@@ -362,6 +504,27 @@ class MeasuredRoad(RoadProfile):
         return slope[np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(slope) - 1)]
 
 
+@dataclass(frozen=True, config=STRICT)
+class MeasuredTwoTrackRoad(MeasuredRoad):
+    """A measured two-track profile: a CSV file with columns ``t,h_left,h_right`` (time [s], the
+    left and right tracks' elevations [m]) or ``x,h_left,h_right`` (distance [m], needs ``speed``),
+    each track read and interpolated as :class:`MeasuredRoad` reads its one; ``h`` is the left track."""
+
+    kind: ClassVar[str] = "measured_two_track"
+    HEIGHTS: ClassVar[tuple[str, ...]] = ("h_left", "h_right")
+
+    file: str = ""
+    """CSV file with columns t,h_left,h_right or x,h_left,h_right."""
+
+    @property
+    def title(self):
+        return "two-track " + super().title
+
+    @property
+    def right_track(self) -> SampledTrack:
+        return self._tracks[1]
+
+
 # --- compositions (used to perturb a road; not configuration kinds) ------------------
 
 
@@ -397,6 +560,11 @@ class DelayedRoad(RoadProfile):
     def describe(self) -> dict:
         return {"kind": self.kind, "delay": self.delay, "road": self.road.describe()}
 
+    @property
+    def right_track(self):
+        right = self.road.right_track
+        return None if right is None else DelayedRoad(right, self.delay)
+
 
 class SumRoad(RoadProfile):
     """The elevation of several profiles added, e.g. a harmonic road with extra roughness."""
@@ -415,6 +583,14 @@ class SumRoad(RoadProfile):
     def describe(self) -> dict:
         return {"kind": self.kind, "roads": [road.describe() for road in self.roads]}
 
+    @property
+    def right_track(self):
+        """With a two-track road among the terms, the sum of the right tracks (a single-track term under both)."""
+        rights = [road.right_track for road in self.roads]
+        if all(right is None for right in rights):
+            return None
+        return SumRoad(*(road if right is None else right for road, right in zip(self.roads, rights)))
+
 
 #: Configuration ``[road] kind`` -> profile class.
 ROADS = Registry("road", RoadProfile, key="kind")
@@ -423,5 +599,6 @@ ROADS = Registry("road", RoadProfile, key="kind")
 register_road = ROADS.register
 
 
-for _cls in (HarmonicRoad, FlatRoad, ISO8608Road, BumpRoad, MeasuredRoad):
+for _cls in (HarmonicRoad, FlatRoad, ISO8608Road, ISO8608TwoTrackRoad, BumpRoad, MeasuredRoad,
+             MeasuredTwoTrackRoad):
     register_road(_cls)

@@ -29,7 +29,9 @@ the body's roll and the axle's: its force on the left wheel is
 the body make the roll moment ``-t*B_l`` (no heave or pitch). With the wheels held it adds
 ``K`` to the body's roll stiffness.
 
-The road: the left track is the road profile ``h``; the right track is ``right_track_gain``
+The road: a two-track road (ISO 8608 two-track, measured two-track, a one-sided bump:
+:attr:`ridecontrol.roads.RoadProfile.right_track`) gives both tracks. On a single-track road
+the left track is the road profile ``h``; the right track is ``right_track_gain``
 times the same profile, ``right_track_offset`` metres further along (1 and 0 by default: the
 same road under both sides; -1 a road that only rolls the car, 0 a flat right side). The rear
 wheels meet their track one wheelbase after the front wheels, ``(a + b)/V`` later, flat at the
@@ -53,7 +55,7 @@ from pydantic.dataclasses import dataclass
 
 from ..elements import SuspensionParams
 from ..elements.corner import add_corner_dfdp, add_corner_jac, add_corner_vjp  # noqa: F401  (the templates')
-from ..params import STRICT, BoucWenParams, NonNegative, Positive, Real
+from ..params import STRICT, BoucWenParams, ConfigError, NonNegative, Positive, Real
 from .base import Perturbation
 from .car import Car
 from .half_car import _tyre, later_track  # noqa: F401  (_tyre: a template helper, compiled with this file's constants)
@@ -123,7 +125,7 @@ class FullCarParams:
     k_arb_r: NonNegative = 10000.0
     """Roll stiffness of the rear anti-roll bar [N m/rad]; 0: none."""
     right_track_gain: Real = 1.0
-    """The right track is this times the road profile (the left track): 1 the same road, -1 its mirror image (a road that only rolls the car), 0 a flat right side [-]."""
+    """On a single-track road (a two-track road gives its own), the right track is this times the road profile (the left track): 1 the same road, -1 its mirror image (a road that only rolls the car), 0 a flat right side [-]."""
     right_track_offset: NonNegative = 0.0
     """The right track is the profile this far further along the road (reached offset/V later), flat at its start before [m]."""
     tyre: Literal["linear", "unilateral"] = "linear"
@@ -462,10 +464,23 @@ class FullCar(Car):
         return Cz, Cw
 
     def _tracks(self) -> tuple[tuple[float, float], ...]:
-        """``(gain, delay)`` of each corner's track against the road profile at the front left wheel."""
+        """``(gain, delay)`` of each corner's track against the road profile at the front left wheel
+        (a single-track road's stand-in for the right track)."""
         v = self.vehicle
         g, tau = v.right_track_gain, v.right_delay
         return (1.0, 0.0), (g, tau), (1.0, v.delay), (g, tau + v.delay)
+
+    def _track_roads(self, road) -> tuple[tuple[object, float, float], ...]:
+        """``(track, gain, delay)`` per corner: the road's own tracks when it has two, else the road
+        with the right track's gain and offset (:meth:`_tracks`)."""
+        right = road.right_track
+        if right is None:
+            return tuple((road, gain, delay) for gain, delay in self._tracks())
+        v = self.vehicle
+        if v.right_track_gain != 1.0 or v.right_track_offset != 0.0:
+            raise ConfigError("vehicle.right_track_gain", f"the {road.kind} road gives the right track; remove "
+                                                          "[vehicle] right_track_gain and right_track_offset")
+        return (road, 1.0, 0.0), (right, 1.0, 0.0), (road, 1.0, v.delay), (right, 1.0, v.delay)
 
     def road_input_transfer(self, s):
         """``(h_c, h_cdot) = g_c (1, s) e^(-s tau_c) H(s)`` per corner: ``g_c`` the right track's gain on the
@@ -479,14 +494,16 @@ class FullCar(Car):
 
     def road_inputs(self, road, t):
         """``w`` at ``t``: each corner's track, the rear wheels on the front wheels' ``(a + b)/V`` later.
+        A two-track road (``road.right_track``) gives the right track; a single-track road is the left
+        track and, scaled and offset (``right_track_gain``, ``right_track_offset``), the right.
 
         The left front wheel stands at the road's start at ``t = 0``; a wheel that meets its track
         later rolls on flat road at the track's starting height until then (as the half-car's rear).
         """
         t = np.asarray(t, dtype=float)
         columns = []
-        for c, (gain, delay) in enumerate(self._tracks()):
-            h, hdot = (road.h(t), road.hdot(t)) if c == 0 else later_track(road, t, delay)
+        for track, gain, delay in self._track_roads(road):
+            h, hdot = (track.h(t), track.hdot(t)) if delay == 0.0 else later_track(track, t, delay)
             columns += [gain * h, gain * hdot]
         return np.column_stack(columns)
 

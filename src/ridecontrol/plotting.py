@@ -233,6 +233,7 @@ METRIC_WORDS = {
     "J": "cost $J$", "rms_body_acceleration": "RMS body acceleration",
     "peak_body_acceleration": "peak body acceleration",
     "wk_rms_body_acceleration": "Wk-weighted RMS body acceleration $a_w$",
+    "rms_roll_acceleration": "RMS roll acceleration",
     "rms_suspension_travel": "RMS suspension travel", "max_suspension_travel": "max suspension travel",
     "rms_tyre_load_ratio": "RMS dynamic / static tyre load", "contact_loss_fraction": "time without tyre contact",
     "rms_force": "RMS actuator force", "peak_force": "peak actuator force", "mean_power": "mean actuator power",

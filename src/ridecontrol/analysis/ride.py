@@ -22,6 +22,7 @@ METRICS: dict[str, tuple[str, str]] = {
     "wk_rms_body_acceleration": ("m/s^2", "ISO 2631-1 Wk-weighted RMS body acceleration a_w at the seat (half-car: "
                                           "below [vehicle] seat_x, the centre of mass by default; NaN when dt > 5 ms: "
                                           "the filter needs 200 samples per second)"),
+    "rms_roll_acceleration": ("rad/s^2", "RMS body roll acceleration (full car; 0 for a model without roll)"),
     "rms_suspension_travel": ("m", "RMS suspension deflection (x2 - x1 for the quarter-car; worst corner)"),
     "max_suspension_travel": ("m", "max |suspension deflection| (worst corner)"),
     "rms_tyre_load_ratio": ("-", "RMS dynamic tyre load / static tyre load ((m1 + m2) g for the quarter-car)"),
@@ -91,6 +92,9 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
         "rms_body_acceleration": _rms(acc[keep]),
         "peak_body_acceleration": float(np.max(np.abs(acc[keep]))),
         "wk_rms_body_acceleration": _rms(wk_filter(acc, dt)[keep]) if wk_ok else float("nan"),
+        # a model without roll (quarter-car, half-car) does not roll: 0
+        "rms_roll_acceleration": _rms(trajectory["roll_acceleration"][keep])
+        if "roll_acceleration" in trajectory.outputs else 0.0,
         "rms_suspension_travel": max(_rms(d) for d in travel),
         "max_suspension_travel": max(float(np.max(np.abs(d))) for d in travel),
         "rms_tyre_load_ratio": max(_rms(f) / f0 for f, f0 in zip(tyre, static)),

@@ -9,7 +9,7 @@ from .common import (LazyText, add_config, add_format, add_output, add_window, f
 #: Short column headings of the printed table (unit in brackets).
 SHORT = {
     "J": "J", "rms_body_acceleration": "a_rms", "peak_body_acceleration": "a_peak",
-    "wk_rms_body_acceleration": "a_w(Wk)", "rms_suspension_travel": "trav_rms",
+    "wk_rms_body_acceleration": "a_w(Wk)", "rms_roll_acceleration": "roll_acc_rms", "rms_suspension_travel": "trav_rms",
     "max_suspension_travel": "trav_max", "rms_tyre_load_ratio": "tyre_rms", "contact_loss_fraction": "no_contact",
     "rms_force": "u_rms", "peak_force": "u_peak", "mean_power": "P_mean", "at_bound_fraction": "at_bound",
 }

@@ -20,6 +20,7 @@ _EXPORTS = {
     "FullCar": "models", "FullCarParams": "models", "BoucWen": "elements",
     "MODELS": "models", "register_model": "models", "UnsupportedModel": "models",
     "HarmonicRoad": "roads", "ISO8608Road": "roads", "BumpRoad": "roads", "MeasuredRoad": "roads",
+    "ISO8608TwoTrackRoad": "roads", "MeasuredTwoTrackRoad": "roads",
     "FlatRoad": "roads", "ROADS": "roads", "register_road": "roads",
     "Controller": "controllers", "Policy": "controllers", "AffinePolicy": "controllers",
     "SampledPolicy": "controllers", "CONTROLLERS": "controllers", "register_controller": "controllers",

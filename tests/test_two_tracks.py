@@ -81,6 +81,8 @@ def test_the_left_track_is_the_single_track_road_of_the_same_seed_and_the_right_
     assert np.abs(fd - two.right_track.hdot(fine)[1:-1]).max() < 1e-4 * np.abs(fd).max()
     config = Config.from_dict({"road": {"kind": "iso8608_two_track", "road_class": "c", "track_width": 1.5}})
     assert config.road.describe()["track_width"] == 1.5 and config.road.road_class == "C"
+    # the printed configuration documents the keys the two-track road inherits too
+    assert 'road_class = "C"  # ISO 8608 class' in config.to_toml()
 
 
 def test_delayed_and_summed_roads_keep_both_tracks():

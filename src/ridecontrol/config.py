@@ -221,12 +221,22 @@ class Config:
         return "\n".join(lines)
 
 
+def _field_doc(cls, key: str) -> str | None:
+    """The docstring of field ``key``, from the class that declares it (pydantic reads attribute
+    docstrings from a class's own source, so a subclass's inherited fields have none)."""
+    for base in cls.__mro__:
+        field = getattr(base, "__pydantic_fields__", {}).get(key)
+        if field is not None and field.description:
+            return field.description
+    return None
+
+
 def _toml_table(lines: list, header: str, values: dict, owner, docs: dict) -> None:
     """Append ``[header]`` and its keys, each with the docstring of ``owner``'s field as its comment."""
     lines.append(f"[{header}]")
     cls_fields = {f.name for f in fields(owner)} if owner is not None else set()
     for key, value in values.items():
-        doc = type(owner).__pydantic_fields__[key].description if key in cls_fields else docs.get(key)
+        doc = _field_doc(type(owner), key) if key in cls_fields else docs.get(key)
         if value is None:  # optional and unset: say so, in a line that is no assignment
             lines.append(f"# {key}: {doc}" if doc else f"# {key}: not set")
             continue

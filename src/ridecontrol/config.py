@@ -221,12 +221,22 @@ class Config:
         return "\n".join(lines)
 
 
+def _field_doc(cls, key: str) -> str | None:
+    """The docstring of field ``key``, from the class that declares it (pydantic reads attribute
+    docstrings from a class's own source, so a subclass's inherited fields have none)."""
+    for base in cls.__mro__:
+        field = getattr(base, "__pydantic_fields__", {}).get(key)
+        if field is not None and field.description:
+            return field.description
+    return None
+
+
 def _toml_table(lines: list, header: str, values: dict, owner, docs: dict) -> None:
     """Append ``[header]`` and its keys, each with the docstring of ``owner``'s field as its comment."""
     lines.append(f"[{header}]")
     cls_fields = {f.name for f in fields(owner)} if owner is not None else set()
     for key, value in values.items():
-        doc = type(owner).__pydantic_fields__[key].description if key in cls_fields else docs.get(key)
+        doc = _field_doc(type(owner), key) if key in cls_fields else docs.get(key)
         if value is None:  # optional and unset: say so, in a line that is no assignment
             lines.append(f"# {key}: {doc}" if doc else f"# {key}: not set")
             continue
@@ -354,8 +364,9 @@ def run_memory(config) -> list[tuple[str, float, str]]:
     horizon = n * per_step
     checks = [("horizon.dt", horizon, f"a horizon of T/dt = {n} steps")]
     road = config.road
-    if getattr(road, "kind", None) == "iso8608":
-        waves = 3 * 8 * iso_block(road.n_waves) * road.n_waves
+    if getattr(road, "kind", None) in ("iso8608", "iso8608_two_track"):
+        n_waves = road.n_waves * (2 if road.right_track is not None else 1)  # the right track's are twice as many
+        waves = 3 * 8 * iso_block(n_waves) * n_waves
         checks.append(("road.n_waves", horizon + waves, f"an ISO 8608 road of {road.n_waves} waves on {n} steps"))
     return checks
 

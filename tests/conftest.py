@@ -74,3 +74,21 @@ def signal_dispositions():
     """:func:`default_signals` for the duration of a test that sends signals."""
     with default_signals():
         yield
+
+
+def assert_vjp_and_dfdp_exact(model, z, u, w, A, B, rng):
+    """The model's vjp is its Jacobians ``A, B`` transposed, and identification's df/dtheta matches
+    a central difference in each physical parameter, at ``(z, u, w)``."""
+    nz, nu = model.n_states, model.n_inputs
+    lam, zbar, ubar = rng.standard_normal(nz), np.empty(nz), np.empty(nu)
+    model.vjp(z, u, w, model.p, lam, zbar, ubar)
+    np.testing.assert_allclose(zbar, A.T @ lam, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(ubar, B.T @ lam, rtol=1e-12, atol=1e-12)
+    P = np.empty((nz, len(model.parameters)))
+    model.dfdp(z, u, w, model.p, P)
+    values = model.parameter_values()
+    for k, key in enumerate(model.parameters):
+        step = 1e-6 * abs(values[key])
+        f = [model.with_parameters({key: values[key] + s}).f(z, u, w) for s in (step, -step)]
+        np.testing.assert_allclose(P[:, k], (f[0] - f[1]) / (2 * step), rtol=1e-5,
+                                   atol=1e-6 * np.abs(f[0]).max(), err_msg=key)

@@ -22,6 +22,8 @@ from ridecontrol.gradcheck import check_gradient
 from ridecontrol.kernels.jit import njit
 from ridecontrol.params import STRICT, Positive
 
+from .conftest import assert_vjp_and_dfdp_exact
+
 
 @dataclass(frozen=True, config=STRICT)
 class CubicSpringParams:
@@ -179,17 +181,7 @@ def test_a_car_with_registered_elements_has_exact_jacobians(kind):
     h = 1e-7
     numeric = np.column_stack([(model.f(z + h * e, u, w) - model.f(z - h * e, u, w)) / (2 * h) for e in np.eye(nz)])
     assert np.allclose(A, numeric, rtol=1e-6, atol=1e-6 * np.abs(numeric).max())
-    lam, zbar, ubar = rng.normal(size=nz), np.empty(nz), np.empty(nu)
-    model.vjp(z, u, w, model.p, lam, zbar, ubar)
-    assert np.allclose(zbar, A.T @ lam, rtol=1e-12, atol=1e-9) and np.allclose(ubar, B.T @ lam, rtol=1e-12)
-    # identification's df/dtheta against a central difference in each physical parameter
-    P = np.empty((nz, len(model.parameters)))
-    model.dfdp(z, u, w, model.p, P)
-    values = model.parameter_values()
-    for k, key in enumerate(model.parameters):
-        step = 1e-6 * abs(values[key])
-        f = [model.with_parameters({key: values[key] + s}).f(z, u, w) for s in (step, -step)]
-        assert np.allclose(P[:, k], (f[0] - f[1]) / (2 * step), rtol=1e-5, atol=1e-6 * np.abs(f[0]).max()), key
+    assert_vjp_and_dfdp_exact(model, z, u, w, A, B, rng)
 
 
 def test_registered_elements_optimise_compare_and_pass_the_gradient_test():

@@ -21,6 +21,8 @@ from ridecontrol.params import BoucWenParams, Horizon
 from ridecontrol.problem import OptimalControlProblem
 from ridecontrol.roads import BumpRoad, HarmonicRoad
 
+from .conftest import assert_vjp_and_dfdp_exact
+
 EXAMPLE = Path(__file__).parents[1] / "examples" / "fullcar.toml"
 
 #: Front and rear deliberately different; the bars, tracks and Ixx unequal too.
@@ -218,19 +220,7 @@ def test_jacobians_vjp_and_dfdp_match_finite_differences(tyre, suspension):
         np.testing.assert_allclose(A, numeric, rtol=1e-6, atol=1e-6 * np.abs(numeric).max())
         numeric = np.column_stack([(model.f(z, u + e, w) - model.f(z, u - e, w)) / 2.0 for e in np.eye(nu)])
         np.testing.assert_allclose(B, numeric, rtol=1e-9, atol=1e-15)
-        lam, zbar, ubar = rng.standard_normal(nz), np.empty(nz), np.empty(nu)
-        model.vjp(z, u, w, model.p, lam, zbar, ubar)
-        np.testing.assert_allclose(zbar, A.T @ lam, rtol=1e-12, atol=1e-9)
-        np.testing.assert_allclose(ubar, B.T @ lam, rtol=1e-12, atol=1e-12)
-        # identification's df/dtheta against a central difference in each physical parameter
-        P = np.empty((nz, len(model.parameters)))
-        model.dfdp(z, u, w, model.p, P)
-        values = model.parameter_values()
-        for k, key in enumerate(model.parameters):
-            step = 1e-6 * abs(values[key])
-            f = [model.with_parameters({key: values[key] + s}).f(z, u, w) for s in (step, -step)]
-            np.testing.assert_allclose(P[:, k], (f[0] - f[1]) / (2 * step), rtol=1e-5,
-                                       atol=1e-6 * np.abs(f[0]).max(), err_msg=key)
+        assert_vjp_and_dfdp_exact(model, z, u, w, A, B, rng)
 
 
 def test_adjoint_gradient_of_the_optimal_control_cost_passes_the_taylor_test():

@@ -89,6 +89,55 @@ def test_with_a_short_preview_the_comfort_mpc_lowers_the_weighted_acceleration_b
     assert type(mpc(short().problem(), horizon=0.1)) is MPCPolicy
 
 
+@pytest.mark.parametrize("iterations", [1, 3])
+def test_the_compiled_comfort_plan_is_the_python_plan_on_the_same_iterations(iterations):
+    """The compiled planner against the problem's own Gauss-Newton in Python, sample by sample."""
+    from ridecontrol.controllers.mpc import MPCSettings, PythonObjectiveMPCPolicy
+
+    problem = comfort(0.3)
+    settings = dict(horizon=0.1, sample_time=0.01, iterations=iterations)
+    compiled = mpc(problem, **settings)
+    python = PythonObjectiveMPCPolicy(problem, MPCSettings(**settings), dict(compiled.info))
+    u, u_python = compiled.run(problem).u, python.run(problem).u
+    assert np.array_equal(compiled.gn_iterations, python.gn_iterations)
+    assert iterations == 1 or compiled.gn_iterations.max() > 1
+    assert np.abs(u - u_python).max() <= 1e-9 * np.abs(u_python).max()
+    assert np.abs(u).max() <= 3000.0
+    # the per-step path (SampledPolicy.run, as with an estimated state) is the same compiled code
+    assert np.array_equal(SampledPolicy.run(mpc(problem, **settings), problem).u, u)
+
+
+def test_a_coarser_plan_re_planned_every_millisecond_keeps_the_limit_and_lowers_the_weighted_acceleration():
+    from ridecontrol.analysis.ride import ride_metrics
+
+    problem = comfort(0.5)
+    passive, = compare(problem, build_controllers(ControllerParams(names=("passive",))))
+    policy = mpc(problem, horizon=0.2, sample_time=0.001, plan_step=0.005)
+    assert policy.info["plan_step_s"] == 0.005 and policy.plan_length == 40
+    trajectory = policy.run(problem)
+    assert policy.info["solve_time"]["samples"] == 500
+    assert np.abs(trajectory.u).max() <= 3000.0
+    wk = "wk_rms_body_acceleration"
+    assert ride_metrics(trajectory, problem.u_max)[wk] < 0.7 * passive.metrics[wk]
+
+
+@pytest.mark.parametrize("settings, rule", [
+    (dict(plan_step=0.0015), "whole number of steps"),
+    (dict(plan_step=0.01, sample_time=0.01), "Wk filter needs a sampling rate"),
+    (dict(horizon=0.2, plan_step=0.003), "whole number of plan steps"),
+])
+def test_a_plan_step_that_does_not_fit_is_refused_naming_the_field(settings, rule):
+    with pytest.raises(ConfigError, match=rule) as error:
+        mpc(comfort(0.3), **settings)
+    assert error.value.key == "controllers.mpc.plan_step" or "plan steps" in rule
+
+
+def test_a_plan_step_on_the_papers_cost_is_refused_naming_the_field():
+    with pytest.raises(ConfigError, match="output terms") as error:
+        mpc(short().problem(), horizon=0.1, plan_step=0.002)
+    assert error.value.key == "controllers.mpc.plan_step"
+
+
 def _affine_rk4_step(model, Ts):
     """``z+ = Ad z + Bd u + E0 w0 + E1 w1 + E2 w2``: the RK4 step of a linear model, from numpy."""
     A, B = model.linearise()

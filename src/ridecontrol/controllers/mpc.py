@@ -51,11 +51,12 @@ from pydantic.dataclasses import dataclass
 from .core import MAX_MPC_ITERATIONS, Controller, SampledPolicy, register_controller
 from ..interrupts import raise_if_interrupted
 from ..optimizers import GaussNewton
+from ..optimizers.base import SolverOptions
 from ..params import STRICT, ConfigError, Horizon, NonNegative, Positive, Seed
 from ..results import SimulationDiverged, Trajectory
 from ..roads import DelayedRoad, ISO8608Road, SumRoad, iso_block
 
-__all__ = ["MPC", "MPCPolicy", "ObjectiveMPCPolicy", "PlanFailed", "preview_road", "lqr_terminal", "NOISE_SPEED"]
+__all__ = ["MPC", "MPCPolicy", "ObjectiveMPCPolicy", "PythonObjectiveMPCPolicy", "PlanFailed", "preview_road", "lqr_terminal", "NOISE_SPEED"]
 
 #: Speed of the preview error's ISO 8608 roughness when the road has no speed of its own [m/s].
 NOISE_SPEED = 20.0
@@ -80,6 +81,8 @@ class MPCSettings:
     """Keep every window horizon long, past T on the previewed road, ending with terminal (by default windows end at T, with QT)."""
     u_max: Positive | None = None
     """Force limit it plans with [N] (a box-constrained QP per stage of its Riccati sweep); the actuator's u_max when omitted."""
+    plan_step: Positive | None = None
+    """With [objective] output terms: the step of the plan's grid [s], a multiple of dt of at most 5 ms (the Wk filter's 100 Hz band); dt when omitted. A coarser plan re-planned every sample_time is what runs at 1 kHz."""
     preview_delay: NonNegative = 0.0
     """Lateness of the road preview [s]: it reports h(t - preview_delay); the plant always meets the true road."""
     preview_noise: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = None
@@ -318,31 +321,147 @@ class MPCPolicy(SampledPolicy):
 
 class _WindowGaussNewton(GaussNewton):
     """``gn`` for a window of mpc: a step predicted to lower the cost by less than :data:`TOL`
-    of it is not searched (the warm start is converged to rounding: without this test the step
-    would be retried at every regularisation before Gauss-Newton gives up)."""
+    of it is not taken (the warm start is converged to rounding), as the compiled plan does."""
 
-    def _lq_line_search(self, f):
-        return None if -self.expected[0] <= TOL * abs(f) else super()._lq_line_search(f)
+    def converged(self, f) -> bool:
+        return -self.expected[0] <= TOL * abs(f)
+
+
+def _compiled_terms(cost):
+    """The output terms of ``cost`` (:class:`~ridecontrol.costs.OutputCost`) as the compiled plan takes them:
+    ``(rows, filter)`` (:data:`ridecontrol.kernels.objective_mpc.ROWS`, :data:`~ridecontrol.kernels.objective_mpc.FILTER`)."""
+    m = len(cost.rows)
+    slot = np.full(m, -1, dtype=np.int64)
+    slot[cost.filtered] = np.arange(len(cost.filtered))
+    u_index = np.array([r.u_index for r in cost.rows], dtype=np.int64)
+    travel_max = np.inf if cost.travel_max is None else float(cost.travel_max)
+    rows = (cost.Cz, cost.Cu, cost.Cf, cost.Cw, np.ascontiguousarray(cost.q, dtype=float),
+            cost.kind.astype(np.int64), slot, u_index, travel_max)
+    if len(cost.filtered):
+        Ad, Bd, Cd, Dd = cost.filter
+        filt = (np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.ascontiguousarray(Cd), float(Dd))
+    else:
+        filt = (np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
+    return rows, filt
 
 
 class ObjectiveMPCPolicy(MPCPolicy):
-    """mpc on a cost with ``[objective]`` output terms: every sample solves its window with the
-    problem's Gauss-Newton (see the module docstring); the plant gets the plan's force of every step.
+    """mpc on a cost with ``[objective]`` output terms, compiled (:mod:`ridecontrol.kernels.objective_mpc`):
+    every sample solves its window with the Gauss-Newton of the open-loop problem on the plan's grid
+    ``plan_step`` (see the module docstring); the plant gets the plan's force of every step.
 
-    The plan's model and previewed road are an :class:`~ridecontrol.problem.OptimalControlProblem`
-    over the whole previewed road (:attr:`planner`); each sample plans on its :meth:`window`.
+    :attr:`planner` is the problem over the whole previewed road on the plant's grid: its road
+    inputs are the plan's. :class:`PythonObjectiveMPCPolicy` is the same plan made by the
+    problem's own solver, in Python (the reference of the compiled one).
     """
 
     def __init__(self, problem, settings, info: dict):
+        from ..costs import OutputCost
         from ..problem import OptimalControlProblem
 
         super().__init__(problem, settings, info)
         self.replan_steps, self.sample_steps = self.sample_steps, 1  # act() every step, re-plan every sample
+        h = problem.dt if settings.plan_step is None else settings.plan_step
+        self.plan_steps = _whole(h / problem.dt, "controllers.mpc.plan_step",
+                                 f"must be a whole number of steps dt = {problem.dt:g} s")
+        self.plan_step = self.plan_steps * problem.dt
+        self.plan_length = _whole(settings.horizon / self.plan_step, "controllers.mpc.horizon",
+                                  f"must be a whole number of plan steps of {self.plan_step:g} s")
+        if not settings.fixed_horizon:
+            self.plan_length = min(self.plan_length, self.n_steps // self.plan_steps)
         n = self.n_road * self.replan_steps
         bound = None if np.isinf(self.u_max).all() else self.u_max
         self.planner = OptimalControlProblem(self.model, preview_road(problem.road, settings), problem.z0,
                                              Horizon(T=n * self.dt, dt=self.dt), problem.weights, u_max=bound,
                                              t0=problem.t0, objective=problem.objective)
+        try:
+            cost = self.planner.output_cost if self.plan_steps == 1 else \
+                OutputCost(self.model, problem.objective, self.plan_step)
+        except ConfigError as error:
+            raise ConfigError("controllers.mpc.plan_step", error.rule) from None
+        self._terms = _compiled_terms(cost)
+        self._n_filter_states = cost.n_filter_states
+        options = SolverOptions()  # the optimiser's stopping tests, as the Python plan has them
+        self._tolerances = (options.tol, options.gtol)
+
+    def reset(self, plant) -> None:
+        self._check_plant(plant)
+        nz, nu = self.model.n_states, self.model.n_inputs
+        N, m = self.plan_length, len(self._terms[0][4])
+        nx, ns = nz + self._n_filter_states, len(self._terms[1][1])
+        e = np.empty
+        self._plan = np.zeros((N, nu))
+        self._filters = np.zeros((self.plan_steps, int(np.sum(self._terms[0][6] >= 0)), ns))
+        self._ring = np.zeros((self.plan_steps, m))
+        self._last = np.zeros((2, max(nz, nu)))
+        self._state = np.array([-1, 0], dtype=np.int64)
+        self._mats = (e((N + 1, nz)), e((N + 1, nz)), e((N, m)), e((N, m)), e((N, m)), e((N, nx)), e((N, nu)),
+                      e((N, nu)), e((N, nu)), e((N, nu)), e((N + 1, nx)), e((nx, nx)))
+        self._cubes = (e((N, 3, nz)), e((N, 3, nz)), e((N, nz, nz)), e((N, nz, nu)), e((N, m, nz)), e((N, m, nu)),
+                       e((N, nx, nx)), e((N, nx, nu)), e((N, nx, nx)), e((N, nu, nx)), e((N, nu, nu)), e((N, nu, nx)))
+        self._vectors = (e(nx), e(2), e(nu))
+        self._bound = np.empty((0, nu)) if np.isinf(self.u_max).all() else self.u_max[None, :].copy()
+        self._plant_u_max = np.full(nu, np.inf) if plant.u_max is None else np.asarray(plant.u_max, dtype=float)
+        self.solve_times = np.zeros(self.n_samples)
+        self.solve_cpu_times = np.zeros(self.n_samples)
+        self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)
+
+    def act(self, k, t, z):
+        from ..kernels.objective_mpc import objective_mpc_step
+
+        u = self._vectors[2]
+        head = self._controller_args()
+        status = objective_mpc_step(*head[:8], k, *head[8:], np.ascontiguousarray(z, dtype=float), *self._work_args(),
+                                    u, self.solve_times, self.solve_cpu_times, self.gn_iterations)
+        if status < 0:
+            self._raise_failed(k // self.replan_steps, status)
+        return u.copy()
+
+    def _controller_args(self) -> tuple:
+        m = self.model
+        return (m.rhs, m.jac, m.p, self.planner.W, self.dt, self.plan_steps, self.replan_steps, self.planner.n_steps,
+                self.Qz, self.Qu, self.QT, self.P, self._bound, self._plant_u_max, self.n_iter, *self._tolerances, TOL,
+                *self._terms)
+
+    def _work_args(self) -> tuple:
+        return (self._plan, self._filters, self._ring, self._last, self._state, self._mats, self._cubes,
+                *self._vectors[:2])
+
+    def run(self, plant) -> Trajectory:
+        """The closed loop on ``plant`` (same grid as the design problem), one compiled call per
+        :data:`_CHUNK` samples; solve times measured inside the compiled loop."""
+        from ..kernels.objective_mpc import objective_mpc_closed_loop
+
+        self.reset(plant)
+        nz, nu = plant.model.n_states, plant.model.n_inputs
+        Z = np.empty((plant.n_steps + 1, nz))
+        U = np.empty((plant.n_steps, nu))
+        Z[0] = plant.z0
+        chunk = _CHUNK * self.replan_steps
+        for k0 in range(0, plant.n_steps, chunk):
+            failed = objective_mpc_closed_loop(
+                plant.model.rhs, plant.model.p, plant.W, k0, min(k0 + chunk, plant.n_steps),
+                *self._controller_args(), *self._work_args(), self.solve_times, self.solve_cpu_times,
+                self.gn_iterations, Z, U)
+            if failed >= 0:
+                s = failed // self.replan_steps
+                if failed % self.replan_steps == 0 and self.gn_iterations[s] < 0:
+                    self._raise_failed(s, int(self.gn_iterations[s]))
+                raise SimulationDiverged(float(plant.t[failed + 1]))
+        self._summarise()
+        return Trajectory(plant.model, plant.t, Z, U, plant.W[::2])
+
+
+class PythonObjectiveMPCPolicy(ObjectiveMPCPolicy):
+    """The plan of :class:`ObjectiveMPCPolicy` made in Python: each sample solves its window with
+    the problem's own Gauss-Newton, ``planner.window(t0, n, z).solve(...)``, ``iterations``
+    iterations warm-started from the previous plan shifted by one sample, on the plant's grid
+    (``plan_step`` is ``dt``). The compiled planner is tested against it."""
+
+    def __init__(self, problem, settings, info: dict):
+        super().__init__(problem, settings, info)
+        if self.plan_steps != 1:
+            raise ConfigError("controllers.mpc.plan_step", "the Python planner plans on the problem's grid dt")
 
     def reset(self, plant) -> None:
         self._check_plant(plant)
@@ -373,7 +492,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
         if len(cost.filtered) and s > 0:  # the filters over the last sample, from their state before it
             Y = cost.outputs(self.model, self._Z[k - m:k + 1], self._U[k - m:k], planner.W[2 * (k - m): 2 * k + 1])[0]
             self._filter_zi = cost.filter_state_after(Y, self._filter_zi)
-        n = min(self.horizon_samples * m, planner.n_steps - k)
+        n = min(self.plan_length, planner.n_steps - k)
         window = planner.window(planner.t[k], n, z)
         if k + n < planner.n_steps:  # a window that ends before the road does
             window.QT = self.P
@@ -409,11 +528,14 @@ class MPC(Controller):
         info = {"horizon_s": p.horizon, "sample_time_s": Ts, "iterations_per_sample": p.iterations,
                 "terminal": p.terminal, "preview_delay_s": p.preview_delay, "preview_noise": p.preview_noise}
         planned_on_outputs = getattr(problem, "output_cost", None) is not None
+        if p.plan_step is not None and not planned_on_outputs:
+            raise ConfigError("controllers.mpc.plan_step", "applies to a plan on [objective] output terms; on the "
+                                                           "paper's cost the plan steps once per sample_time")
         policy = (ObjectiveMPCPolicy if planned_on_outputs else MPCPolicy)(problem, p, info)
         policy.info |= {"horizon_samples": policy.horizon_samples,
                         "u_max": None if np.isinf(policy.u_max).all() else policy.u_max.tolist(),
                         "plan_cost": "[weights] + [objective]" if planned_on_outputs else "[weights]",
-                        "plan_step_s": problem.dt if planned_on_outputs else Ts}
+                        "plan_step_s": policy.plan_step if planned_on_outputs else Ts}
         return policy
 
 

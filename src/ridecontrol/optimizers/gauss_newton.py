@@ -76,6 +76,8 @@ class GaussNewton(Optimizer):
         while True:  # a new step for the same linearisation, more regularised each time
             while not sweep():
                 self.mu = raised_regularisation(self.mu, self.mu_scale)
+            if self.converged(f):
+                return None
             alpha = search(f)
             if alpha is not None:
                 break
@@ -90,6 +92,10 @@ class GaussNewton(Optimizer):
         rollout = p.last_rollout
         self.Z[:], self.Y[:] = rollout.z, rollout.stages
         return x_new, f_new, g_new
+
+    def converged(self, f) -> bool:
+        """Whether to take no step at all from the sweep's prediction (``expected``); never, here."""
+        return False
 
     def _riccati(self) -> bool:
         p = self.obj.problem

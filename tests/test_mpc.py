@@ -125,6 +125,7 @@ def test_a_coarser_plan_re_planned_every_millisecond_keeps_the_limit_and_lowers_
     (dict(plan_step=0.0015), "whole number of steps"),
     (dict(plan_step=0.01, sample_time=0.01), "Wk filter needs a sampling rate"),
     (dict(horizon=0.2, plan_step=0.003), "whole number of plan steps"),
+    (dict(plan_step=0.005, sample_time=0.002), "must divide sample_time"),
 ])
 def test_a_plan_step_that_does_not_fit_is_refused_naming_the_field(settings, rule):
     with pytest.raises(ConfigError, match=rule) as error:

@@ -21,15 +21,19 @@ stage of the Riccati sweep solves a box-constrained QP (control-limited Gauss-Ne
 the open-loop ``gn``) and the rollouts clip the force.
 
 With output terms in ``[objective]`` (``problem.output_cost``) the plan is on the whole cost
-(:class:`ObjectiveMPCPolicy`): each sample solves its window with the problem's own
-machinery, ``window(t0, n, z).solve("gn", ...)``, ``iterations`` Gauss-Newton iterations
-warm-started from the previous plan shifted by one sample. That plan lives on the problem's
-grid ``dt`` (the Wk filter needs ``dt <= 5 ms``), one force per step, and the plant receives
-the plan's forces until the next sample (with ``sample_time = dt``: its first force).
-The window's Wk filters start from the state they reached on the closed loop so far (body
-accelerations from the measured states and the applied forces, on the plan's model), not
-from rest; the terminal weight is as above (the output terms have no terminal part). The
-paper's cost alone keeps the compiled loop.
+(:class:`ObjectiveMPCPolicy`, compiled in :mod:`ridecontrol.kernels.objective_mpc`): each
+sample solves its window with the open-loop problem's Gauss-Newton on the state augmented by
+the Wk filters' states, ``iterations`` iterations warm-started from the previous plan shifted
+by one sample. That plan lives on its own grid of step ``plan_step`` (``dt`` by default; at
+most 5 ms, the Wk filter's 100 Hz band), one force per step, and the plant receives the
+plan's forces until the next sample. ``plan_step`` divides ``sample_time``, or
+``sample_time`` is ``dt``: a coarser plan re-planned every step, whose warm start
+interpolates the previous plan between its grid points. The window's Wk filters start from
+the state they reached on the closed loop so far (body accelerations from the measured
+states and the applied forces, on the plan's model, at the plan's step ending at the
+sample), not from rest; the terminal weight is as above (the output terms have no terminal
+part). :class:`PythonObjectiveMPCPolicy` makes the same plan with the problem's own solver,
+``window(t0, n, z).solve(...)``, in Python: the compiled plan is tested against it.
 
 Each run stores the solve time of every sample, wall and thread CPU time
 (:attr:`MPCPolicy.solve_times`, :attr:`MPCPolicy.solve_cpu_times`), and their median, 99th
@@ -337,12 +341,28 @@ def _compiled_terms(cost):
     travel_max = np.inf if cost.travel_max is None else float(cost.travel_max)
     rows = (cost.Cz, cost.Cu, cost.Cf, cost.Cw, np.ascontiguousarray(cost.q, dtype=float),
             cost.kind.astype(np.int64), slot, u_index, travel_max)
-    if len(cost.filtered):
-        Ad, Bd, Cd, Dd = cost.filter
-        filt = (np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.ascontiguousarray(Cd), float(Dd))
-    else:
-        filt = (np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
-    return rows, filt
+    if not len(cost.filtered):
+        return rows, (np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0, 0)
+    return rows, _modal_filter(*cost.filter)
+
+
+def _modal_filter(Ad, Bd, Cd, Dd):
+    """The filter ``(Ad, Bd, Cd, Dd)`` in real modal form, ``Ad`` block-diagonal in 2x2 blocks (one per
+    pair of poles), with the flag 1 (:data:`ridecontrol.kernels.objective_mpc.FILTER`); as it is, flag 0,
+    where that form is not well conditioned. The Riccati sweep of the plan then skips the zeros."""
+    import scipy.linalg
+
+    poles, vectors = np.linalg.eig(Ad)
+    c = np.ascontiguousarray
+    try:
+        _, T = scipy.linalg.cdf2rdf(poles, vectors)
+        F = np.linalg.solve(T, Ad @ T)
+    except (ValueError, np.linalg.LinAlgError):
+        return c(Ad), c(Bd), c(Cd), float(Dd), 0
+    blocks = np.kron(np.eye(len(Ad) // 2), np.ones((2, 2))) if len(Ad) % 2 == 0 else None
+    if blocks is None or np.linalg.cond(T) > 1e6 or np.abs(F * (1 - blocks)).max() > 1e-10 * np.abs(Ad).max():
+        return c(Ad), c(Bd), c(Cd), float(Dd), 0
+    return c(F * blocks), c(np.linalg.solve(T, Bd)), c(Cd @ T), float(Dd), 1
 
 
 class ObjectiveMPCPolicy(MPCPolicy):
@@ -365,6 +385,11 @@ class ObjectiveMPCPolicy(MPCPolicy):
         self.plan_steps = _whole(h / problem.dt, "controllers.mpc.plan_step",
                                  f"must be a whole number of steps dt = {problem.dt:g} s")
         self.plan_step = self.plan_steps * problem.dt
+        if self.replan_steps != 1 and self.replan_steps % self.plan_steps:
+            # measured on examples/comfort_iso_c.toml: a 5 ms plan re-planned every 1, 5 or 10 ms cut a_w
+            # by 47-52 %, re-planned every 2 or 4 ms it rode worse than the passive car
+            raise ConfigError("controllers.mpc.plan_step", f"must divide sample_time = {info['sample_time_s']:g} s, or "
+                                                           f"sample_time must be dt (a re-plan every step)")
         self.plan_length = _whole(settings.horizon / self.plan_step, "controllers.mpc.horizon",
                                   f"must be a whole number of plan steps of {self.plan_step:g} s")
         if not settings.fixed_horizon:

@@ -42,8 +42,9 @@ _FILTERED, _EXCESS, _POWER = 1, 2, 3
 
 #: The output rows (``OutputCost``): Cz, Cu, Cf, Cw, q, kind, filter slot (-1: none), input of a power, travel limit.
 ROWS = types.Tuple((_mat, _mat, _mat, _mat, _vec, _ivec, _ivec, _ivec, _f8))
-#: The Wk filter at the plan's step: Ad, Bd, Cd, Dd.
-FILTER = types.Tuple((_mat, _vec, _vec, _f8))
+#: The Wk filter at the plan's step: Ad, Bd, Cd, Dd, and 1 if Ad is block-diagonal in 2x2 blocks (a modal
+#: form, whose zeros the Riccati sweep skips), else 0.
+FILTER = types.Tuple((_mat, _vec, _vec, _f8, _i8))
 #: Work matrices of a window: Z, Zt (N+1, nz); Y, R, S (N, m); lx (N, nx); lu, kff, dU, Ut (N, nu); lam (N+1, nx); LxxN (nx, nx).
 WORK_MATRICES = 12
 #: Work cubes: stages, stages_t (N, 3, nz); A (N, nz, nz); B (N, nz, nu); Yz (N, m, nz); Yu (N, m, nu);
@@ -56,7 +57,7 @@ def _residuals(Y, U, rows, filt, X0, R, S):
     """Residuals ``R`` and their derivatives ``S = dR/dY`` (filtered rows: 1) of the outputs ``Y``
     (as :meth:`OutputCost.residuals`), the filtered rows through the state-space filter from ``X0``."""
     kind, slot, u_index, travel_max = rows[5], rows[6], rows[7], rows[8]
-    Ad, Bd, Cd, Dd = filt
+    Ad, Bd, Cd, Dd = filt[0], filt[1], filt[2], filt[3]
     n, m = Y.shape
     ns = Bd.shape[0]
     x = np.empty(ns)
@@ -119,7 +120,7 @@ def _cost(rhs, jac, p, z0, U, W, dt, Qz, Qu, QT, rows, filt, X0, Z, stages, Y, R
 def _lq_model(Z, U, Y, Yz, Yu, R, S, A, B, rows, filt, Qz, Qu, QT, dt, Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN):
     """:meth:`OutputCost.lq_model` stage by stage: the Gauss-Newton model on the augmented state."""
     q, kind, slot, u_index = rows[4], rows[5], rows[6], rows[7]
-    Ad, Bd, Cd, Dd = filt
+    Ad, Bd, Cd, Dd = filt[0], filt[1], filt[2], filt[3]
     n, nu = U.shape
     nz = Z.shape[1]
     m = Y.shape[1]
@@ -269,6 +270,7 @@ def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, n_iter, tol, 
     stages, stages_t, A, B, Yz, Yu = stages[:n], stages_t[:n], A[:n], B[:n], Yz[:n], Yu[:n]
     Ax, Bx, Lxx, Lux, Luu, K = Ax[:n], Bx[:n], Lxx[:n], Lux[:n], Luu[:n], K[:n]
     bounded = lower.shape[0] > 0
+    n_lead = Z.shape[1] if filt[4] else lx.shape[1]
     if bounded:
         for k in range(n):
             for j in range(nu):
@@ -293,7 +295,7 @@ def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, n_iter, tol, 
             elif gnorm <= gtol * gnorm0:
                 return iteration
         while True:  # a new step for the same linearisation, more regularised each time
-            while not lq_sweep(Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K, expected):
+            while not lq_sweep(Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K, expected, n_lead):
                 mu = _raised_regularisation(mu, mu_scale)
                 if mu > MU_MAX * mu_scale:
                     return RICCATI_FAILED
@@ -407,10 +409,15 @@ def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu,
     if k % sample_steps == 0 and n >= 1:
         s = k // sample_steps
         start, start_cpu = monotonic_ns(), thread_cpu_ns()
-        shift = (k - state[0]) // ps if state[0] >= 0 else 0
-        for j in range(n):  # the previous plan on this window's grid; zero past its end
+        # the previous plan on this window's grid, its steps interpolated where the grids differ
+        # by part of a step (a sample shorter than the plan's step); zero past its end
+        shift, part = divmod(k - state[0], ps) if state[0] >= 0 else (0, 0)
+        phi = part / ps
+        for j in range(n):
             for i in range(nu):
-                plan[j, i] = plan[j + shift, i] if j + shift < state[1] else 0.0
+                here = plan[j + shift, i] if j + shift < state[1] else 0.0
+                after = plan[j + shift + 1, i] if j + shift + 1 < state[1] else 0.0
+                plan[j, i] = (1.0 - phi) * here + phi * after
         W = np.empty((2 * n + 1, nw))
         for j in range(2 * n + 1):
             for i in range(nw):

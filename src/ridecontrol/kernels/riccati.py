@@ -199,10 +199,11 @@ def stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff, K, Vx, Vxx, m,
 
 
 @njit(
-    types.boolean(_cube, _cube, _mat, _mat, _cube, _cube, _cube, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _cube, _vec),
+    types.boolean(_cube, _cube, _mat, _mat, _cube, _cube, _cube, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _cube, _vec,
+                  types.int64),
     nogil=True, error_model="numpy",
 )
-def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K, expected):
+def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K, expected, n_lead):
     """Backward Riccati sweep of ``min sum_k l_k(dx_k, du_k) + l_N(dx_N)`` over ``du_k = kff_k + K_k dx_k``.
 
     With ``dx_{k+1} = A_k dx_k + B_k du_k``, ``l_k = lx_k' dx + lu_k' du + 1/2 dx' Lxx_k dx +
@@ -221,6 +222,10 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K
     U : shape (N, nu): the bounds are on the control ``U_k + du_k`` instead (the step of
         :func:`riccati_sweep_boxed`); shape (0, nu): on the step
     kff (N, nu), K (N, nu, nx), expected (2,) : outputs, as for :func:`riccati_sweep`
+    n_lead : ``nx``, or the leading states of a structured ``A = [[A11, 0], [A21, A22]]`` whose
+        ``A22`` is block-diagonal in 2x2 blocks (the Wk filters' states in modal form behind the
+        car's, :mod:`ridecontrol.kernels.objective_mpc`): the products skip its zeros, with the
+        same sums as the dense ones
 
     Returns
     -------
@@ -270,18 +275,23 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K
                 VB[i, j] = 0.0
             for q in range(nx):
                 v = Vxx[i, q]
-                for j in range(nx):
+                for j in range(n_lead):
                     VA[i, j] += v * Ak[q, j]
                 for j in range(nu):
                     VB[i, j] += v * Bk[q, j]
+            for q in range(n_lead, nx, 2):  # the 2x2 blocks of A22
+                v0, v1 = Vxx[i, q], Vxx[i, q + 1]
+                VA[i, q] = v0 * Ak[q, q] + v1 * Ak[q + 1, q]
+                VA[i, q + 1] = v0 * Ak[q, q + 1] + v1 * Ak[q + 1, q + 1]
         for i in range(nx):
+            first, last = (0, nx) if i < n_lead else (i - (i - n_lead) % 2, i - (i - n_lead) % 2 + 2)
             acc = lx[k, i]
-            for q in range(nx):
+            for q in range(first, last):
                 acc += Ak[q, i] * Vx[q]
             Qx[i] = acc
             for j in range(nx):
                 Qxx[i, j] = Lxx[h, i, j]
-            for q in range(nx):
+            for q in range(first, last):
                 a = Ak[q, i]
                 for j in range(nx):
                     Qxx[i, j] += a * VA[q, j]
@@ -357,7 +367,8 @@ def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, ex
     _weighted_rows(QT, Z[n:], 1.0, lxN)
     Lxx = (dt * Qz).reshape((1, nz, nz))
     Luu = (dt * Qu).reshape((1, nu, nu))
-    return lq_sweep(A, B, lx, lu, Lxx, np.zeros((1, nu, nz)), Luu, lxN[0], QT, mu, lower, upper, U, kff, K, expected)
+    return lq_sweep(A, B, lx, lu, Lxx, np.zeros((1, nu, nz)), Luu, lxN[0], QT, mu, lower, upper, U, kff, K, expected,
+                    nz)
 
 
 @njit(

@@ -111,7 +111,7 @@ class GaussNewton(Optimizer):
 
         # bounds on the step: the limit less the control
         lower, upper = (self.lower - self.U, self.upper - self.U) if self.bounded else (self.lower, self.upper)
-        if not lq_sweep(*lq, self.mu, lower, upper, self._no_shift, self.kff, self.K, self.expected):
+        if not lq_sweep(*lq, self.mu, lower, upper, self._no_shift, self.kff, self.K, self.expected, self.K.shape[2]):
             return False
         lq_direction(lq[0], lq[1], self.kff, self.K, self.dU)
         return True

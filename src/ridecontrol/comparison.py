@@ -4,17 +4,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .analysis.ride import METRICS, ride_metrics
+from .analysis.ride import METRICS, metric_columns, ride_metrics
 from .controllers import Controller, Policy, design_all
 from .models.base import require
 
-__all__ = ["Evaluation", "evaluate", "compare", "with_state", "COLUMNS"]
+__all__ = ["Evaluation", "evaluate", "compare", "with_state", "COLUMNS", "columns"]
 
 #: Model capabilities a comparison needs (the ride metrics are per corner).
 REQUIRES = ("corners",)
 
 #: Table columns: the cost, then the ride metrics.
 COLUMNS: dict[str, tuple[str, str]] = {"J": ("-", "cost J: the paper's (weights of [weights]) plus the terms of [objective]"), **METRICS}
+
+
+def columns(model) -> dict[str, tuple[str, str]]:
+    """:data:`COLUMNS` with the effort metrics in the unit of ``model``'s input (V for an MR damper's command)."""
+    return {"J": COLUMNS["J"], **metric_columns(model.unit(model.input_names[0]))}
 
 
 @dataclass(eq=False)

@@ -120,7 +120,8 @@ def plot_signals(trajectory, names, ax=None, t_from: float = 0.0, t_to: float | 
         ax.set_ylabel(_label(names[0], trajectory))
     elif len(unit) == 1:  # several signals of one unit: what they are, when they are all forces of the actuators
         inputs = set(getattr(trajectory.model, "input_names", ()))
-        ax.set_ylabel(f"{'actuator force' if set(names) <= inputs else 'value'} [{unit.pop()}]")
+        unit = unit.pop()
+        ax.set_ylabel(f"{_input_words(unit) if set(names) <= inputs else 'value'} [{unit}]")
     else:
         ax.set_ylabel("")
     ax.grid(True, alpha=0.3)
@@ -240,6 +241,15 @@ METRIC_WORDS = {
     "at_bound_fraction": "time at the force bound",
 }
 
+#: :data:`METRIC_WORDS` of the effort metrics when the input is not a force (an MR damper's voltage).
+INPUT_METRIC_WORDS = {"rms_force": "RMS input $u$", "peak_force": "peak input $u$",
+                      "mean_power": "mean input $u$ times deflection rate",
+                      "at_bound_fraction": "time at the input bound"}
+
+
+def _input_words(unit: str) -> str:
+    return "actuator force" if unit == "N" else "input"
+
 
 def plot_metric_bars(rows: dict, columns: dict, colors: dict, fig=None, ncols: int = 3):
     """One small horizontal bar chart per metric, a bar per controller (the table of ``compare``).
@@ -249,6 +259,7 @@ def plot_metric_bars(rows: dict, columns: dict, colors: dict, fig=None, ncols: i
     for every controller, get no panel; a note under the panels names them.
     """
     fig = fig or Figure(figsize=(8.0, 6.0), layout="constrained")
+    words = METRIC_WORDS if columns.get("rms_force", ("N",))[0] == "N" else METRIC_WORDS | INPUT_METRIC_WORDS
     labels = list(rows)
     shown, left_out = [], []
     for key in columns:
@@ -276,15 +287,15 @@ def plot_metric_bars(rows: dict, columns: dict, colors: dict, fig=None, ncols: i
         ax.margins(x=0.35)
         ax.set_yticks(y, labels if ax in axes[::ncols] else [""] * len(labels), fontsize="x-small")
         ax.tick_params(axis="x", labelsize="x-small")
-        title = f"{METRIC_WORDS.get(key, key.replace('_', ' '))} [{unit.replace('^2', '$^2$')}]" + \
+        title = f"{words.get(key, key.replace('_', ' '))} [{unit.replace('^2', '$^2$')}]" + \
             (", log scale" if logarithmic else "")
         ax.set_title(textwrap.fill(title, 28), fontsize="small")
         ax.grid(True, axis="x", alpha=0.3)
     for ax in axes[len(shown):]:
         ax.set_visible(False)
     if left_out:
-        words = ", ".join(METRIC_WORDS.get(k, k) for k in left_out)
-        fig.supxlabel(f"zero or undefined for every controller: {words}", fontsize="x-small")
+        fig.supxlabel(f"zero or undefined for every controller: {', '.join(words.get(k, k) for k in left_out)}",
+                      fontsize="x-small")
     return fig
 
 
@@ -434,7 +445,7 @@ def optimum_figures(result, uncontrolled, t_ss: float | None = None, t_from: flo
         mains[0].get_legend().remove()
         fig.legend(*mains[0].get_legend_handles_labels(), loc="outside lower center", ncols=model.n_inputs,
                    fontsize="small")
-    fig.suptitle("Optimal actuator force" + ("s" if model.n_inputs > 1 else ""))
+    fig.suptitle(f"Optimal {_input_words(model.unit(model.input_names[0]))}" + ("s" if model.n_inputs > 1 else ""))
     figures["control"] = fig
 
     runs = {"uncontrolled (u = 0)": uncontrolled, "controlled (optimal u)": controlled}

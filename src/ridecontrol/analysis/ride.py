@@ -13,7 +13,7 @@ import numpy as np
 
 from .iso2631 import WK, wk_filter
 
-__all__ = ["ride_metrics", "METRICS", "at_bound_fraction"]
+__all__ = ["ride_metrics", "METRICS", "metric_columns", "at_bound_fraction"]
 
 #: name -> (unit, description), in the order tables list them.
 METRICS: dict[str, tuple[str, str]] = {
@@ -33,6 +33,21 @@ METRICS: dict[str, tuple[str, str]] = {
                         "suspension deflection (x2 - x1); > 0 the actuator supplies energy"),
     "at_bound_fraction": ("-", "fraction of time with |u| at the force bound u_max"),
 }
+
+
+def metric_columns(input_unit: str = "N") -> dict[str, tuple[str, str]]:
+    """:data:`METRICS` for a car whose input is in ``input_unit``: :data:`METRICS` itself for a force [N];
+    for another input (an MR damper's voltage command [V]) the effort metrics in its unit, and u times
+    the deflection rate, which is then no power."""
+    if input_unit == "N":
+        return METRICS
+    return METRICS | {
+        "rms_force": (input_unit, "RMS input u"),
+        "peak_force": (input_unit, "peak |input u|"),
+        "mean_power": (f"{input_unit} m/s", "mean of the held input u_k times (d_k+1 - d_k) per time, d the "
+                                            "suspension deflection: not a power, the input is not a force"),
+        "at_bound_fraction": ("-", "fraction of time with |u| at the input bound u_max"),
+    }
 
 
 def at_bound_fraction(u, u_max, rtol: float = 1e-9) -> float:

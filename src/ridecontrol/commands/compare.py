@@ -56,13 +56,15 @@ def _fmt(value: float) -> str:
     return f"{value:.4g}"
 
 
-def format_table(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
-    """A fixed-width table: one row per entry of ``rows``, one column per :data:`COLUMNS` key."""
+def format_table(first_heading: str, rows: dict[str, dict[str, float]], columns: dict | None = None) -> str:
+    """A fixed-width table: one row per entry of ``rows``, one column per key of ``columns``
+    (:data:`COLUMNS` by default)."""
     from ..comparison import COLUMNS
 
-    keys = list(COLUMNS)
+    columns = columns or COLUMNS
+    keys = list(columns)
     head = [first_heading, *(f"{SHORT[k]}" for k in keys)]
-    units = ["", *(f"[{COLUMNS[k][0]}]" for k in keys)]
+    units = ["", *(f"[{columns[k][0]}]" for k in keys)]
     body = [[name, *(_fmt(r[k]) for k in keys)] for name, r in rows.items()]
     widths = [max(len(line[i]) for line in (head, units, *body)) for i in range(len(head))]
     lines = [head, units, *body]
@@ -72,7 +74,7 @@ def format_table(first_heading: str, rows: dict[str, dict[str, float]]) -> str:
 
 def run(args) -> int:
     config = load(args)
-    from ..comparison import COLUMNS, REQUIRES, compare
+    from ..comparison import REQUIRES, columns, compare
     from ..controllers import CONTROLLERS
     from ..models.base import require
 
@@ -88,10 +90,11 @@ def run(args) -> int:
                           t_from=config.metrics_from, sensors=config.sections["sensors"],
                           estimator=config.sections["estimator"])
     rows = {e.name: e.row() for e in evaluations}
-    table = format_table("controller", rows)
-    write_table(out / "comparison.csv", ["controller", *COLUMNS],
-                [{"controller": name, **{k: float(r[k]) for k in COLUMNS}} for name, r in rows.items()],
-                units={k: unit for k, (unit, _) in COLUMNS.items()})
+    table_columns = columns(problem.model)  # the effort metrics in the input's unit
+    table = format_table("controller", rows, table_columns)
+    write_table(out / "comparison.csv", ["controller", *table_columns],
+                [{"controller": name, **{k: float(r[k]) for k in table_columns}} for name, r in rows.items()],
+                units={k: unit for k, (unit, _) in table_columns.items()})
     for e in evaluations:
         write_trajectory(out / f"trajectory_{e.name}.csv", e.trajectory)
         if getattr(e.policy, "estimation", None) is not None:  # state = "estimated": measured and estimated signals
@@ -106,10 +109,11 @@ def run(args) -> int:
     title = f"{config.road.title}, " + (f"|u| <= {u_max:g} {unit}" if u_max else "unbounded actuator")
     figure = figure_name(args, "comparison")
     save_figure(comparison_figure({e.label: e.trajectory for e in evaluations}, title,
-                                  {e.label: e.row() for e in evaluations}, COLUMNS, config.metrics_from), out / figure)
+                                  {e.label: e.row() for e in evaluations}, table_columns, config.metrics_from),
+                out / figure)
     summary = {
         "metrics_window": metrics_window(config),
-        "columns": {k: {"unit": u, "description": d} for k, (u, d) in COLUMNS.items()},
+        "columns": {k: {"unit": u, "description": d} for k, (u, d) in table_columns.items()},
         "controllers": {e.name: {"label": e.label, "design": e.policy.info, **e.row()} for e in evaluations},
         "road": config.road.describe(),
         "config": config.to_dict(),

@@ -59,6 +59,9 @@ class Car(Model):
         self.hysteresis_states = tuple(iq + j for iq, _ in self._corner_at for j in first.following_states())
         self.signal_units = {**type(self).signal_units,
                              **{name: first.input_unit for name in self.input_names}}
+        if first.input_unit != "N":  # an MR damper's voltage command: no actuator force
+            self.signal_labels = {**type(self).signal_labels, **{
+                name: self.label(name).replace("actuator force", "input") for name in self.input_names}}
 
     def _element(self, name: str, corner: int, settings: dict):
         cls = ELEMENTS[name]

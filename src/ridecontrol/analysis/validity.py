@@ -110,7 +110,7 @@ def case_warnings(problem) -> list[ValidityWarning]:
                 f"{problem.t0:g} s, {100 * abs(load[worst]) / loads[worst]:.0f} % of the static load "
                 f"(the road is at {rest_road_inputs(model, problem.road, problem.t0)[0]:.4g} m); "
                 f"[initial_state] at_rest = true starts it in static equilibrium"))
-    if problem.u_max is not None and loads is not None:
+    if problem.u_max is not None and loads is not None and model.unit(model.input_names[0]) == "N":
         smallest = min(loads)
         if np.min(problem.u_max) < FORCE_LIMIT_FRACTION * smallest:
             found.append(ValidityWarning(

@@ -289,3 +289,33 @@ def test_the_laws_support_only_cars_with_an_mr_damper(quarter):
     paper = Config.from_dict({}).problem().model
     for cls in SEMI_ACTIVE:
         assert cls.supports(problem.model) and not cls.supports(paper), cls.name
+
+
+def test_compare_on_the_semi_active_car_gives_its_input_in_volts(tmp_path, capsys):
+    """The input is the voltage command: the table, the files and the figure say V, not N or W."""
+    from ridecontrol.comparison import COLUMNS, columns
+    from ridecontrol.plotting import comparison_figure
+
+    path = tmp_path / "semi.toml"
+    path.write_text(EXAMPLE.read_text().replace("T = 5.0", "T = 0.02"))
+    out = tmp_path / "cmp"
+    assert main(["compare", "--config", str(path), "--out", str(out), "--controllers", "semi_soft,semi_hard"]) == 0
+    printed = capsys.readouterr().out
+    units_line = next(line for line in printed.splitlines() if "[m/s^2]" in line)
+    assert "[N]" not in units_line and "[W]" not in units_line, units_line
+    assert units_line.count("[V]") == 2 and "[V m/s]" in units_line, units_line   # u_rms, u_peak; P_mean
+    assert "newtons" not in printed
+    units = json.loads((out / "comparison.units.json").read_text())["columns"]
+    assert (units["rms_force"], units["peak_force"], units["mean_power"]) == ("V", "V", "V m/s")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["columns"]["rms_force"]["unit"] == "V" and not summary["warnings"]
+    assert json.loads((out / "trajectory_semi_soft.units.json").read_text())["columns"]["u"] == "V"
+
+    config, problem = _problem(T=0.02)
+    assert columns(Config.from_dict({}).problem().model) == COLUMNS   # a force actuator's table as before
+    rows = {name: CONTROLLERS[name](config.sections["controllers"]).design(problem).run(problem)
+            for name in ("semi_soft",)}
+    figure = comparison_figure(rows, "", {n: {k: 1.0 for k in COLUMNS} for n in rows}, columns(problem.model))
+    texts = [t for ax in figure.axes for t in (ax.get_ylabel(), ax.get_title())]
+    assert "input $u$ [V]" in texts, texts
+    assert not [t for t in texts if "[N]" in t or "[W]" in t or "force" in t], texts

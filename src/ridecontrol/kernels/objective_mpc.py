@@ -159,16 +159,40 @@ def _lq_model(Z, U, Y, Yz, Yu, R, S, A, B, rows, filt, Qz, Qu, QT, dt, Ax, Bx, l
                         Bx[k, b + i, c] = Bd[i] * Yu[k, r, c]
             elif kind[r] == _POWER:
                 Ru[r, u_index[r]] += Y[k, r]
+        # the residuals' sums, each row only over the states it depends on (a filtered row: the
+        # car's and its own filter's; the others: the car's)
         for i in range(nx):
-            acc = 0.0
-            for r in range(m):
-                acc += R[k, r] * dt * q[r] * Rx[r, i]
-            lx[k, i] = acc
+            lx[k, i] = 0.0
             for j in range(nx):
-                acc = 0.0
-                for r in range(m):
-                    acc += Rx[r, i] * dt * q[r] * Rx[r, j]
-                Lxx[k, i, j] = acc
+                Lxx[k, i, j] = 0.0
+        for i in range(nu):
+            lu[k, i] = 0.0
+            for j in range(nx):
+                Lux[k, i, j] = 0.0
+            for j in range(nu):
+                Luu[k, i, j] = dt * Qu[i, j]
+        for r in range(m):
+            w = dt * q[r]
+            b = nz + slot[r] * ns if kind[r] == _FILTERED else nx
+            wr = w * R[k, r]
+            for i in range(nx):
+                if i >= nz and (i < b or i >= b + ns):
+                    continue
+                a = w * Rx[r, i]
+                lx[k, i] += wr * Rx[r, i]
+                for j in range(nz):
+                    Lxx[k, i, j] += a * Rx[r, j]
+                for j in range(b, min(b + ns, nx)):
+                    Lxx[k, i, j] += a * Rx[r, j]
+            for i in range(nu):
+                a = w * Ru[r, i]
+                lu[k, i] += wr * Ru[r, i]
+                for j in range(nz):
+                    Lux[k, i, j] += a * Rx[r, j]
+                for j in range(b, min(b + ns, nx)):
+                    Lux[k, i, j] += a * Rx[r, j]
+                for j in range(nu):
+                    Luu[k, i, j] += a * Ru[r, j]
         for i in range(nz):
             acc = 0.0
             for j in range(nz):
@@ -177,22 +201,9 @@ def _lq_model(Z, U, Y, Yz, Yu, R, S, A, B, rows, filt, Qz, Qu, QT, dt, Ax, Bx, l
             lx[k, i] += dt * acc
         for i in range(nu):
             acc = 0.0
-            for r in range(m):
-                acc += R[k, r] * dt * q[r] * Ru[r, i]
-            quad = 0.0
             for j in range(nu):
-                quad += Qu[i, j] * U[k, j]
-            lu[k, i] = acc + dt * quad
-            for j in range(nx):
-                acc = 0.0
-                for r in range(m):
-                    acc += Ru[r, i] * dt * q[r] * Rx[r, j]
-                Lux[k, i, j] = acc
-            for j in range(nu):
-                acc = 0.0
-                for r in range(m):
-                    acc += Ru[r, i] * dt * q[r] * Ru[r, j]
-                Luu[k, i, j] = acc + dt * Qu[i, j]
+                acc += Qu[i, j] * U[k, j]
+            lu[k, i] += dt * acc
     for i in range(nx):
         lxN[i] = 0.0
         for j in range(nx):

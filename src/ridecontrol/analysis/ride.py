@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .iso2631 import WK, wk_filter
+from .iso2631 import K_ROTATION, WE, WK, weighting_filter, wk_filter
 
-__all__ = ["ride_metrics", "METRICS", "at_bound_fraction"]
+__all__ = ["ride_metrics", "METRICS", "ROTATION_METRICS", "at_bound_fraction"]
 
 #: name -> (unit, description), in the order tables list them.
 METRICS: dict[str, tuple[str, str]] = {
@@ -35,6 +35,17 @@ METRICS: dict[str, tuple[str, str]] = {
 }
 
 
+#: The ISO 2631-1 comfort metrics of the body's rotations, only for a model that outputs them
+#: (pitch: half and full car; roll: full car), in :data:`METRICS`' form. NaN when dt > 5 ms.
+ROTATION_METRICS: dict[str, tuple[str, str]] = {
+    "we_rms_pitch_acceleration": ("rad/s^2", "ISO 2631-1 We-weighted RMS body pitch acceleration (rotation ry)"),
+    "we_rms_roll_acceleration": ("rad/s^2", "ISO 2631-1 We-weighted RMS body roll acceleration (rotation rx)"),
+    "vibration_total_value": ("m/s^2", "ISO 2631-1 point vibration total value at the seat over the axes the model has: "
+                                       "sqrt(a_w(Wk)^2 + (0.40 m/rad a_w,pitch)^2 + (0.63 m/rad a_w,roll)^2) "
+                                       "(no fore-aft, lateral or yaw motion in the model)"),
+}
+
+
 def at_bound_fraction(u, u_max, rtol: float = 1e-9) -> float:
     """Fraction of samples of ``u`` (n,) or (n, nu) with some ``|u| >= u_max (1 - rtol)``; 0 without a bound."""
     u = np.asarray(u, dtype=float)
@@ -46,6 +57,20 @@ def at_bound_fraction(u, u_max, rtol: float = 1e-9) -> float:
 
 def _rms(x) -> float:
     return float(np.sqrt(np.mean(np.square(x))))
+
+
+def _rotation_metrics(trajectory, dt, keep, vertical: float) -> dict[str, float]:
+    """:data:`ROTATION_METRICS` of the rotations ``trajectory`` outputs (none without pitch or roll), with
+    ``vertical`` the seat's a_w (NaN: the filters cannot run at this ``dt``)."""
+    axes = [a for a in ("pitch", "roll") if f"{a}_acceleration" in trajectory.outputs]
+    if not axes:
+        return {}
+    if np.isnan(vertical):
+        return {f"we_rms_{a}_acceleration": float("nan") for a in axes} | {"vibration_total_value": float("nan")}
+    aw = {a: _rms(weighting_filter(trajectory[f"{a}_acceleration"], dt, WE, "We")[keep]) for a in axes}
+    # Eq. (10): the rotations enter as k a_w [m/s^2], k of the seat surface for comfort (8.2.2)
+    total = np.sqrt(vertical ** 2 + sum((K_ROTATION[a] * aw[a]) ** 2 for a in axes))
+    return {f"we_rms_{a}_acceleration": aw[a] for a in axes} | {"vibration_total_value": float(total)}
 
 
 def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float]:
@@ -66,7 +91,8 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
     Returns
     -------
     dict
-        Metric name -> value, in SI units (see :data:`METRICS`). With several corners,
+        Metric name -> value, in SI units (see :data:`METRICS`; a model with body pitch or roll
+        adds :data:`ROTATION_METRICS`, before them). With several corners,
         travel, tyre load and force metrics are those of the worst corner, contact is
         lost when any tyre leaves the road, and the power is the total.
     """
@@ -88,10 +114,11 @@ def ride_metrics(trajectory, u_max=None, t_from: float = 0.0) -> dict[str, float
     # a_w above each corner too (the body points an objective's per-corner terms weight), with corners
     above = {f"wk_rms_body_acceleration{c}": _rms(wk_filter(trajectory[f"body_acceleration{c}"], dt)[keep])
              if wk_ok else float("nan") for c in model.corners if c and len(model.corners) > 1}
-    return above | {
+    a_w = _rms(wk_filter(acc, dt)[keep]) if wk_ok else float("nan")
+    return above | _rotation_metrics(trajectory, dt, keep, a_w) | {
         "rms_body_acceleration": _rms(acc[keep]),
         "peak_body_acceleration": float(np.max(np.abs(acc[keep]))),
-        "wk_rms_body_acceleration": _rms(wk_filter(acc, dt)[keep]) if wk_ok else float("nan"),
+        "wk_rms_body_acceleration": a_w,
         # a model without roll (quarter-car, half-car) does not roll: 0
         "rms_roll_acceleration": _rms(trajectory["roll_acceleration"][keep])
         if "roll_acceleration" in trajectory.outputs else 0.0,

@@ -268,33 +268,57 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K
         Ak = A[k]
         Bk = B[k]
         h = k if varying else 0
-        for i in range(nx):
-            for j in range(nx):
-                VA[i, j] = 0.0
-            for j in range(nu):
-                VB[i, j] = 0.0
-            for q in range(nx):
-                v = Vxx[i, q]
-                for j in range(n_lead):
-                    VA[i, j] += v * Ak[q, j]
-                for j in range(nu):
-                    VB[i, j] += v * Bk[q, j]
-            for q in range(n_lead, nx, 2):  # the 2x2 blocks of A22
-                v0, v1 = Vxx[i, q], Vxx[i, q + 1]
-                VA[i, q] = v0 * Ak[q, q] + v1 * Ak[q + 1, q]
-                VA[i, q + 1] = v0 * Ak[q, q + 1] + v1 * Ak[q + 1, q + 1]
-        for i in range(nx):
-            first, last = (0, nx) if i < n_lead else (i - (i - n_lead) % 2, i - (i - n_lead) % 2 + 2)
-            acc = lx[k, i]
-            for q in range(first, last):
-                acc += Ak[q, i] * Vx[q]
-            Qx[i] = acc
-            for j in range(nx):
-                Qxx[i, j] = Lxx[h, i, j]
-            for q in range(first, last):
-                a = Ak[q, i]
+        if n_lead == nx:
+            for i in range(nx):
                 for j in range(nx):
-                    Qxx[i, j] += a * VA[q, j]
+                    VA[i, j] = 0.0
+                for j in range(nu):
+                    VB[i, j] = 0.0
+                for q in range(nx):
+                    v = Vxx[i, q]
+                    for j in range(nx):
+                        VA[i, j] += v * Ak[q, j]
+                    for j in range(nu):
+                        VB[i, j] += v * Bk[q, j]
+            for i in range(nx):
+                acc = lx[k, i]
+                for q in range(nx):
+                    acc += Ak[q, i] * Vx[q]
+                Qx[i] = acc
+                for j in range(nx):
+                    Qxx[i, j] = Lxx[h, i, j]
+                for q in range(nx):
+                    a = Ak[q, i]
+                    for j in range(nx):
+                        Qxx[i, j] += a * VA[q, j]
+        else:  # the same sums without the zeros of the structured A
+            for i in range(nx):
+                for j in range(nx):
+                    VA[i, j] = 0.0
+                for j in range(nu):
+                    VB[i, j] = 0.0
+                for q in range(nx):
+                    v = Vxx[i, q]
+                    for j in range(n_lead):
+                        VA[i, j] += v * Ak[q, j]
+                    for j in range(nu):
+                        VB[i, j] += v * Bk[q, j]
+                for q in range(n_lead, nx, 2):  # the 2x2 blocks of A22
+                    v0, v1 = Vxx[i, q], Vxx[i, q + 1]
+                    VA[i, q] = v0 * Ak[q, q] + v1 * Ak[q + 1, q]
+                    VA[i, q + 1] = v0 * Ak[q, q + 1] + v1 * Ak[q + 1, q + 1]
+            for i in range(nx):
+                first, last = (0, nx) if i < n_lead else (i - (i - n_lead) % 2, i - (i - n_lead) % 2 + 2)
+                acc = lx[k, i]
+                for q in range(first, last):
+                    acc += Ak[q, i] * Vx[q]
+                Qx[i] = acc
+                for j in range(nx):
+                    Qxx[i, j] = Lxx[h, i, j]
+                for q in range(first, last):
+                    a = Ak[q, i]
+                    for j in range(nx):
+                        Qxx[i, j] += a * VA[q, j]
         for i in range(nu):
             acc = lu[k, i]
             for q in range(nx):

@@ -174,6 +174,17 @@ class TestComfortPoint:
         quarter = ride_metrics(Config().replace(horizon=Horizon(T=0.5)).problem().simulate())
         assert not [k for k in quarter if k.startswith("wk_rms_body_acceleration_")]  # one corner: one a_w
 
+    def test_compare_before_the_road_reaches_the_car_prints_no_share_of_a_zero_a_w(self, tmp_path, capsys):
+        from ridecontrol.cli import main
+
+        path = tmp_path / "c.toml"
+        path.write_text('[model]\nkind = "half_car"\n[road]\nkind = "bump"\nspeed = 10.0\nstart = 5.0\n'
+                        '[initial_state]\nat_rest = true\n[horizon]\nT = 0.2\ndt = 0.001\n')
+        assert main(["compare", "--config", str(path), "--controllers", "passive,skyhook",
+                     "--out", str(tmp_path / "o")]) == 0
+        out = capsys.readouterr().out
+        assert "above each axle" in out and "% vs passive" not in out
+
     @pytest.mark.parametrize("seat_x", [1.3, -1.5, "front"])
     def test_a_seat_off_the_body_is_refused(self, tmp_path, capsys, seat_x):
         from ridecontrol.cli import main

@@ -122,16 +122,20 @@ def run(args) -> int:
     write_summary(out / "summary.json", summary)
     print()
     print(table)
-    above = [c for c in problem.model.corners if f"wk_rms_body_acceleration{c}" in evaluations[0].metrics]
+    above = [c for c in problem.model.corners if c and f"wk_rms_body_acceleration{c}" in evaluations[0].metrics]
     if above:  # the body points the per-corner objective terms weight, beside the seat's a_w of the table
         seat = getattr(getattr(problem.model, "vehicle", None), "seat_x", None)  # a model may have no seat
         where = "the centre of mass" if not seat else f"the seat, {seat:g} m ahead of the centre of mass"
         print(f"\na_w(Wk) [m/s^2] above each axle (the table's a_w is at {where}):")
         first = evaluations[0].metrics
         for e in evaluations:
-            cells = [f"{c.lstrip('_')} {e.metrics[f'wk_rms_body_acceleration{c}']:.4g}"
-                     + (f" ({100 * (e.metrics[f'wk_rms_body_acceleration{c}'] / first[f'wk_rms_body_acceleration{c}'] - 1):+.1f} % vs {evaluations[0].name})"
-                        if e is not evaluations[0] else "") for c in above]
+            cells = []
+            for c in above:
+                value, reference = e.metrics[f"wk_rms_body_acceleration{c}"], first[f"wk_rms_body_acceleration{c}"]
+                # no share of a reference that is zero (a window before the road's first bump)
+                change = f" ({100 * (value / reference - 1):+.1f} % vs {evaluations[0].name})" \
+                    if e is not evaluations[0] and reference > 0 else ""
+                cells.append(f"{c.lstrip('_')} {value:.4g}{change}")
             print(f"  {e.name:<10} " + ", ".join(cells))
     window = f" (ride metrics over t >= {config.metrics_from:g} s)" if config.metrics_from else ""
     print(f"\nwrote {args.out}/comparison.csv, {figure}, summary.json, trajectory_<controller>.csv{window}")

@@ -89,12 +89,16 @@ def test_with_a_short_preview_the_comfort_mpc_lowers_the_weighted_acceleration_b
     assert type(mpc(short().problem(), horizon=0.1)) is MPCPolicy
 
 
-@pytest.mark.parametrize("iterations", [1, 3])
-def test_the_compiled_comfort_plan_is_the_python_plan_on_the_same_iterations(iterations):
-    """The compiled planner against the problem's own Gauss-Newton in Python, sample by sample."""
+@pytest.mark.parametrize("example, iterations", [("comfort_iso_c.toml", 1), ("comfort_iso_c.toml", 3),
+                                                 ("comfort_halfcar_iso_c.toml", 2)])
+def test_the_compiled_comfort_plan_is_the_python_plan_on_the_same_iterations(example, iterations):
+    """The compiled planner against the problem's own Gauss-Newton in Python, sample by sample
+    (the half-car: two inputs and a Wk filter above each axle)."""
     from ridecontrol.controllers.mpc import MPCSettings, PythonObjectiveMPCPolicy
 
-    problem = comfort(0.3)
+    from .test_objectives import EXAMPLES
+
+    problem = load_config(EXAMPLES / example).replace(horizon=Horizon(T=0.3, dt=0.001)).problem()
     settings = dict(horizon=0.1, sample_time=0.01, iterations=iterations)
     compiled = mpc(problem, **settings)
     python = PythonObjectiveMPCPolicy(problem, MPCSettings(**settings), dict(compiled.info))

@@ -181,6 +181,13 @@ def _whole(ratio: float, key: str, rule: str) -> int:
     return n
 
 
+def _closed_loop_arrays(plant) -> tuple[np.ndarray, np.ndarray]:
+    """The states (from ``plant.z0``) and the forces of a closed loop on ``plant``, to be filled."""
+    Z = np.empty((plant.n_steps + 1, plant.model.n_states))
+    Z[0] = plant.z0
+    return Z, np.empty((plant.n_steps, plant.model.n_inputs))
+
+
 class MPCPolicy(SampledPolicy):
     """The receding-horizon policy: re-plans every sample (see the module docstring).
 
@@ -295,10 +302,8 @@ class MPCPolicy(SampledPolicy):
         from ..kernels.mpc import mpc_closed_loop
 
         self.reset(plant)
-        nz, nu = plant.model.n_states, plant.model.n_inputs
-        Z = np.empty((plant.n_steps + 1, nz))
-        U = np.empty((plant.n_steps, nu))
-        Z[0] = plant.z0
+        Z, U = _closed_loop_arrays(plant)
+        nu = U.shape[1]
         u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
         plant_args = (plant.model.rhs, plant.model.p, plant.W, u_max, plant.dt, self.sample_steps)
         for s0 in range(0, self.n_samples, _CHUNK):
@@ -458,10 +463,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
         from ..kernels.objective_mpc import objective_mpc_closed_loop
 
         self.reset(plant)
-        nz, nu = plant.model.n_states, plant.model.n_inputs
-        Z = np.empty((plant.n_steps + 1, nz))
-        U = np.empty((plant.n_steps, nu))
-        Z[0] = plant.z0
+        Z, U = _closed_loop_arrays(plant)
         chunk = _CHUNK * self.replan_steps
         for k0 in range(0, plant.n_steps, chunk):
             failed = objective_mpc_closed_loop(

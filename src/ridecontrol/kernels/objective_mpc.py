@@ -128,6 +128,15 @@ def _lq_model(Z, U, Y, Yz, Yu, R, S, A, B, rows, filt, Qz, Qu, QT, dt, Ax, Bx, l
     ns = Bd.shape[0]
     Rx = np.zeros((m, nx))
     Ru = np.zeros((m, nu))
+    # the states a residual depends on: the car's, and a filtered row's own filter
+    columns = np.empty((m, nx), dtype=np.int64)
+    n_columns = np.empty(m, dtype=np.int64)
+    for r in range(m):
+        n_columns[r] = nz + (ns if kind[r] == _FILTERED else 0)
+        for t in range(nz):
+            columns[r, t] = t
+        for t in range(nz, n_columns[r]):
+            columns[r, t] = nz + slot[r] * ns + t - nz
     for k in range(n):
         for i in range(nx):
             for j in range(nx):
@@ -159,8 +168,7 @@ def _lq_model(Z, U, Y, Yz, Yu, R, S, A, B, rows, filt, Qz, Qu, QT, dt, Ax, Bx, l
                         Bx[k, b + i, c] = Bd[i] * Yu[k, r, c]
             elif kind[r] == _POWER:
                 Ru[r, u_index[r]] += Y[k, r]
-        # the residuals' sums, each row only over the states it depends on (a filtered row: the
-        # car's and its own filter's; the others: the car's)
+        # the residuals' sums, each row only over the states it depends on (its columns)
         for i in range(nx):
             lx[k, i] = 0.0
             for j in range(nx):
@@ -173,24 +181,18 @@ def _lq_model(Z, U, Y, Yz, Yu, R, S, A, B, rows, filt, Qz, Qu, QT, dt, Ax, Bx, l
                 Luu[k, i, j] = dt * Qu[i, j]
         for r in range(m):
             w = dt * q[r]
-            b = nz + slot[r] * ns if kind[r] == _FILTERED else nx
             wr = w * R[k, r]
-            for i in range(nx):
-                if i >= nz and (i < b or i >= b + ns):
-                    continue
+            for t in range(n_columns[r]):
+                i = columns[r, t]
                 a = w * Rx[r, i]
                 lx[k, i] += wr * Rx[r, i]
-                for j in range(nz):
-                    Lxx[k, i, j] += a * Rx[r, j]
-                for j in range(b, min(b + ns, nx)):
-                    Lxx[k, i, j] += a * Rx[r, j]
+                for c in range(n_columns[r]):
+                    Lxx[k, i, columns[r, c]] += a * Rx[r, columns[r, c]]
             for i in range(nu):
                 a = w * Ru[r, i]
                 lu[k, i] += wr * Ru[r, i]
-                for j in range(nz):
-                    Lux[k, i, j] += a * Rx[r, j]
-                for j in range(b, min(b + ns, nx)):
-                    Lux[k, i, j] += a * Rx[r, j]
+                for c in range(n_columns[r]):
+                    Lux[k, i, columns[r, c]] += a * Rx[r, columns[r, c]]
                 for j in range(nu):
                     Luu[k, i, j] += a * Ru[r, j]
         for i in range(nz):

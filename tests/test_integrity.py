@@ -63,8 +63,6 @@ def signal_at_record(monkeypatch):
     ("compare", ["--controllers", "passive,optimal"], STEEPEST, signal.SIGINT),
     ("compare", ["--controllers", "passive,tracking"], STEEPEST, signal.SIGTERM),
     ("robustness", ["--controllers", "passive,optimal"], STEEPEST, signal.SIGINT),
-    ("compare", ["--controllers", "passive,mpc"], OBJECTIVE, signal.SIGTERM),  # each window solves
-    ("compare", ["--controllers", "passive,mpc"], OBJECTIVE, signal.SIGINT),
 ])
 def test_an_interrupt_inside_a_nested_optimiser_stops_the_command(command, extra, config, sig, tmp_path, capsys,
                                                                     signal_at_record):
@@ -78,6 +76,31 @@ def test_an_interrupt_inside_a_nested_optimiser_stops_the_command(command, extra
     assert calls["n"] == 3  # no optimiser recorded anything after the interrupt: the study stopped there
     assert not out.exists() and hidden(tmp_path) == []
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the command's handler is gone
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_an_interrupt_between_the_compiled_comfort_plans_stops_the_command(sig, tmp_path, capsys, monkeypatch):
+    """mpc on [objective] terms plans in compiled chunks of samples: the interrupt ends the run at the
+    chunk it arrives in; exit 130 and nothing published."""
+    from ridecontrol.kernels import objective_mpc
+
+    original, chunks = objective_mpc.objective_mpc_closed_loop, []
+
+    def loop(*args):
+        chunks.append(args[3])  # the chunk's first step
+        if len(chunks) == 1:
+            os.kill(os.getpid(), sig)
+        return original(*args)
+
+    monkeypatch.setattr(objective_mpc, "objective_mpc_closed_loop", loop)
+    path = write(tmp_path, OBJECTIVE, "c.toml")  # 300 steps: two chunks of samples
+    out = tmp_path / "out"
+    assert main(["compare", "--config", str(path), "--controllers", "passive,mpc", "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert err.strip().splitlines()[-1].endswith("interrupted") and "Traceback" not in err
+    assert chunks == [0]
+    assert not out.exists() and hidden(tmp_path) == []
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 def test_an_interrupt_during_preview_marks_the_results_incomplete(tmp_path, capsys, signal_at_record):

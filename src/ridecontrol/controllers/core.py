@@ -272,7 +272,9 @@ class SampledPolicy(Policy):
         U = np.empty((n, nu))
         Z[0] = plant.z0
         piece, no_stages = np.empty((self.sample_steps + 1, nz)), np.empty((0, 3, nz))  # one sample's states
-        rhs, p, W = plant.model.rhs, plant.model.p, plant.W
+        from ..kernels.types import RHS_SIGNATURE, addressed
+
+        rhs, p, W = addressed(plant.model.rhs, RHS_SIGNATURE), plant.model.p, plant.W
         self.reset(plant)
         for k in range(0, n, self.sample_steps):
             m = min(self.sample_steps, n - k)

@@ -181,6 +181,14 @@ def _whole(ratio: float, key: str, rule: str) -> int:
     return n
 
 
+def _handles(model) -> tuple:
+    """``(rhs, jac)`` of ``model`` for the kernels called from Python once per sample or step
+    (:func:`ridecontrol.kernels.types.addressed`)."""
+    from ..kernels.types import JAC_SIGNATURE, RHS_SIGNATURE, addressed
+
+    return addressed(model.rhs, RHS_SIGNATURE), addressed(model.jac, JAC_SIGNATURE)
+
+
 def _closed_loop_arrays(plant) -> tuple[np.ndarray, np.ndarray]:
     """The states (from ``plant.z0``) and the forces of a closed loop on ``plant``, to be filled."""
     Z = np.empty((plant.n_steps + 1, plant.model.n_states))
@@ -278,6 +286,7 @@ class MPCPolicy(SampledPolicy):
     def reset(self, plant) -> None:
         self._check_plant(plant)
         self._allocate()
+        self._functions = _handles(self.model)
 
     def act(self, k, t, z):
         from ..kernels.mpc import mpc_sample
@@ -285,7 +294,8 @@ class MPCPolicy(SampledPolicy):
         s = k // self.sample_steps
         u = np.empty(self.model.n_inputs)
         start, start_cpu = time.perf_counter(), time.thread_time()
-        status = mpc_sample(*self._controller_args(), s, self.n_road, np.ascontiguousarray(z, dtype=float),
+        status = mpc_sample(*self._functions, *self._controller_args()[2:], s, self.n_road,
+                            np.ascontiguousarray(z, dtype=float),
                             *self._plan, *self._work, self._state, u)
         self.solve_times[s] = time.perf_counter() - start
         self.solve_cpu_times[s] = time.thread_time() - start_cpu
@@ -435,14 +445,18 @@ class ObjectiveMPCPolicy(MPCPolicy):
         self.solve_times = np.zeros(self.n_samples)
         self.solve_cpu_times = np.zeros(self.n_samples)
         self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)
+        self._functions = _handles(self.model)
 
     def act(self, k, t, z):
         from ..kernels.objective_mpc import objective_mpc_step
 
         u = self._vectors[2]
         head = self._controller_args()
-        status = objective_mpc_step(*head[:8], k, *head[8:], np.ascontiguousarray(z, dtype=float), *self._work_args(),
-                                    u, self.solve_times, self.solve_cpu_times, self.gn_iterations)
+        plan, filters, ring, last, state, mats, cubes, lxN, expected = self._work_args()
+        status = objective_mpc_step(*self._functions, *head[2:8], k, *head[8:-2], *head[-2], *head[-1],
+                                    np.ascontiguousarray(z, dtype=float),
+                                    plan, filters, ring, last, state, *mats, *cubes, lxN, expected, u,
+                                    self.solve_times, self.solve_cpu_times, self.gn_iterations)
         if status < 0:
             self._raise_failed(k // self.replan_steps, status)
         return u.copy()

@@ -52,34 +52,6 @@ LIN_FLOOR = 1e-8
 ROAD_INITIAL_STD = 0.01
 
 
-def _address_class():
-    from numba.core.types.function_type import WrapperAddressProtocol
-
-    class _Address(WrapperAddressProtocol):
-        """A compiled model function passed to the kernels by its address, looked up once: numba looks
-        a dispatcher's address up again at every call, which costs more than a one-step kernel."""
-
-        def __init__(self, function, signature):
-            from numba.experimental.function_type import _get_wrapper_address
-
-            self._address, self._signature = _get_wrapper_address(function, signature), signature
-
-        def __wrapper_address__(self):
-            return self._address
-
-        def signature(self):
-            return self._signature
-
-    return _Address
-
-
-def _addressed(function, signature):
-    try:
-        return _address_class()(function, signature)
-    except Exception:  # another numba: the dispatcher itself
-        return function
-
-
 def road_pairs(model) -> list[tuple[int, int]]:
     """Column pairs ``(h, hdot)`` of the model's road inputs, one per wheel: a name ``n`` with ``n + "dot"``."""
     names = list(model.road_input_names)
@@ -125,9 +97,9 @@ class ExtendedKalmanFilter:
 
     def __init__(self, model, sensors: Sensors, params: EstimatorParams, dt: float, road, W, x0, P0):
         from ..kernels import forward, step_jacobians  # noqa: F401  (loaded once here)
-        from ..kernels.types import JAC_SIGNATURE, RHS_SIGNATURE
+        from ..kernels.types import JAC_SIGNATURE, RHS_SIGNATURE, addressed
 
-        self._rhs, self._jac = _addressed(model.rhs, RHS_SIGNATURE), _addressed(model.jac, JAC_SIGNATURE)
+        self._rhs, self._jac = addressed(model.rhs, RHS_SIGNATURE), addressed(model.jac, JAC_SIGNATURE)
 
         self.model, self.sensors, self.params, self.dt = model, sensors, params, float(dt)
         self.W = np.ascontiguousarray(W, dtype=float)

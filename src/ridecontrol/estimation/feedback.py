@@ -81,10 +81,9 @@ class EstimatedStatePolicy(Policy):
         Z2 = np.empty((2, nz))
         no_stages = np.empty((0, 3, nz))
         U1 = np.empty((1, nu))
-        from .ekf import _addressed
-        from ..kernels.types import RHS_SIGNATURE
+        from ..kernels.types import RHS_SIGNATURE, addressed
 
-        rhs = _addressed(plant.model.rhs, RHS_SIGNATURE)
+        rhs = addressed(plant.model.rhs, RHS_SIGNATURE)
         for k in range(n + 1):
             w = plant.W[2 * k]
             Y_true[k] = reading.true_signals(Z[k], u_prev, w)

@@ -360,15 +360,10 @@ def _outputs_at(rhs, p, z, u, w, rows, f, y):
         y[r] = acc
 
 
-_STEP = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _i8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8,
-            _f8, _f8, ROWS, FILTER, _vec, _mat, _cube, _mat, _mat, _ivec, types.UniTuple(_mat, WORK_MATRICES),
-            types.UniTuple(_cube, WORK_CUBES), _vec, _vec, _vec, _vec, _vec, _ivec)
-
-
-@njit(_STEP, nogil=True, error_model="numpy")
-def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter,
-                       tol, gtol, small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected,
-                       u_out, seconds, cpu_seconds, iterations):
+@njit(nogil=True, error_model="numpy")
+def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter, tol, gtol,
+          small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u_out, seconds,
+          cpu_seconds, iterations):
     """Step ``k`` of the closed loop: advance the filters, re-plan on a sample, give the force.
 
     Parameters
@@ -451,6 +446,26 @@ def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu,
     return status
 
 
+_STEP = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _i8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8,
+            _f8, _f8, *ROWS.types, *FILTER.types, _vec, _mat, _cube, _mat, _mat, _ivec, *(_mat,) * WORK_MATRICES,
+            *(_cube,) * WORK_CUBES, _vec, _vec, _vec, _vec, _vec, _ivec)
+
+
+@njit(_STEP, nogil=True, error_model="numpy")
+def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter,
+                       tol, gtol, small, Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max, Ad, Bd, Cd, Dd, modal,
+                       z, plan, filters, ring, last, state, Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN,
+                       stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K, lxN, expected, u_out, seconds,
+                       cpu_seconds, iterations):
+    """One step from Python (:func:`_step`), with the tuples of the output terms, the filter and the work
+    arrays passed flat: a tuple argument costs numba's dispatch from Python hundreds of microseconds."""
+    return _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter, tol,
+                 gtol, small, (Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max), (Ad, Bd, Cd, Dd, modal), z, plan,
+                 filters, ring, last, state, (Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN),
+                 (stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K), lxN, expected, u_out, seconds,
+                 cpu_seconds, iterations)
+
+
 _LOOP = _i8(RHS_TYPE, _vec, _mat, _i8, _i8, RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _mat, _mat, _mat, _mat,
             _mat, _vec, _i8, _f8, _f8, _f8, ROWS, FILTER, _mat, _cube, _mat, _mat, _ivec,
             types.UniTuple(_mat, WORK_MATRICES), types.UniTuple(_cube, WORK_CUBES), _vec, _vec, _vec, _vec, _ivec,
@@ -475,9 +490,9 @@ def objective_mpc_closed_loop(plant_rhs, plant_p, plant_W, k_start, k_stop, rhs,
     for k in range(k_start, k_stop):
         for i in range(nz):
             z[i] = Zp[k, i]
-        if objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max,
-                              n_iter, tol, gtol, small, rows, filt, z, plan, filters, ring, last, state, mats, cubes,
-                              lxN, expected, u, seconds, cpu_seconds, iterations) < 0:
+        if _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter, tol, gtol,
+                 small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u, seconds,
+                 cpu_seconds, iterations) < 0:
             return k
         for i in range(nu):
             Up[k, i] = u[i]

@@ -12,7 +12,7 @@ The step rules below are plain Python, used as they are by the optimiser
 
 from numba import types
 
-__all__ = ["MIN_STEP", "MU_START", "MU_MAX", "ACCEPT", "raised_regularisation", "sufficient_decrease", "F8", "I8", "VEC", "IVEC", "MAT", "CUBE", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE", "DFDP_SIGNATURE",
+__all__ = ["addressed", "MIN_STEP", "MU_START", "MU_MAX", "ACCEPT", "raised_regularisation", "sufficient_decrease", "F8", "I8", "VEC", "IVEC", "MAT", "CUBE", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE", "DFDP_SIGNATURE",
            "RHS_TYPE", "JAC_TYPE", "VJP_TYPE", "DFDP_TYPE"]
 
 F8 = types.float64
@@ -54,3 +54,29 @@ def sufficient_decrease(f: float, f_try: float, alpha: float, predicted: float, 
     ``predicted, curvature = e0, e1``, the sweep's ``expected``)."""
     change = alpha * predicted + 0.5 * alpha**2 * curvature
     return f_try < f and f - f_try >= -ACCEPT * change
+
+
+def addressed(function, signature):
+    """``function`` (a compiled model function of ``signature``) as the kernels' first-class function
+    argument, typed and addressed once: numba types a dispatcher passed from Python, and looks its
+    address up, at every call (0.35 to 0.75 ms here), which costs more than a kernel of one sample;
+    this handle costs tens of microseconds. For kernels called from Python once per sample or step.
+    Any other numba than the one this was written for gets the dispatcher itself."""
+    try:
+        from numba.core.types.function_type import WrapperAddressProtocol
+        from numba.experimental.function_type import _get_wrapper_address
+
+        class Addressed(WrapperAddressProtocol):
+            def __init__(self):
+                self.function, self._address = function, _get_wrapper_address(function, signature)
+                self._numba_type_ = types.FunctionType(signature)  # read by numba's typeof, once
+
+            def __wrapper_address__(self):
+                return self._address
+
+            def signature(self):
+                return signature
+
+        return Addressed()
+    except Exception:  # noqa: BLE001 (an internal interface of numba: fall back to the plain call)
+        return function

@@ -265,6 +265,7 @@ class SampledPolicy(Policy):
 
     def run(self, plant) -> Trajectory:
         from ..kernels.rk4 import forward
+        from ..kernels.types import RHS_SIGNATURE, addressed
 
         n, nu, nz = plant.n_steps, plant.model.n_inputs, plant.model.n_states
         u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
@@ -272,8 +273,6 @@ class SampledPolicy(Policy):
         U = np.empty((n, nu))
         Z[0] = plant.z0
         piece, no_stages = np.empty((self.sample_steps + 1, nz)), np.empty((0, 3, nz))  # one sample's states
-        from ..kernels.types import RHS_SIGNATURE, addressed
-
         rhs, p, W = addressed(plant.model.rhs, RHS_SIGNATURE), plant.model.p, plant.W
         self.reset(plant)
         for k in range(0, n, self.sample_steps):

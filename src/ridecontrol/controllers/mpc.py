@@ -264,7 +264,7 @@ class MPCPolicy(SampledPolicy):
 
     def _controller_args(self) -> tuple:
         m = self.model
-        return (m.rhs, m.jac, m.p, self.Wc, self.Ts, self.Qz, self.Qu, self.QT, self.P, self.K_tail, self.u_max,
+        return (*self._functions, m.p, self.Wc, self.Ts, self.Qz, self.Qu, self.QT, self.P, self.K_tail, self.u_max,
                 self.lower, self.upper, self.n_iter, TOL)
 
     def _check_plant(self, plant) -> None:
@@ -294,8 +294,7 @@ class MPCPolicy(SampledPolicy):
         s = k // self.sample_steps
         u = np.empty(self.model.n_inputs)
         start, start_cpu = time.perf_counter(), time.thread_time()
-        status = mpc_sample(*self._functions, *self._controller_args()[2:], s, self.n_road,
-                            np.ascontiguousarray(z, dtype=float),
+        status = mpc_sample(*self._controller_args(), s, self.n_road, np.ascontiguousarray(z, dtype=float),
                             *self._plan, *self._work, self._state, u)
         self.solve_times[s] = time.perf_counter() - start
         self.solve_cpu_times[s] = time.thread_time() - start_cpu
@@ -451,21 +450,26 @@ class ObjectiveMPCPolicy(MPCPolicy):
         from ..kernels.objective_mpc import objective_mpc_step
 
         u = self._vectors[2]
-        head = self._controller_args()
+        before_k, after_k = self._grid_args(), self._cost_args()
         plan, filters, ring, last, state, mats, cubes, lxN, expected = self._work_args()
-        status = objective_mpc_step(*self._functions, *head[2:8], k, *head[8:-2], *head[-2], *head[-1],
-                                    np.ascontiguousarray(z, dtype=float),
+        rows, filt = self._terms
+        status = objective_mpc_step(*before_k, k, *after_k, *rows, *filt, np.ascontiguousarray(z, dtype=float),
                                     plan, filters, ring, last, state, *mats, *cubes, lxN, expected, u,
                                     self.solve_times, self.solve_cpu_times, self.gn_iterations)
         if status < 0:
             self._raise_failed(k // self.replan_steps, status)
         return u.copy()
 
-    def _controller_args(self) -> tuple:
+    def _grid_args(self) -> tuple:
+        """The plan's model, road and grids: the kernels' arguments before the step."""
         m = self.model
-        return (m.rhs, m.jac, m.p, self.planner.W, self.dt, self.plan_steps, self.replan_steps, self.planner.n_steps,
-                self.Qz, self.Qu, self.QT, self.P, self._bound, self._plant_u_max, self.n_iter, *self._tolerances, TOL,
-                *self._terms)
+        return (*self._functions, m.p, self.planner.W, self.dt, self.plan_steps, self.replan_steps,
+                self.planner.n_steps)
+
+    def _cost_args(self) -> tuple:
+        """The cost, the limits and the stopping tests: the kernels' arguments after the step."""
+        return (self.Qz, self.Qu, self.QT, self.P, self._bound, self._plant_u_max, self.n_iter, *self._tolerances,
+                TOL)
 
     def _work_args(self) -> tuple:
         return (self._plan, self._filters, self._ring, self._last, self._state, self._mats, self._cubes,
@@ -482,8 +486,8 @@ class ObjectiveMPCPolicy(MPCPolicy):
         for k0 in range(0, plant.n_steps, chunk):
             failed = objective_mpc_closed_loop(
                 plant.model.rhs, plant.model.p, plant.W, k0, min(k0 + chunk, plant.n_steps),
-                *self._controller_args(), *self._work_args(), self.solve_times, self.solve_cpu_times,
-                self.gn_iterations, Z, U)
+                *self._grid_args(), *self._cost_args(), *self._terms, *self._work_args(), self.solve_times,
+                self.solve_cpu_times, self.gn_iterations, Z, U)
             if failed >= 0:
                 s = failed // self.replan_steps
                 if failed % self.replan_steps == 0 and self.gn_iterations[s] < 0:

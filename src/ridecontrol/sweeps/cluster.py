@@ -87,7 +87,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
     takes at most about ``timeout`` seconds, or fails with :class:`ConfigError`.
     """
     try:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
     except ImportError:
         raise ConfigError("dask", "sweeps run on Dask: pip install 'ridecontrol[dask]'") from None
     timeout = CONNECT_TIMEOUT if timeout is None else timeout
@@ -108,6 +108,31 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ConfigError("workers", f"must be >= 1, got {n}")
+    with _quiet_scheduler():
+        yield from _local_client(n, timeout)
+
+
+@contextmanager
+def _quiet_scheduler():
+    """The local cluster's scheduler, in this process, logs only critical errors while it runs.
+    After an interrupt it stays quiet: a shutdown cut short can log its workers' goodbyes as the
+    process exits, after the command's last line."""
+    logger = logging.getLogger("distributed")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        yield
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except BaseException:
+        logger.setLevel(level)
+        raise
+    logger.setLevel(level)
+
+
+def _local_client(n: int, timeout: float):
+    from dask.distributed import Client, LocalCluster
+
     # no dashboard; the scheduler's small HTTP server (health, metrics) on loopback only; the
     # workers log only critical errors (a case that fails is in its record; an interrupted
     # shutdown would print tracebacks of closed connections)

@@ -194,7 +194,66 @@ def test_commands_and_the_filtered_voltage_stay_in_the_drivers_range(runs):
         assert u.max() == V_MAX and u.min() == 0.0, name
 
 
-def test_the_damper_never_gives_the_car_energy_it_did_not_store_on_any_semi_active_run(runs):
+#: the comfort cost of examples/semi_active_comfort_iso_c.toml
+COMFORT = {"wk_body_acceleration": 1000.0, "body_acceleration": 1.0, "travel_max": 0.0298, "travel_excess": 1e10,
+           "tyre_load": 2.7e-4}
+
+
+@pytest.fixture(scope="module")
+def optimised():
+    """The open-loop optimum and the receding horizon on the voltage, on the comfort cost, on the soft
+    damper of examples/semi_active_soft_iso_c.toml (whose 0 V alone lets the travel exceed its limit)."""
+    soft = {"linear_spring": {"k": 12000.0}, "mr_damper": {"force_scale": 0.802, "stroke_scale": 5.226}}
+    config, problem = _problem(T=0.3, objective=COMFORT, weights={"Qu": 1e-4}, suspension={"parameters": soft},
+                               controllers={"names": ["optimal", "mpc"], "max_iter": 100})
+    params = config.sections["controllers"].with_settings("mpc", horizon=0.1, sample_time=0.005)
+    return problem, {name: CONTROLLERS[name](params).design(problem).run(problem) for name in ("optimal", "mpc")}
+
+
+def test_the_box_of_a_semi_active_car_is_the_drivers_range():
+    from ridecontrol.problem import input_box
+
+    config, problem = _problem(T=0.01)
+    assert problem.u_min.tolist() == [0.0] and problem.u_max.tolist() == [V_MAX]
+    assert problem.u_box.tolist() == [[0.0], [V_MAX]]
+    data = _example(T=0.01)
+    del data["actuator"]  # no actuator limit: the driver's range alone bounds the input
+    free = Config.from_dict(data).problem()
+    assert (free.u_min.tolist(), free.u_max.tolist()) == ([0.0], [V_MAX])
+    assert [b.tolist() for b in input_box(problem.model, 1.0)] == [[0.0], [1.0]]  # a lower limit
+    paper = Config.from_dict({"actuator": {"u_max": 3000.0}}).problem()
+    assert (paper.u_min.tolist(), paper.u_max.tolist()) == ([-3000.0], [3000.0])  # a force: symmetric
+    assert Config.from_dict({}).problem().u_max is None and not Config.from_dict({}).bounded
+    assert Config.from_dict(data).bounded
+
+
+def test_the_optimised_voltages_stay_in_the_box_and_meet_its_optimality_conditions(optimised):
+    """gn on the voltage keeps 0 <= v <= v_max, uses both ends, and ends at a first-order point of the
+    bounded problem: the exact gradient pushes out of the box where v sits on a bound (dJ/dv >= 0 at 0 V,
+    <= 0 at v_max) and is small inside; the cost is far below the soft damper's (0 V)."""
+    problem, trajectories = optimised
+    iu = problem.model.state_index("mr_u")
+    for name, trajectory in trajectories.items():
+        u, mr_u = np.array(trajectory.u), np.array(trajectory.z)[:, iu]
+        assert u.min() >= 0.0 and u.max() <= V_MAX, name
+        assert mr_u.min() >= -1e-12 and mr_u.max() <= V_MAX + 1e-12, name
+        assert u.min() == 0.0 and u.max() > 0.5 * V_MAX, name  # it uses the range, not a corner of it
+    u = np.array(trajectories["optimal"].u).reshape(-1, 1)
+    cost, g = problem.cost_and_gradient(u)
+    soft = problem.cost(problem.zero_control())
+    mpc = problem.trajectory_cost(trajectories["mpc"])
+    print(f"J: 0 V {soft:.4g}, mpc {mpc:.4g}, optimum {cost:.4g}")
+    assert cost < mpc < soft
+    scale = np.abs(g).max()
+    low, high = u[:, 0] == 0.0, u[:, 0] == V_MAX
+    inside = ~low & ~high
+    assert low.any() and high.any() and inside.any()
+    assert g[low].min() >= -1e-6 * scale and g[high].max() <= 1e-6 * scale
+    assert np.abs(g[inside]).max() <= 1e-2 * scale
+
+
+@pytest.mark.parametrize("runs_of", ["runs", "optimised"])
+def test_the_damper_never_gives_the_car_energy_it_did_not_store_on_any_semi_active_run(runs_of, request):
     """Per step k of every run, at the grid state: the damper's force in tension F_k, with its
     power taken from the car F_k dd_k, splits exactly as F dd = D + dS/dt - P (S the energy stored
     in its springs k0, k1 and its hysteresis alpha z**2/(2A), P the power of the field as the
@@ -205,8 +264,9 @@ def test_the_damper_never_gives_the_car_energy_it_did_not_store_on_any_semi_acti
     3. the mechanical work beyond the accumulator spring, W_k = sum_{j<=k} dt (F_j - k1 (d_j - x0)) dd_j,
        is >= 0 at every k: from rest, no run ever got net energy out of the damper's valve.
     The steps whose instantaneous (F - k1 (d - x0)) dd is negative (the hysteresis releasing what it
-    stored, near reversals) are counted and printed, not forbidden: the model has them."""
-    problem, trajectories = runs
+    stored, near reversals) are counted and printed, not forbidden: the model has them. The runs are
+    the rule-based laws' and the optimised voltages' (gn and mpc on the comfort cost)."""
+    problem, trajectories = request.getfixturevalue(runs_of)
     model = problem.model
     element = model.suspensions[0].elements[1]
     p = np.array(element.pack())

@@ -85,9 +85,9 @@ class Config:
         if self.metrics_from > last + 1e-9 * self.horizon.dt:
             raise ConfigError("analysis.metrics_from", f"must be < T = {self.horizon.T} s (at most T - dt = "
                                                        f"{last:g} s: the window holds a step), got {self.metrics_from}")
-        resolve_method(self.sections["controllers"].method, self.u_max is not None, key="controllers.method")
         # weights are checked against the model's sizes here, at load time
         model = self.model()
+        resolve_method(self.sections["controllers"].method, self.bounded, key="controllers.method")
         self.weights.matrices(model.n_states, model.n_inputs)
         self.sections["objective"].check_corners(len(model_cls.corners))
         if self.sections["sensors"] != SensorParams() or self.sections["controllers"].state == "estimated":
@@ -121,6 +121,13 @@ class Config:
     @property
     def u_max(self) -> float | None:
         return self.sections["actuator"].u_max
+
+    @property
+    def bounded(self) -> bool:
+        """Whether the inputs have a box: the actuator's limit, or the car's input range (an MR damper's)."""
+        from .problem import input_box
+
+        return input_box(self.model(), self.u_max)[1] is not None
 
     def model(self):
         """The configured model."""

@@ -22,6 +22,29 @@ def _kernel_array(a) -> np.ndarray:
     return a if a.flags.writeable else a.copy()
 
 
+def input_box(model, u_max=None) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(u_min, u_max)``: the actuator's limit ``|u| <= u_max`` within ``model.input_range``;
+    ``(None, None)`` where neither bounds the inputs."""
+    lower, upper = model.input_range
+    if u_max is not None:
+        u_max = np.broadcast_to(np.asarray(u_max, dtype=float), (model.n_inputs,))
+        if not np.all(np.isfinite(u_max) & (u_max > 0)):
+            raise ConfigError("actuator.u_max", "must be finite and > 0")
+        lower, upper = np.maximum(lower, -u_max), np.minimum(upper, u_max)
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    if not finite.any():
+        return None, None
+    if not finite.all():
+        raise ConfigError("actuator.u_max", f"must bound every input: {model.input_names} range over "
+                                            f"[{lower.tolist()}, {upper.tolist()}]")
+    return lower, upper
+
+
+def unbounded_box(nu: int) -> np.ndarray:
+    """The kernels' ``u_box`` of ``nu`` unbounded inputs."""
+    return np.stack([np.full(nu, -np.inf), np.full(nu, np.inf)])
+
+
 class Rollout(NamedTuple):
     """The latest forward sweep of a problem (read-only views, overwritten by the next sweep).
 
@@ -48,12 +71,19 @@ class OptimalControlProblem:
         Length ``T`` and step ``dt`` of the window.
     weights : Weights
     u_max : float or array_like of shape (nu,), optional
-        Actuator force limit, ``|u| <= u_max`` [N]. ``None``: unbounded.
+        Actuator limit, ``|u| <= u_max`` (a force [N]). ``None``: none.
     t0 : float
         Start time of the window on the road [s] (0 by default).
     objective : ObjectiveParams, optional
         Output terms added to the cost (comfort, travel, tyre load, force, power; see
         :mod:`ridecontrol.costs`). ``None`` or all weights zero: the paper's cost alone.
+
+    Attributes
+    ----------
+    u_min, u_max : ndarray of shape (nu,), or None
+        The box ``u_min <= u_k <= u_max`` the optimisers keep: the actuator's limit within the
+        model's input range (:attr:`Model.input_range`; an MR damper's voltage: ``[0, v_max]``),
+        ``None`` where neither bounds the input.
 
     Notes
     -----
@@ -79,11 +109,7 @@ class OptimalControlProblem:
         self.horizon = horizon or Horizon()
         self.weights = weights or Weights()
         self.QT, self.Qz, self.Qu = self.weights.matrices(model.n_states, model.n_inputs)
-        if u_max is not None:
-            u_max = np.broadcast_to(np.asarray(u_max, dtype=float), (model.n_inputs,)).copy()
-            if not np.all(np.isfinite(u_max) & (u_max > 0)):
-                raise ConfigError("actuator.u_max", "must be finite and > 0")
-        self.u_max = u_max
+        self.u_min, self.u_max = input_box(model, u_max)
         self.objective = objective or ObjectiveParams()
         #: the output terms of the cost, ``None`` for the paper's cost alone
         self.output_cost = None
@@ -124,7 +150,7 @@ class OptimalControlProblem:
         return z0
 
     def __repr__(self):
-        bound = "unbounded" if self.u_max is None else f"u_max={self.u_max.tolist()}"
+        bound = "unbounded" if self.u_max is None else f"u_min={self.u_min.tolist()}, u_max={self.u_max.tolist()}"
         return (f"OptimalControlProblem(model={self.model.name!r}, road={self.road.kind!r}, t0={self.t0:g}, "
                 f"n_steps={self.n_steps}, dt={self.dt:g}, {bound})")
 
@@ -135,6 +161,11 @@ class OptimalControlProblem:
     @property
     def dt(self) -> float:
         return self.horizon.dt
+
+    @property
+    def u_box(self) -> np.ndarray:
+        """``[u_min, u_max]`` as shape (2, nu), the kernels' form of the box (``-inf, inf`` without one)."""
+        return unbounded_box(self.model.n_inputs) if self.u_max is None else np.stack([self.u_min, self.u_max])
 
     @property
     def control_shape(self) -> tuple[int, int]:
@@ -174,7 +205,7 @@ class OptimalControlProblem:
         W = self.W[2 * k0: 2 * (k0 + n_steps) + 1] if on_grid else None
         view = object.__new__(type(self))
         view.__dict__.update({k: v for k, v in self.__dict__.items() if k in ("model", "road", "weights", "QT",
-                                                                              "Qz", "Qu", "u_max", "objective",
+                                                                              "Qz", "Qu", "u_min", "u_max", "objective",
                                                                               "output_cost")})
         view.horizon = Horizon(T=n_steps * dt, dt=dt) if n_steps != self.n_steps else self.horizon
         view._setup(self.z0 if z0 is None else z0, self.t0 + k0 * dt if on_grid else t0, W)
@@ -227,9 +258,8 @@ class OptimalControlProblem:
         result ``z_{k+1}`` is not finite.
         """
         self.n_forward += 1
-        u_max = self.u_max if bounded and self.u_max is not None else np.full(self.model.n_inputs, np.inf)
-        return closed_loop(self.model.rhs, self.z0, Uff, K, Zref, u_max, self.W, self.model.p, self.dt,
-                                   Z, U)
+        box = self.u_box if bounded else unbounded_box(self.model.n_inputs)
+        return closed_loop(self.model.rhs, self.z0, Uff, K, Zref, box, self.W, self.model.p, self.dt, Z, U)
 
     def simulate(self, u=None, *, z0=None, t0=None) -> Trajectory:
         """The trajectory under the open-loop control ``u`` (zero if omitted).

@@ -268,7 +268,7 @@ class SampledPolicy(Policy):
         from ..kernels.types import RHS_SIGNATURE, addressed
 
         n, nu, nz = plant.n_steps, plant.model.n_inputs, plant.model.n_states
-        u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
+        u_min, u_max = plant.u_box
         Z = np.empty((n + 1, nz))
         U = np.empty((n, nu))
         Z[0] = plant.z0
@@ -278,7 +278,7 @@ class SampledPolicy(Policy):
         for k in range(0, n, self.sample_steps):
             m = min(self.sample_steps, n - k)
             u = np.clip(np.broadcast_to(np.asarray(self.act(k, float(plant.t[k]), Z[k].copy()), dtype=float),
-                                        (nu,)), -u_max, u_max)
+                                        (nu,)), u_min, u_max)
             U[k:k + m] = u
             # the plant's own RK4 steps over the sample, called directly: a window problem per
             # sample cost more than the steps

@@ -16,9 +16,10 @@ terminal weight ``terminal``: the value function of the discrete-time LQR of the
 model's reduced linearisation (``"lqr"``, the default) or the cost's ``QT``; a window
 that reaches ``T`` ends with ``QT``, as the problem does (with ``fixed_horizon``
 every window is ``horizon`` long, past ``T`` on the previewed road, and ends with
-``terminal``). With a force limit (``u_max``, or the actuator's ``u_max``) each
-stage of the Riccati sweep solves a box-constrained QP (control-limited Gauss-Newton, as
-the open-loop ``gn``) and the rollouts clip the force.
+``terminal``). With a box on the inputs (a force limit ``u_max``, or the actuator's, within
+the model's input range: an MR damper's ``[0, v_max]``) each stage of the Riccati sweep
+solves a box-constrained QP (control-limited Gauss-Newton, as the open-loop ``gn``) and the
+rollouts clip the input.
 
 With output terms in ``[objective]`` (``problem.output_cost``) the plan is on the whole cost
 (:class:`ObjectiveMPCPolicy`, compiled in :mod:`ridecontrol.kernels.objective_mpc`): each
@@ -57,6 +58,7 @@ from ..interrupts import raise_if_interrupted
 from ..optimizers import GaussNewton
 from ..optimizers.base import SolverOptions
 from ..params import STRICT, ConfigError, Horizon, NonNegative, Positive, Seed
+from ..problem import input_box, unbounded_box
 from ..results import SimulationDiverged, Trajectory
 from ..roads import DelayedRoad, ISO8608Road, SumRoad, iso_block
 
@@ -84,7 +86,7 @@ class MPCSettings:
     fixed_horizon: Annotated[bool, Strict()] = False
     """Keep every window horizon long, past T on the previewed road, ending with terminal (by default windows end at T, with QT)."""
     u_max: Positive | None = None
-    """Force limit it plans with [N] (a box-constrained QP per stage of its Riccati sweep); the actuator's u_max when omitted."""
+    """Force limit it plans with, |u| <= u_max [N] within the model's input range (a box-constrained QP per stage of its Riccati sweep); the actuator's u_max when omitted."""
     plan_step: Positive | None = None
     """With [objective] output terms: the step of the plan's grid [s], a multiple of dt of at most 5 ms (the Wk filter's 100 Hz band); dt when omitted. A coarser plan re-planned every sample_time is what runs at 1 kHz."""
     preview_delay: NonNegative = 0.0
@@ -240,11 +242,13 @@ class MPCPolicy(SampledPolicy):
             raise ConfigError("controllers.mpc.terminal", f'"lqr" needs a model that declares a linearisation; '
                                                           f'{model.name!r} does not: use "QT"')
         self.P = np.ascontiguousarray(P)
-        bound = settings.u_max if settings.u_max is not None else problem.u_max
-        self.u_max = np.full(model.n_inputs, np.inf) if bound is None else \
-            np.broadcast_to(np.asarray(bound, dtype=float), (model.n_inputs,)).copy()
-        self.upper = np.empty((0, model.n_inputs)) if bound is None else self.u_max[None, :].copy()
-        self.lower = -self.upper
+        # the box the plan keeps: its own force limit within the model's input range, or the problem's
+        self.u_min, self.u_max = input_box(model, settings.u_max) if settings.u_max is not None else \
+            (problem.u_min, problem.u_max)
+        self.bounded = self.u_max is not None
+        self.u_box = np.stack([self.u_min, self.u_max]) if self.bounded else unbounded_box(model.n_inputs)
+        self.lower, self.upper = (self.u_box[:1].copy(), self.u_box[1:].copy()) if self.bounded else \
+            (np.empty((0, model.n_inputs)),) * 2
         self.n_iter = settings.iterations
         self.solve_times = self.solve_cpu_times = np.empty(0)
         self.gn_iterations = np.empty(0, dtype=np.int64)
@@ -264,7 +268,7 @@ class MPCPolicy(SampledPolicy):
 
     def _controller_args(self) -> tuple:
         m = self.model
-        return (*self._functions, m.p, self.Wc, self.Ts, self.Qz, self.Qu, self.QT, self.P, self.K_tail, self.u_max,
+        return (*self._functions, m.p, self.Wc, self.Ts, self.Qz, self.Qu, self.QT, self.P, self.K_tail, self.u_box,
                 self.lower, self.upper, self.n_iter, TOL)
 
     def _check_plant(self, plant) -> None:
@@ -312,9 +316,7 @@ class MPCPolicy(SampledPolicy):
 
         self.reset(plant)
         Z, U = _closed_loop_arrays(plant)
-        nu = U.shape[1]
-        u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
-        plant_args = (plant.model.rhs, plant.model.p, plant.W, u_max, plant.dt, self.sample_steps)
+        plant_args = (plant.model.rhs, plant.model.p, plant.W, plant.u_box, plant.dt, self.sample_steps)
         for s0 in range(0, self.n_samples, _CHUNK):
             s1 = min(s0 + _CHUNK, self.n_samples)
             failed = mpc_closed_loop(*plant_args, s0, s1, *self._controller_args(), self.n_road,
@@ -409,10 +411,10 @@ class ObjectiveMPCPolicy(MPCPolicy):
         if not settings.fixed_horizon:
             self.plan_length = min(self.plan_length, self.n_steps // self.plan_steps)
         n = self.n_road * self.replan_steps
-        bound = None if np.isinf(self.u_max).all() else self.u_max
         self.planner = OptimalControlProblem(self.model, preview_road(problem.road, settings), problem.z0,
-                                             Horizon(T=n * self.dt, dt=self.dt), problem.weights, u_max=bound,
+                                             Horizon(T=n * self.dt, dt=self.dt), problem.weights,
                                              t0=problem.t0, objective=problem.objective)
+        self.planner.u_min, self.planner.u_max = self.u_min, self.u_max  # the plan's box
         try:
             cost = self.planner.output_cost if self.plan_steps == 1 else \
                 OutputCost(self.model, problem.objective, self.plan_step)
@@ -439,8 +441,8 @@ class ObjectiveMPCPolicy(MPCPolicy):
         self._cubes = (e((N, 3, nz)), e((N, 3, nz)), e((N, nz, nz)), e((N, nz, nu)), e((N, m, nz)), e((N, m, nu)),
                        e((N, nx, nx)), e((N, nx, nu)), e((N, nx, nx)), e((N, nu, nx)), e((N, nu, nu)), e((N, nu, nx)))
         self._vectors = (e(nx), e(2), e(nu))
-        self._bound = np.empty((0, nu)) if np.isinf(self.u_max).all() else self.u_max[None, :].copy()
-        self._plant_u_max = np.full(nu, np.inf) if plant.u_max is None else np.asarray(plant.u_max, dtype=float)
+        self._box = self.u_box if self.bounded else np.empty((0, nu))
+        self._plant_box = plant.u_box
         self.solve_times = np.zeros(self.n_samples)
         self.solve_cpu_times = np.zeros(self.n_samples)
         self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)
@@ -468,7 +470,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
 
     def _cost_args(self) -> tuple:
         """The cost, the limits and the stopping tests: the kernels' arguments after the step."""
-        return (self.Qz, self.Qu, self.QT, self.P, self._bound, self._plant_u_max, self.n_iter, *self._tolerances,
+        return (self.Qz, self.Qu, self.QT, self.P, self._box, self._plant_box, self.n_iter, *self._tolerances,
                 TOL)
 
     def _work_args(self) -> tuple:
@@ -513,7 +515,7 @@ class PythonObjectiveMPCPolicy(ObjectiveMPCPolicy):
         nz, nu = self.model.n_states, self.model.n_inputs
         self._Z = np.empty((self.n_steps + 1, nz))  # the closed loop so far: for the filters' state
         self._U = np.empty((self.n_steps, nu))
-        self._plant_u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
+        self._plant_box = plant.u_box
         self._plan = np.zeros((0, nu))
         self._filter_zi = None
         self.solve_times = np.zeros(self.n_samples)
@@ -528,7 +530,7 @@ class PythonObjectiveMPCPolicy(ObjectiveMPCPolicy):
             self._replan(s, k, z)
             self.solve_times[s] = time.perf_counter() - start
             self.solve_cpu_times[s] = time.thread_time() - start_cpu
-        self._U[k] = np.clip(self._plan[j], -self._plant_u_max, self._plant_u_max)
+        self._U[k] = np.clip(self._plan[j], *self._plant_box)
         return self._U[k]
 
     def _replan(self, s: int, k: int, z) -> None:
@@ -578,7 +580,8 @@ class MPC(Controller):
                                                            "paper's cost the plan steps once per sample_time")
         policy = (ObjectiveMPCPolicy if planned_on_outputs else MPCPolicy)(problem, p, info)
         policy.info |= {"horizon_samples": policy.horizon_samples,
-                        "u_max": None if np.isinf(policy.u_max).all() else policy.u_max.tolist(),
+                        "u_max": None if policy.u_max is None else policy.u_max.tolist(),
+                        "u_min": None if policy.u_min is None else policy.u_min.tolist(),
                         "plan_cost": "[weights] + [objective]" if planned_on_outputs else "[weights]",
                         "plan_step_s": policy.plan_step if planned_on_outputs else Ts}
         return policy

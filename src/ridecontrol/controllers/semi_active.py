@@ -192,7 +192,7 @@ class SemiActivePolicy(SampledPolicy):
         # the plant's damper, not the design model's: the law measures the car it runs on
         self.corners = MRCorners(plant.model, f"controller {self.name!r}")
         self._W = plant.W
-        self._limit = self.corners.v_max if plant.u_max is None else np.minimum(self.corners.v_max, plant.u_max)
+        self._limit = plant.u_box[1]  # the driver's v_max, or a lower actuator limit
 
     def act(self, k: int, t: float, z: np.ndarray) -> np.ndarray:
         s = self.corners.signals(z, self._W[2 * k])

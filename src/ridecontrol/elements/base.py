@@ -74,6 +74,10 @@ class Element:
     def __repr__(self):
         return f"{type(self).__name__}({self.params!r})"
 
+    def input_range(self) -> tuple[float, float]:
+        """The values the corner's input can take when the element takes it (a force: any)."""
+        return -np.inf, np.inf
+
     @classmethod
     def parameter_names(cls) -> tuple[str, ...]:
         """Its physical parameters, the columns of ``param_partials``: the fields of :attr:`Params`."""

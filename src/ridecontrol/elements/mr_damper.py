@@ -13,8 +13,8 @@ With ``x = d`` the damper's extension (the corner's deflection, body minus wheel
 
 ``F`` resists extension, so it is the element's tension ``f`` (``-f`` on the body, ``+f`` on the
 wheel). The corner's input is the voltage command ``v`` [V]; the driver delivers
-``sat(v) = min(max(v, 0), v_max)``, so a command outside ``[0, v_max]`` acts as its bound (the
-controllers' box today is symmetric, ``|v| <= u_max``: a negative command is 0 V).
+``sat(v) = min(max(v, 0), v_max)``, so a command outside ``[0, v_max]`` acts as its bound. That
+box is the car's input range (``Model.input_range``), which the optimisers keep.
 
 The defaults are the paper's identified parameters (its table of the parameters of the
 generalised model, for the Lord Corporation's prototype damper, about 1.5 kN at 2.25 V), in the
@@ -288,6 +288,9 @@ class MRDamper(Element):
                 b.eta, b.v_max, b.force_scale, b.stroke_scale,
                 s, s * b.c0a, s * b.c0b, s * b.c1a, s * b.c1b, s * b.alpha_a, s * b.alpha_b, s * b.k0, s * b.k1,
                 b.stroke_scale * b.x0, g * b.gamma, g * b.beta, math.log(b.stroke_scale))
+
+    def input_range(self) -> tuple[float, float]:
+        return 0.0, self.params.v_max
 
     def yield_force(self, volts: float) -> float:
         """``c1/(c0 + c1) alpha z_max`` at a steady voltage [N]: the force the hysteresis adds at large

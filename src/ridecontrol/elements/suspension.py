@@ -77,6 +77,9 @@ class Suspension:
     def input_unit(self) -> str:
         return next(e.input_unit for e in self.elements if e.input_unit is not None)
 
+    def input_range(self) -> tuple[float, float]:
+        return next(e.input_range() for e in self.elements if e.input_unit is not None)
+
     def pack(self) -> np.ndarray:
         return np.array([v for e in self.elements for v in e.pack()], dtype=float)
 

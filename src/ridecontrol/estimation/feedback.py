@@ -57,7 +57,7 @@ class EstimatedStatePolicy(Policy):
         sensors = Sensors(design.model, self.sensor_params, design.dt)  # what the estimator expects
         ekf = make_filter(design.model, sensors, self.estimator_params, design.dt, design.road, design.W, design.z0)
         noise = reading.noise_sequence(n + 1) + reading.bias
-        u_max = np.full(nu, np.inf) if plant.u_max is None else plant.u_max
+        u_min, u_max = plant.u_box
         policy = self.policy
         sampled = isinstance(policy, SampledPolicy)
         if sampled:
@@ -104,7 +104,7 @@ class EstimatedStatePolicy(Policy):
                 g = k if varying else 0
                 u = u_ff[k] - K[g] @ (z_hat - z_ref[k])
             t_plan[k], c_plan[k] = time.perf_counter() - start, time.thread_time() - start_cpu
-            u = np.clip(u, -u_max, u_max)
+            u = np.clip(u, u_min, u_max)
             U[k] = u
             U1[0] = u
             if forward(rhs, np.ascontiguousarray(Z[k]), U1, plant.W[2 * k: 2 * k + 3], plant.model.p, plant.dt,

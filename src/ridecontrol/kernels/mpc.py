@@ -107,14 +107,14 @@ def _shift(plan_u, plan_K, plan_z, K_tail, n, n_prev):
                 plan_z[j, c] = 0.0
 
 
-_SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _mat, _mat, _i8, _f8, _i8, _i8,
+_SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _i8, _f8, _i8, _i8,
               _vec,
               _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
               _vec)
 
 
 @njit(_SAMPLE, nogil=True, error_model="numpy")
-def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, n_iter, tol, s, n_road, z,
+def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, n_iter, tol, s, n_road, z,
                plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u_out):
     """One sample of the receding-horizon controller (see the module docstring).
 
@@ -125,9 +125,9 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
     Ts : sample time, the plan's step [s]
     Qz, Qu, QT : the cost; P : terminal weight of a window that ends before the road
     K_tail : shape (nu, nz), feedback of a plan's new last interval
-    u_max : shape (nu,), the force limit the plan keeps (``inf``: none)
-    lower, upper : ``-u_max`` and ``u_max`` as shape (1, nu), for the box-constrained QP of each
-        stage; shape (0, nu) without a limit (see :func:`ridecontrol.kernels.riccati_sweep_boxed`)
+    u_box : shape (2, nu), the lower and upper bounds of the inputs the plan keeps (``-inf, inf``: none)
+    lower, upper : its rows as shape (1, nu), for the box-constrained QP of each stage; shape
+        (0, nu) without bounds (see :func:`ridecontrol.kernels.riccati_sweep_boxed`)
     n_iter : Gauss-Newton iterations, >= 1; tol : stop earlier when the predicted decrease
         is below ``tol`` times the window's cost
     s, n_road : this sample and the samples of previewed road; a window ends at the road's
@@ -152,7 +152,7 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
     no_rates = np.empty((0, nz))
     _shift(plan_u, plan_K, plan_z, K_tail, n, state[0])
     state[0] = n
-    if rk4_sweep(rhs, z, plan_u[:n], plan_K[:n], plan_z[:n], u_max, W, p, Ts, 1, Z[:n + 1], U[:n], Y[:n], no_rates) >= 0:
+    if rk4_sweep(rhs, z, plan_u[:n], plan_K[:n], plan_z[:n], u_box, W, p, Ts, 1, Z[:n + 1], U[:n], Y[:n], no_rates) >= 0:
         return ROLLOUT_DIVERGED
     f = quadratic_cost(Z[:n + 1], U[:n], terminal, Qz, Qu, Ts) if n_iter > 1 else 0.0
     mu_scale = 0.0
@@ -179,7 +179,7 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
             for j in range(n):
                 for i in range(nu):
                     Uff[j, i] = U[j, i] + alpha * kff[j, i]
-            if rk4_sweep(rhs, z, Uff[:n], K[:n], Z[:n], u_max, W, p, Ts, 1, Zt[:n + 1], Ut[:n], Yt[:n], no_rates) < 0:
+            if rk4_sweep(rhs, z, Uff[:n], K[:n], Z[:n], u_box, W, p, Ts, 1, Zt[:n + 1], Ut[:n], Yt[:n], no_rates) < 0:
                 f_try = quadratic_cost(Zt[:n + 1], Ut[:n], terminal, Qz, Qu, Ts)
                 if _sufficient_decrease(f, f_try, alpha, expected[0], expected[1]):
                     break
@@ -198,27 +198,27 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, 
         for c in range(nz):
             plan_z[j, c] = Z[j, c]
     for i in range(nu):
-        u_out[i] = min(max(plan_u[0, i], -u_max[i]), u_max[i])
+        u_out[i] = min(max(plan_u[0, i], u_box[0, i]), u_box[1, i])
     return iterations
 
 
-_LOOP = _i8(RHS_TYPE, _vec, _mat, _vec, _f8, _i8, _i8, _i8,
-            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _vec, _mat, _mat, _i8, _f8, _i8,
+_LOOP = _i8(RHS_TYPE, _vec, _mat, _mat, _f8, _i8, _i8, _i8,
+            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _i8, _f8, _i8,
             _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
             _mat, _mat, _vec, _vec, _ivec)
 
 
 @njit(_LOOP, nogil=True, error_model="numpy")
-def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_stop,
-                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, n_iter, tol, n_road,
+def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_box, dt, m, s_start, s_stop,
+                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, n_iter, tol, n_road,
                     plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state,
                     Zp, Up, seconds, cpu_seconds, iterations):
     """Samples ``s_start`` to ``s_stop - 1`` of the closed loop: controller and plant.
 
     Parameters
     ----------
-    plant_rhs, plant_p, plant_W, plant_u_max, dt : the plant (its model, road inputs on its
-        half-step grid, actuator limit and step)
+    plant_rhs, plant_p, plant_W, plant_box, dt : the plant (its model, road inputs on its
+        half-step grid, the bounds of its inputs as ``u_box`` and its step)
     m : plant steps per sample (``Ts = m dt``)
     s_start, s_stop : the samples to run; the plant's state at step ``m s_start`` is ``Zp[m s_start]``
     rhs ... state : as for :func:`mpc_sample`
@@ -246,7 +246,7 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_
         for i in range(nz):
             z[i] = Zp[k, i]
         start, start_cpu = monotonic_ns(), thread_cpu_ns()
-        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_max, lower, upper, n_iter, tol, s, n_road, z,
+        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, n_iter, tol, s, n_road, z,
                             plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u)
         seconds[s] = 1e-9 * (monotonic_ns() - start)
         cpu_seconds[s] = 1e-9 * (thread_cpu_ns() - start_cpu)
@@ -256,7 +256,7 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_u_max, dt, m, s_start, s_
         for j in range(m):
             for i in range(nu):
                 held[j, i] = u[i]
-        if rk4_sweep(plant_rhs, z, held, no_gain, no_ref, plant_u_max, plant_W[2 * k: 2 * (k + m) + 1], plant_p, dt, 1,
+        if rk4_sweep(plant_rhs, z, held, no_gain, no_ref, plant_box, plant_W[2 * k: 2 * (k + m) + 1], plant_p, dt, 1,
                      Zp[k:k + m + 1], Up[k:k + m], no_stages, no_rates) >= 0:
             return s
     return -1

@@ -361,7 +361,7 @@ def _outputs_at(rhs, p, z, u, w, rows, f, y):
 
 
 @njit(nogil=True, error_model="numpy")
-def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter, tol, gtol,
+def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, n_iter, tol, gtol,
           small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u_out, seconds,
           cpu_seconds, iterations):
     """Step ``k`` of the closed loop: advance the filters, re-plan on a sample, give the force.
@@ -373,8 +373,8 @@ def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound
     dt, ps, sample_steps : the plant's step, the plan's step in plant steps, the sample in plant steps
     n_road : plant steps of previewed road; k : this step (0, 1, ... in order)
     Qz, Qu, QT : the cost; P : terminal weight of a window that ends before the road
-    bound : shape (1, nu), the plan's force limit; shape (0, nu): none
-    plant_u_max : shape (nu,), the limit of the force given (``inf``: none)
+    box : shape (2, nu), the lower and upper bounds of the inputs the plan keeps; shape (0, nu): none
+    plant_box : shape (2, nu), the bounds of the input given (``-inf, inf``: none)
     n_iter, tol, gtol, small : as for :func:`objective_gn`
     rows, filt : the output terms at the plan's step (:func:`objective_gn`)
     z : shape (nz,), the measured state
@@ -430,7 +430,7 @@ def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound
         for j in range(2 * n + 1):
             for i in range(nw):
                 W[j, i] = Wc[2 * k + j * ps, i]
-        status = objective_gn(rhs, jac, p, z, W, ps * dt, Qz, Qu, QT if k + n * ps == n_road else P, -bound, bound,
+        status = objective_gn(rhs, jac, p, z, W, ps * dt, Qz, Qu, QT if k + n * ps == n_road else P, box[:1], box[1:],
                               n_iter, tol, gtol, small, rows, filt, filters[k % ps], plan[:n], mats, cubes, lxN,
                               expected)
         state[0], state[1] = k, n
@@ -439,27 +439,27 @@ def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound
         iterations[s] = status
     j = min((k - state[0]) // ps, state[1] - 1)
     for i in range(nu):
-        u_out[i] = min(max(plan[j, i], -plant_u_max[i]), plant_u_max[i]) if j >= 0 else 0.0
+        u_out[i] = min(max(plan[j, i], plant_box[0, i]), plant_box[1, i]) if j >= 0 else 0.0
         last[1, i] = u_out[i]
     for i in range(nz):
         last[0, i] = z[i]
     return status
 
 
-_STEP = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _i8, _mat, _mat, _mat, _mat, _mat, _vec, _i8, _f8,
+_STEP = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _i8, _mat, _mat, _mat, _mat, _mat, _mat, _i8, _f8,
             _f8, _f8, *ROWS.types, *FILTER.types, _vec, _mat, _cube, _mat, _mat, _ivec, *(_mat,) * WORK_MATRICES,
             *(_cube,) * WORK_CUBES, _vec, _vec, _vec, _vec, _vec, _ivec)
 
 
 @njit(_STEP, nogil=True, error_model="numpy")
-def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter,
+def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, n_iter,
                        tol, gtol, small, Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max, Ad, Bd, Cd, Dd, modal,
                        z, plan, filters, ring, last, state, Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN,
                        stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K, lxN, expected, u_out, seconds,
                        cpu_seconds, iterations):
     """One step from Python (:func:`_step`), with the tuples of the output terms, the filter and the work
     arrays passed flat: a tuple argument costs numba's dispatch from Python hundreds of microseconds."""
-    return _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter, tol,
+    return _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, n_iter, tol,
                  gtol, small, (Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max), (Ad, Bd, Cd, Dd, modal), z, plan,
                  filters, ring, last, state, (Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN),
                  (stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K), lxN, expected, u_out, seconds,
@@ -467,14 +467,14 @@ def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu,
 
 
 _LOOP = _i8(RHS_TYPE, _vec, _mat, _i8, _i8, RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _mat, _mat, _mat, _mat,
-            _mat, _vec, _i8, _f8, _f8, _f8, ROWS, FILTER, _mat, _cube, _mat, _mat, _ivec,
+            _mat, _mat, _i8, _f8, _f8, _f8, ROWS, FILTER, _mat, _cube, _mat, _mat, _ivec,
             types.UniTuple(_mat, WORK_MATRICES), types.UniTuple(_cube, WORK_CUBES), _vec, _vec, _vec, _vec, _ivec,
             _mat, _mat)
 
 
 @njit(_LOOP, nogil=True, error_model="numpy")
 def objective_mpc_closed_loop(plant_rhs, plant_p, plant_W, k_start, k_stop, rhs, jac, p, Wc, dt, ps, sample_steps,
-                              n_road, Qz, Qu, QT, P, bound, plant_u_max, n_iter, tol, gtol, small, rows, filt, plan,
+                              n_road, Qz, Qu, QT, P, box, plant_box, n_iter, tol, gtol, small, rows, filt, plan,
                               filters, ring, last, state, mats, cubes, lxN, expected, seconds, cpu_seconds,
                               iterations, Zp, Up):
     """Steps ``k_start`` to ``k_stop - 1`` of the closed loop: :func:`objective_mpc_step` and the plant
@@ -490,7 +490,7 @@ def objective_mpc_closed_loop(plant_rhs, plant_p, plant_W, k_start, k_stop, rhs,
     for k in range(k_start, k_stop):
         for i in range(nz):
             z[i] = Zp[k, i]
-        if _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, bound, plant_u_max, n_iter, tol, gtol,
+        if _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, n_iter, tol, gtol,
                  small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u, seconds,
                  cpu_seconds, iterations) < 0:
             return k

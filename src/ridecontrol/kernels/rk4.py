@@ -22,14 +22,23 @@ from numba import types
 from .jit import njit
 from .types import JAC_TYPE, RHS_TYPE, VJP_TYPE, F8 as _f8, VEC as _vec, MAT as _mat, CUBE as _cube
 
-__all__ = ["rk4_sweep", "forward", "adjoint", "adjoint_dense", "quadratic_cost"]
+__all__ = ["rk4_sweep", "no_box", "forward", "adjoint", "adjoint_dense", "quadratic_cost"]
+
+
+@njit(nogil=True)
+def no_box(nu):
+    """The ``u_box`` of unbounded inputs."""
+    box = np.empty((2, nu))
+    box[0] = -np.inf
+    box[1] = np.inf
+    return box
 
 
 @njit(
-    types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _vec, _mat, _vec, _f8, types.int64, _mat, _mat, _cube, _mat),
+    types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _mat, _mat, _vec, _f8, types.int64, _mat, _mat, _cube, _mat),
     nogil=True, error_model="numpy",
 )
-def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, every, Z, U, Y, F):
+def rk4_sweep(rhs, z0, Uff, K, Zref, u_box, W, p, dt, every, Z, U, Y, F):
     """The RK4 sweep under the control ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))`` held on each step.
 
     The one definition of the step. :func:`forward` (open loop), :func:`ridecontrol.kernels.closed_loop`
@@ -46,7 +55,8 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, every, Z, U, Y, F):
     Uff : shape (N, nu), feedforward
     K : shape (N, nu, nz), (1, nu, nz) for one gain, or (0, nu, nz) for open loop
     Zref : shape (N, nz), reference states (any shape (0, nz) when ``K`` is empty)
-    u_max : shape (nu,), force limits (``inf``: unbounded); ``sat`` clips to ``[-u_max, u_max]``
+    u_box : shape (2, nu), the lower and upper bounds of the inputs (``-inf, inf``: none); ``sat``
+        clips to them
     W : shape (2N+1, nw), road inputs on the half-step grid
     p : model parameters
     dt : step [s]
@@ -99,7 +109,7 @@ def rk4_sweep(rhs, z0, Uff, K, Zref, u_max, W, p, dt, every, Z, U, Y, F):
             if feedback:
                 for i in range(nz):
                     acc -= K[g, j, i] * (z[i] - Zref[k, i])
-            u[j] = min(max(acc, -u_max[j]), u_max[j])
+            u[j] = min(max(acc, u_box[0, j]), u_box[1, j])
             U[k, j] = u[j]
         for j in range(nw):
             w0[j] = w2[j]
@@ -154,8 +164,8 @@ def forward(rhs, z0, U, W, p, dt, Z, Y):
     :func:`rk4_sweep` without feedback or bound; the arguments and the return value are its.
     """
     nu, nz = U.shape[1], z0.shape[0]
-    return rk4_sweep(rhs, z0, U, np.empty((0, nu, nz)), np.empty((0, nz)), np.full(nu, np.inf),
-                     W, p, dt, 1, Z, U, Y, np.empty((0, nz)))
+    return rk4_sweep(rhs, z0, U, np.empty((0, nu, nz)), np.empty((0, nz)), no_box(nu), W, p, dt, 1, Z, U, Y,
+                     np.empty((0, nz)))
 
 
 @njit(nogil=True)

@@ -35,7 +35,7 @@ import numpy as np
 from numba import types
 
 from .jit import njit
-from .rk4 import rk4_sweep
+from .rk4 import no_box, rk4_sweep
 from .types import (
     DFDP_TYPE, JAC_TYPE, RHS_TYPE, F8 as _f8, I8 as _i8, VEC as _vec, IVEC as _ivec, MAT as _mat, CUBE as _cube,
 )
@@ -85,7 +85,7 @@ def sensitivity_sweep(rhs, jac, dfdp, z0, S0, U, W, p, dt, cols, n_dfdp, every, 
     stride = every if plain else 1
     end = n_steps // stride  # the row of the last point in the kept grid
     grid = Z if plain else Zg
-    failed = rk4_sweep(rhs, z0, U[:n_steps], np.empty((0, nu, nz)), np.empty((0, nz)), np.full(nu, np.inf), W, p, dt,
+    failed = rk4_sweep(rhs, z0, U[:n_steps], np.empty((0, nu, nz)), np.empty((0, nz)), no_box(nu), W, p, dt,
                        stride, grid, U[:n_steps], Yg, F[:end])
     if failed >= 0:
         return failed

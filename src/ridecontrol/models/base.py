@@ -168,6 +168,13 @@ class Model(ABC):
         return len(self.input_names)
 
     @property
+    def input_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)``, each of shape (nu,): the values each input can take at all (a force:
+        unbounded; an MR damper's voltage command: ``[0, v_max]``). The optimisers keep this box
+        (within the actuator's ``|u| <= u_max``)."""
+        return np.full(self.n_inputs, -np.inf), np.full(self.n_inputs, np.inf)
+
+    @property
     @abstractmethod
     def p(self) -> np.ndarray:
         """Parameters packed for the compiled functions, float64 array."""

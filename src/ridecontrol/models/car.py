@@ -57,6 +57,8 @@ class Car(Model):
         self._corner_at = tuple((n_mech + c * first.n_states, len(car) + c * len(packs[0]))
                                 for c in range(len(self.corners)))
         self.hysteresis_states = tuple(iq + j for iq, _ in self._corner_at for j in first.following_states())
+        ranges = np.array([s.input_range() for s in self.suspensions], dtype=float)
+        self._input_range = (ranges[:, 0].copy(), ranges[:, 1].copy())
         self.signal_units = {**type(self).signal_units,
                              **{name: first.input_unit for name in self.input_names}}
         if first.input_unit != "N":  # an MR damper's voltage command: no actuator force
@@ -124,6 +126,11 @@ class Car(Model):
         return self._p
 
     # --- what the suspensions give ---------------------------------------------------------
+
+    @property
+    def input_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per corner, the range of the input its suspension takes (an MR damper's: ``[0, v_max]``)."""
+        return self._input_range[0].copy(), self._input_range[1].copy()
 
     def hysteresis_gains(self):
         return tuple((self._corner_at[c][0] + j, c, g) for c, s in enumerate(self.suspensions)

@@ -63,7 +63,8 @@ def resolve_method(method, bounded: bool, key: str = "method") -> type["Optimize
         raise ConfigError(key, f"must be one of {sorted(METHODS)} or an Optimizer class, got {method!r}")
     if bounded and not cls.handles_bounds:
         bounded_ones = [name for name, c in METHODS.items() if c.handles_bounds]
-        raise ConfigError(key, f"{cls.name} does not handle the force limit [actuator] u_max; "
+        raise ConfigError(key, f"{cls.name} does not handle the force limit [actuator] u_max (nor an MR "
+                               f"damper's input range [0, v_max]); "
                                f"use {', '.join(bounded_ones)} ({DEFAULT_BOUNDED_METHOD} is the default then)")
     return cls
 

@@ -2,7 +2,7 @@
 
 Both take a projected line search with guaranteed sufficient decrease (Armijo), refined
 by one quadratic-interpolation step so that it comes close to exact on this nearly
-quadratic cost. Bounds ``|u| <= u_max`` are kept by projecting each trial point.
+quadratic cost. Bounds ``u_min <= u <= u_max`` are kept by projecting each trial point.
 """
 
 from __future__ import annotations

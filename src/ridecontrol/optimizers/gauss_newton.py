@@ -54,7 +54,7 @@ class GaussNewton(Optimizer):
         self.expected = np.empty(2)
         # bounds on u for the sweep: one row for every step, or none (the unbounded Cholesky step)
         self.upper = np.empty((0, nu)) if p.u_max is None else p.u_max[None, :].copy()
-        self.lower = -self.upper
+        self.lower = np.empty((0, nu)) if p.u_max is None else p.u_min[None, :].copy()
         self.bounded = p.u_max is not None
         self._no_shift = np.empty((0, nu))  # lq_sweep's bounds are on the step
         self.Z_new = np.empty((n + 1, nz))

@@ -57,8 +57,8 @@ class Objective:
         self._start = (problem.n_forward, problem.n_adjoint)
         self._t0 = time.perf_counter()
         if problem.u_max is not None:
-            bound = np.broadcast_to(problem.u_max * self.scale, problem.control_shape).ravel()
-            self.lower, self.upper = -bound, bound.copy()
+            self.lower, self.upper = (np.broadcast_to(b * self.scale, problem.control_shape).ravel().copy()
+                                      for b in (problem.u_min, problem.u_max))
         else:
             self.lower = self.upper = None
 
@@ -67,8 +67,8 @@ class Objective:
 
     def to_u(self, x) -> np.ndarray:
         u = (x / self.scale).reshape(self.problem.control_shape)
-        # x / scale can land one rounding above u_max: the control itself stays within the limit
-        return u if self.lower is None else np.clip(u, -self.problem.u_max, self.problem.u_max)
+        # x / scale can land one rounding outside the box: the control itself stays within it
+        return u if self.lower is None else np.clip(u, self.problem.u_min, self.problem.u_max)
 
     def project(self, x) -> np.ndarray:
         return x if self.lower is None else np.clip(x, self.lower, self.upper)

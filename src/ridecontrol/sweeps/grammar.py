@@ -273,7 +273,7 @@ def parse_sweep(data: dict, folder: str | Path = ".") -> Sweep:
     _known_options(kind, work, work_table)
     options = validated(work.options, "work", **work_table)
     if isinstance(options, SolverOptions):
-        resolve_method(options.method, config.u_max is not None, key="work.method")
+        resolve_method(options.method, config.bounded, key="work.method")
     combine = data.get("combine", "grid")
     if combine not in ("grid", "zip"):
         raise ConfigError("combine", f'must be "grid" or "zip", got {combine!r}')

@@ -30,15 +30,15 @@ def main(argv=None):
     config = Config.from_dict(data)
     problem = config.problem()
     params = config.sections["controllers"]
-    print("| voltage [V] | a_w (Wk) [m/s^2] | travel rms [m] | tyre load rms [-] |")
-    print("|---|---|---|---|")
+    print("| voltage [V] | a_w (Wk) [m/s^2] | travel rms [m] | travel max [m] | tyre load rms [-] |")
+    print("|---|---|---|---|---|")
     rows = []
     for volts in args.voltages:
         controller = CONTROLLERS["semi_fixed"](params.with_settings("semi_fixed", voltage=volts))
         m = evaluate(problem, controller.design(problem)).metrics
         rows.append((volts, m["wk_rms_body_acceleration"]))
         print(f"| {volts:g} | {m['wk_rms_body_acceleration']:.4f} | {m['rms_suspension_travel']:.4f} | "
-              f"{m['rms_tyre_load_ratio']:.4f} |", flush=True)
+              f"{m['max_suspension_travel']:.4f} | {m['rms_tyre_load_ratio']:.4f} |", flush=True)
     best = min(rows, key=lambda r: r[1])
     print(f"best fixed voltage of these: {best[0]:g} V, a_w {best[1]:.4f} m/s^2")
 

@@ -379,3 +379,24 @@ def test_compare_on_the_semi_active_car_gives_its_input_in_volts(tmp_path, capsy
     texts = [t for ax in figure.axes for t in (ax.get_ylabel(), ax.get_title())]
     assert "input $u$ [V]" in texts, texts
     assert not [t for t in texts if "[N]" in t or "[W]" in t or "force" in t], texts
+
+
+def test_a_sweep_of_semi_active_cars_gives_its_input_in_volts(tmp_path):
+    """results.units.json of every work kind: the effort columns in V on a semi-active car, in N on the paper's."""
+    from ridecontrol.sweeps import load_sweep
+    from ridecontrol.sweeps.outputs import column_units
+
+    (tmp_path / "semi.toml").write_text(EXAMPLE.read_text())
+    for kind, column in (("simulate", "rms_force"), ("optimize", "u_max_abs"), ("compare", "semi_skyhook.rms_force")):
+        text = f'[work]\nkind = "{kind}"\n[axes]\n"vehicle.m2" = [250.0, 300.0]\n'
+        semi = column_units(load_sweep(_write(tmp_path, f'base = "semi.toml"\n{text}', f"{kind}.toml")))
+        paper = column_units(load_sweep(_write(tmp_path, text, f"{kind}_paper.toml")))
+        assert (semi[column], paper[column]) == ("V", "N"), kind
+        if kind == "simulate":
+            assert (semi["mean_power"], paper["mean_power"]) == ("V m/s", "W")
+
+
+def _write(folder, text, name):
+    path = folder / name
+    path.write_text(text)
+    return path

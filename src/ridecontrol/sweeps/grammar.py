@@ -120,7 +120,7 @@ class Sweep:
 
     @cached_property
     def units(self) -> dict:
-        return self.work.units_for(MODELS[self.config.model_kind])
+        return self.work.units_for(self.config.model())  # the configured car: its input's unit
 
     @cached_property
     def cases(self) -> list[Case]:

@@ -47,8 +47,9 @@ class Work:
         ``main_metric(model_cls)``).
     timing : tuple of str
         Metrics that measure time: they vary between runs, so determinism checks skip them.
-    units : dict
-        Metric -> unit, for axis labels.
+    units : dict, or callable
+        Metric -> unit, for axis labels and ``results.units.json``; or ``units(model) -> dict``,
+        ``model`` the case's configured model (whose input may be a voltage, not a force).
     """
 
     name: str
@@ -57,7 +58,7 @@ class Work:
     metrics: tuple[str, ...] | Callable[[type], tuple[str, ...]]
     main_metric: str | Callable[[type], str]
     timing: tuple[str, ...] = ()
-    units: dict | Callable[[type], dict] = field(default_factory=dict)
+    units: dict | Callable[[Any], dict] = field(default_factory=dict)
 
     def columns(self, model_cls) -> tuple[str, ...]:
         """The table columns for cases of ``model_cls``."""
@@ -66,8 +67,8 @@ class Work:
     def main_for(self, model_cls) -> str:
         return self.main_metric(model_cls) if callable(self.main_metric) else self.main_metric
 
-    def units_for(self, model_cls) -> dict:
-        return self.units(model_cls) if callable(self.units) else self.units
+    def units_for(self, model) -> dict:
+        return self.units(model) if callable(self.units) else self.units
 
 
 #: ``[work] kind`` -> :class:`Work`.
@@ -111,7 +112,7 @@ def _simulate_columns(model_cls) -> dict:
     """Column -> unit of a simulate case: the amplitudes, the cost and the ride metrics."""
     units = dict(zip(model_cls.state_names, model_cls.state_units))
     return ({name.upper(): units.get(name, "-") for name in _amplitude_names(model_cls)} | {"cost": "-"}
-            | _metric_units())
+            | _metric_units(model_cls))
 
 
 OptimizeOptions = SolverOptions
@@ -161,10 +162,17 @@ register_work(Work(
     metrics=lambda m: tuple(_simulate_columns(m)), main_metric=lambda m: _main_amplitude(m).upper(),
     units=_simulate_columns,
 ))
-def _metric_units() -> dict:
-    from ..analysis import METRICS
+def _metric_units(model=None) -> dict:
+    """The ride metrics' units; on a ``model`` whose input is not a force (an MR damper's voltage), the
+    effort metrics' in the input's unit."""
+    from ..analysis.ride import metric_columns
 
-    return {name: unit for name, (unit, _) in METRICS.items()}
+    return {name: unit for name, (unit, _) in metric_columns(_input_unit(model)).items()}
+
+
+def _input_unit(model=None) -> str:
+    """The unit of a configured model's input; a force's for a model class (whose columns, not units, are asked)."""
+    return "N" if model is None or isinstance(model, type) else model.unit(model.input_names[0])
 
 
 register_work(Work(
@@ -172,8 +180,8 @@ register_work(Work(
     metrics=lambda m: ("cost_uncontrolled", "cost_optimal", *_amplitude_columns(m), "u_max_abs", *_metric_units(),
                        "iterations", "converged", "solve_time_s"),
     main_metric=lambda m: _amplitude_columns(m).popitem()[0], timing=("solve_time_s",),
-    units=lambda m: {"cost_uncontrolled": "-", "cost_optimal": "-", **_amplitude_columns(m), "u_max_abs": "N",
-                     **_metric_units(), "iterations": "-", "solve_time_s": "s"},
+    units=lambda m: {"cost_uncontrolled": "-", "cost_optimal": "-", **_amplitude_columns(m),
+                     "u_max_abs": _input_unit(m), **_metric_units(m), "iterations": "-", "solve_time_s": "s"},
 ))
 
 #: Per controller, the columns of a ``compare`` case (see :data:`ridecontrol.comparison.COLUMNS`).
@@ -214,5 +222,6 @@ register_work(Work(
     name="compare", options=CompareOptions, run=compare_case,
     metrics=tuple(f"{c}.{m}" for c in _all_controllers() for m in COMPARE_METRICS),
     main_metric="tracking.wk_rms_body_acceleration",
-    units={f"{c}.{m}": u for c in _all_controllers() for m, u in _COMPARE_UNITS.items()},
+    units=lambda m: {f"{c}.{name}": _metric_units(m).get(name, unit) for c in _all_controllers()
+                     for name, unit in _COMPARE_UNITS.items()},
 ))

@@ -17,6 +17,8 @@ from ridecontrol.roads import DelayedRoad, ISO8608Road
 from ridecontrol.sweeps.grammar import parse_sweep
 from ridecontrol.sweeps.task import run_case
 
+from .test_objectives import EXAMPLES
+
 #: Bouc-Wen data that make the quarter-car linear: a linear spring, ds/dt = a dd.
 LINEAR = BoucWenParams(alpha=1.0, a=1.0, beta=0.0, gamma=0.0, p=2.0)
 
@@ -55,8 +57,6 @@ def test_with_a_force_limit_it_reproduces_the_control_limited_optimum():
 
 def comfort(T):
     """examples/comfort_iso_c.toml (Wk-weighted comfort, soft travel limit, tyre load, 3 kN) over ``T``."""
-    from .test_objectives import EXAMPLES
-
     return load_config(EXAMPLES / "comfort_iso_c.toml").replace(horizon=Horizon(T=T, dt=0.001)).problem()
 
 
@@ -141,6 +141,23 @@ def test_a_plan_step_on_the_papers_cost_is_refused_naming_the_field():
     with pytest.raises(ConfigError, match="output terms") as error:
         mpc(short().problem(), horizon=0.1, plan_step=0.002)
     assert error.value.key == "controllers.mpc.plan_step"
+
+
+def test_compare_refuses_a_bad_mpc_setting_before_it_designs_any_controller(tmp_path, monkeypatch, capsys):
+    """The lqr and optimal designs come first in the list: a plan step that does not divide the sample
+    time is refused before either runs, naming the field, with nothing written."""
+    import ridecontrol.controllers.core as core
+
+    designed = []
+    monkeypatch.setattr(core.LQR, "design", lambda self, problem, cache=None: designed.append(self.name))
+    path = tmp_path / "c.toml"
+    path.write_text((EXAMPLES / "comfort_iso_c.toml").read_text().replace("T = 5.0", "T = 0.5")
+                    + '\n[controllers.mpc]\nhorizon = 0.1\nplan_step = 0.005\nsample_time = 0.002\n')
+    status = main(["compare", "--config", str(path), "--out", str(tmp_path / "out"),
+                   "--controllers", "lqr,optimal,mpc"])
+    assert status == 2 and designed == []
+    assert "controllers.mpc.plan_step: must divide sample_time" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 def _affine_rk4_step(model, Ts):

@@ -333,6 +333,10 @@ class Controller(ABC):
         """Raise :class:`UnsupportedModel` unless :meth:`supports`."""
         require(model, cls.requires, f"controller {cls.name!r}")
 
+    def check(self, problem) -> None:
+        """Raise :class:`ConfigError` for settings that cannot work on ``problem``, without the work of
+        :meth:`design`: a study checks every controller before it designs the first. None by default."""
+
     @abstractmethod
     def design(self, problem, cache: dict | None = None) -> Policy:
         """The policy for ``problem`` (its model, road, horizon and weights)."""
@@ -479,7 +483,10 @@ def build_controllers(params: ControllerParams | None = None, names=None, model=
 
 
 def design_all(controllers, problem, progress=None) -> list[Policy]:
-    """Design every controller on ``problem``, sharing one cache; ``progress(name)`` before each."""
+    """Design every controller on ``problem``, sharing one cache; ``progress(name)`` before each. Every
+    controller's settings are checked (:meth:`Controller.check`) before the first design."""
+    for controller in controllers:
+        controller.check(problem)
     cache: dict = {}
     policies = []
     for controller in controllers:

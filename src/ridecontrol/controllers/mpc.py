@@ -46,10 +46,9 @@ from __future__ import annotations
 
 import time
 
+from typing import Annotated, Literal, NamedTuple
+
 import numpy as np
-
-from typing import Annotated, Literal
-
 from pydantic import Field, Strict
 from pydantic.dataclasses import dataclass
 
@@ -183,6 +182,61 @@ def _whole(ratio: float, key: str, rule: str) -> int:
     return n
 
 
+class MPCGrid(NamedTuple):
+    """How an mpc samples a problem, every setting checked (:func:`mpc_grid`)."""
+
+    sample_time: float
+    sample_steps: int  # steps dt per sample
+    n_samples: int
+    horizon_samples: int  # samples per window
+    n_road: int  # samples of previewed road
+    plan_steps: int  # steps dt per step of the plan's grid (on [objective] terms; 1 otherwise)
+    plan_length: int  # plan steps per window (on [objective] terms; horizon_samples otherwise)
+    plan_cost: object  # the output terms on the plan's grid (an OutputCost), or None
+
+
+def mpc_grid(problem, settings) -> MPCGrid:
+    """The sampling of an mpc with ``settings`` on ``problem``; :class:`ConfigError` naming the setting
+    that does not fit (a sample time that is no whole number of steps, a plan step that does not divide
+    it, a window that would not fit in memory, ...)."""
+    dt = problem.dt
+    Ts = dt if settings.sample_time is None else settings.sample_time
+    on_outputs = getattr(problem, "output_cost", None) is not None
+    if settings.plan_step is not None and not on_outputs:
+        raise ConfigError("controllers.mpc.plan_step", "applies to a plan on [objective] output terms; on the "
+                                                       "paper's cost the plan steps once per sample_time")
+    sample_steps = _whole(Ts / dt, "controllers.mpc.sample_time", f"must be a whole number of steps dt = {dt:g} s")
+    n_samples = _whole(problem.n_steps / sample_steps, "controllers.mpc.sample_time",
+                       f"must divide T = {problem.horizon.T:g} s into whole samples")
+    horizon_samples = _whole(settings.horizon / Ts, "controllers.mpc.horizon",
+                             f"must be a whole number of samples of {Ts:g} s")
+    if not settings.fixed_horizon:
+        horizon_samples = min(horizon_samples, n_samples)
+    # samples of previewed road: to T, or a whole horizon past it for windows of fixed length
+    n_road = n_samples + (horizon_samples if settings.fixed_horizon else 0)
+    check_mpc_memory(problem.model, settings, n_samples, horizon_samples, n_road, sample_steps, on_outputs)
+    if not on_outputs:
+        return MPCGrid(Ts, sample_steps, n_samples, horizon_samples, n_road, 1, horizon_samples, None)
+    from ..costs import OutputCost
+
+    h = dt if settings.plan_step is None else settings.plan_step
+    plan_steps = _whole(h / dt, "controllers.mpc.plan_step", f"must be a whole number of steps dt = {dt:g} s")
+    if sample_steps != 1 and sample_steps % plan_steps:
+        # measured on examples/comfort_iso_c.toml: a 5 ms plan re-planned every 1, 5 or 10 ms cut a_w
+        # by 47-52 %, re-planned every 2 or 4 ms it rode worse than the passive car
+        raise ConfigError("controllers.mpc.plan_step", f"must divide sample_time = {Ts:g} s, or "
+                                                       f"sample_time must be dt (a re-plan every step)")
+    plan_length = _whole(settings.horizon / (plan_steps * dt), "controllers.mpc.horizon",
+                         f"must be a whole number of plan steps of {plan_steps * dt:g} s")
+    if not settings.fixed_horizon:
+        plan_length = min(plan_length, problem.n_steps // plan_steps)
+    try:
+        cost = problem.output_cost if plan_steps == 1 else OutputCost(problem.model, problem.objective, plan_steps * dt)
+    except ConfigError as error:
+        raise ConfigError("controllers.mpc.plan_step", error.rule) from None
+    return MPCGrid(Ts, sample_steps, n_samples, horizon_samples, n_road, plan_steps, plan_length, cost)
+
+
 def _handles(model) -> tuple:
     """``(rhs, jac)`` of ``model`` for the kernels called from Python once per sample or step
     (:func:`ridecontrol.kernels.types.addressed`)."""
@@ -213,22 +267,13 @@ class MPCPolicy(SampledPolicy):
     """
 
     def __init__(self, problem, settings, info: dict):
-        Ts = info["sample_time_s"]
-        super().__init__("mpc", _whole(Ts / problem.dt, "controllers.mpc.sample_time",
-                                       f"must be a whole number of steps dt = {problem.dt:g} s"), info)
+        self.grid = grid = mpc_grid(problem, settings)
+        Ts = grid.sample_time
+        super().__init__("mpc", grid.sample_steps, info)
         model = problem.model
         self.model, self.dt, self.Ts = model, problem.dt, Ts
         self.n_steps, self.t0 = problem.n_steps, problem.t0
-        self.n_samples = _whole(problem.n_steps / self.sample_steps, "controllers.mpc.sample_time",
-                                f"must divide T = {problem.horizon.T:g} s into whole samples")
-        self.horizon_samples = _whole(settings.horizon / Ts, "controllers.mpc.horizon",
-                                      f"must be a whole number of samples of {Ts:g} s")
-        if not settings.fixed_horizon:
-            self.horizon_samples = min(self.horizon_samples, self.n_samples)
-        # samples of previewed road: to T, or a whole horizon past it for windows of fixed length
-        self.n_road = self.n_samples + (self.horizon_samples if settings.fixed_horizon else 0)
-        check_mpc_memory(model, settings, self.n_samples, self.horizon_samples, self.n_road, self.sample_steps,
-                         getattr(problem, "output_cost", None) is not None)
+        self.n_samples, self.horizon_samples, self.n_road = grid.n_samples, grid.horizon_samples, grid.n_road
         times = problem.t0 + 0.5 * Ts * np.arange(2 * self.n_road + 1)
         self.Wc = np.ascontiguousarray(model.road_inputs(preview_road(problem.road, settings), times), dtype=float)
         self.Qz, self.Qu, self.QT = problem.Qz, problem.Qu, problem.QT
@@ -392,34 +437,18 @@ class ObjectiveMPCPolicy(MPCPolicy):
     """
 
     def __init__(self, problem, settings, info: dict):
-        from ..costs import OutputCost
         from ..problem import OptimalControlProblem
 
         super().__init__(problem, settings, info)
         self.replan_steps, self.sample_steps = self.sample_steps, 1  # act() every step, re-plan every sample
-        h = problem.dt if settings.plan_step is None else settings.plan_step
-        self.plan_steps = _whole(h / problem.dt, "controllers.mpc.plan_step",
-                                 f"must be a whole number of steps dt = {problem.dt:g} s")
+        self.plan_steps, self.plan_length = self.grid.plan_steps, self.grid.plan_length
         self.plan_step = self.plan_steps * problem.dt
-        if self.replan_steps != 1 and self.replan_steps % self.plan_steps:
-            # measured on examples/comfort_iso_c.toml: a 5 ms plan re-planned every 1, 5 or 10 ms cut a_w
-            # by 47-52 %, re-planned every 2 or 4 ms it rode worse than the passive car
-            raise ConfigError("controllers.mpc.plan_step", f"must divide sample_time = {info['sample_time_s']:g} s, or "
-                                                           f"sample_time must be dt (a re-plan every step)")
-        self.plan_length = _whole(settings.horizon / self.plan_step, "controllers.mpc.horizon",
-                                  f"must be a whole number of plan steps of {self.plan_step:g} s")
-        if not settings.fixed_horizon:
-            self.plan_length = min(self.plan_length, self.n_steps // self.plan_steps)
         n = self.n_road * self.replan_steps
         self.planner = OptimalControlProblem(self.model, preview_road(problem.road, settings), problem.z0,
                                              Horizon(T=n * self.dt, dt=self.dt), problem.weights,
                                              t0=problem.t0, objective=problem.objective)
         self.planner.u_min, self.planner.u_max = self.u_min, self.u_max  # the plan's box
-        try:
-            cost = self.planner.output_cost if self.plan_steps == 1 else \
-                OutputCost(self.model, problem.objective, self.plan_step)
-        except ConfigError as error:
-            raise ConfigError("controllers.mpc.plan_step", error.rule) from None
+        cost = self.planner.output_cost if self.plan_steps == 1 else self.grid.plan_cost
         self._terms = _compiled_terms(cost)
         self._n_filter_states = cost.n_filter_states
         options = SolverOptions()  # the optimiser's stopping tests, as the Python plan has them
@@ -569,15 +598,15 @@ class MPC(Controller):
     name, label = "mpc", "MPC (receding horizon)"
     Settings = MPCSettings
 
+    def check(self, problem):
+        mpc_grid(problem, self.settings)
+
     def design(self, problem, cache=None):
         p = self.settings
         Ts = problem.dt if p.sample_time is None else p.sample_time
         info = {"horizon_s": p.horizon, "sample_time_s": Ts, "iterations_per_sample": p.iterations,
                 "terminal": p.terminal, "preview_delay_s": p.preview_delay, "preview_noise": p.preview_noise}
         planned_on_outputs = getattr(problem, "output_cost", None) is not None
-        if p.plan_step is not None and not planned_on_outputs:
-            raise ConfigError("controllers.mpc.plan_step", "applies to a plan on [objective] output terms; on the "
-                                                           "paper's cost the plan steps once per sample_time")
         policy = (ObjectiveMPCPolicy if planned_on_outputs else MPCPolicy)(problem, p, info)
         policy.info |= {"horizon_samples": policy.horizon_samples,
                         "u_max": None if policy.u_max is None else policy.u_max.tolist(),

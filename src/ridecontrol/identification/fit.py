@@ -235,7 +235,7 @@ def check_signals(model, record: Record, signals, validation: Record | None = No
     if not names:
         raise ConfigError("identify.signals", f"names no signal; give one or more of the record's "
                                               f"{list(record.signals)}")
-    measurable = model.measurable()
+    measurable = model.record_signals()
     for name in names:
         if not isinstance(name, str) or name not in measurable:
             raise ConfigError("identify.signals", f"{shown(name, 40)} is not a signal of {model.name}; choose "

@@ -99,7 +99,7 @@ def check_record(model, columns: dict[str, np.ndarray], source: str = "record") 
     if "t" not in columns:
         raise ConfigError("record", f"{source} has no column t (time [s]); its columns are "
                                     f"{quote_content(','.join(columns))}")
-    measurable = model.measurable()
+    measurable = model.record_signals()
     known = {"t", *model.input_names, *model.road_input_names, *measurable}
     for name in columns:
         if name not in known:

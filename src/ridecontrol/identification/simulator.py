@@ -86,12 +86,21 @@ class RecordSimulator:
         measurable = model.measurable()
         self.signals = tuple(record.signals if signals is None else signals)
         for name in self.signals:
-            if name not in measurable:
+            if name not in measurable and name not in model.nonlinear_outputs:
                 raise ConfigError("identify.signals", f"{name!r} is not a signal of {model.name}; "
-                                                      f"choose from {list(measurable)}")
-        shape = (len(self.signals), model.n_states)
-        self.C = np.array([measurable[n][0] for n in self.signals], dtype=float).reshape(shape)
-        self.D = np.array([measurable[n][1] for n in self.signals], dtype=float).reshape(shape)
+                                                      f"choose from {list(model.record_signals())}")
+        # the kernel forms the linear signals C z + D f; a nonlinear output is formed after it from the
+        # states and their sensitivities at the samples, which the kernel then also gives (as signals C = I)
+        self.linear = tuple(n for n in self.signals if n in measurable)
+        self.nonlinear = tuple(n for n in self.signals if n not in measurable)
+        rows = [measurable[n] for n in self.linear]
+        if self.nonlinear:
+            eye = np.eye(model.n_states)
+            rows += [(eye[i], np.zeros(model.n_states)) for i in range(model.n_states)]
+        shape = (len(rows), model.n_states)
+        self.C = np.array([c for c, _ in rows], dtype=float).reshape(shape)
+        self.D = np.array([d for _, d in rows], dtype=float).reshape(shape)
+        self.param_cols = np.array([c for c in self.cols if c >= 0], dtype=np.int64)
         self.n_runs = 0
         self.n_sensitivity_runs = 0
 
@@ -111,14 +120,40 @@ class RecordSimulator:
                 n_dfdp = len(model.parameters) - (len(model.parameters) - 1 not in cols)
         else:
             S0, cols, n_dfdp = np.zeros((nz, 0)), np.zeros(0, dtype=np.int64), 0
-        dy = np.empty((nsig, n, S0.shape[1]))
+        n_kernel = self.C.shape[0]
+        y_kernel, dy_kernel = (y, np.empty((nsig, n, S0.shape[1]))) if not self.nonlinear else \
+            (np.empty((n, n_kernel)), np.empty((n_kernel, n, S0.shape[1])))
         grid, stages = self._grid, self._stages if S0.shape[1] else self._stages[:0]
         failed = sensitivity_sweep(model.rhs, model.jac, model.dfdp if n_dfdp else no_dfdp, z0, S0, self.U, self.W,
                                    model.p, self.dt, cols, n_dfdp, self.substeps, self.C, self.D, grid[0], grid[1],
-                                   stages, Z, y, dy)
+                                   stages, Z, y_kernel, dy_kernel)
         if failed >= 0:
             raise SimulationDiverged(float(self.record.t[0] + (failed + 1) * self.dt))
-        return Z, y, dy if sensitivities else None
+        if not self.nonlinear:
+            return Z, y, dy_kernel if sensitivities else None
+        return (Z, *self._with_nonlinear(model, Z, y, y_kernel, dy_kernel, sensitivities))
+
+    def _with_nonlinear(self, model, Z, y, y_kernel, dy_kernel, sensitivities):
+        """The signals in :attr:`signals` order, the nonlinear ones ``g(z, u, w; theta)`` with the
+        derivatives ``g_z S + g_theta`` (``S``: the kernel's state rows, after the linear signals)."""
+        n_linear = len(self.linear)
+        S = dy_kernel[n_linear:]  # (nz, n, ntheta)
+        dy = np.empty((len(self.signals), self.record.n, S.shape[2])) if sensitivities else None
+        U, W = self.U[:: self.substeps], self.W[:: 2 * self.substeps]  # at the samples
+        cols = self.param_cols if sensitivities else np.zeros(0, dtype=np.int64)
+        for q, name in enumerate(self.signals):
+            if name in self.linear:
+                k = self.linear.index(name)
+                y[:, q] = y_kernel[:, k]
+                if sensitivities:
+                    dy[q] = dy_kernel[k]
+                continue
+            value, dz, dtheta = model.nonlinear_output(name, Z, U, W, cols)
+            y[:, q] = value
+            if sensitivities:
+                dy[q] = np.einsum("ni,int->nt", dz, S)
+                dy[q, :, : cols.size] += dtheta  # the parameters come first in theta, the initial states after
+        return y, dy
 
     def run(self, model, z0, sensitivities: bool = True):
         """Simulated signals ``y`` (n, nsignals) and, with ``sensitivities``, ``dy/dtheta`` (n, nsignals, ntheta)

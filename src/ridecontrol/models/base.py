@@ -154,6 +154,9 @@ class Model(ABC):
     #: signals a record may measure beyond the states: name -> (c, d), the signal being
     #: ``c @ z + d @ f(z, u, w)`` (so that its parameter sensitivity follows from the states')
     measurable_outputs: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+    #: signals a record may measure that are not linear in ``z`` and ``f`` (a rig's damper force
+    #: ``c1(u) ydot + k1 (x - x0)``): :meth:`nonlinear_output` gives each with its exact partials
+    nonlinear_outputs: tuple[str, ...] = ()
     rhs = None
     jac = None
     vjp = None
@@ -316,6 +319,18 @@ class Model(ABC):
         found = {name: (eye[i], np.zeros(self.n_states)) for i, name in enumerate(self.state_names)}
         return found | {name: (np.asarray(c, dtype=float), np.asarray(d, dtype=float))
                         for name, (c, d) in self.measurable_outputs.items()}
+
+    def nonlinear_output(self, name: str, Z: np.ndarray, U: np.ndarray, W: np.ndarray, cols: np.ndarray):
+        """One of :attr:`nonlinear_outputs` at samples of the states ``Z`` (n, nz), inputs ``U`` (n, nu) and
+        road inputs ``W`` (n, nw): ``(y (n,), dy/dz (n, nz), dy/dtheta (n, len(cols)))``, ``cols`` indices into
+        :attr:`parameters`. Its sensitivity along a record is then ``dy/dz S + dy/dtheta``, exact as the
+        states' ``S`` are."""
+        raise NotImplementedError(f"{self.name} declares no nonlinear output")
+
+    def record_signals(self) -> tuple[str, ...]:
+        """Every signal a record may measure: the states, :attr:`measurable_outputs` and
+        :attr:`nonlinear_outputs`."""
+        return (*self.measurable(), *self.nonlinear_outputs)
 
     # --- evaluation at one point ---------------------------------------------------------
 

@@ -10,11 +10,12 @@ from ..elements import BoucWen
 from .bouc_wen_benchmark import BoucWenBenchmark, BoucWenBenchmarkParams
 from .full_car import FullCar, FullCarParams
 from .half_car import HalfCar, HalfCarParams
+from .mr_damper_rig import MRDamperRig
 from .quarter_car import QuarterCar
 from ..registry import Registry
 
 __all__ = ["Model", "Mode", "Perturbation", "BoucWen", "BoucWenBenchmark", "BoucWenBenchmarkParams", "QuarterCar", "HalfCar", "HalfCarParams", "FullCar",
-           "FullCarParams", "MODELS",
+           "FullCarParams", "MRDamperRig", "MODELS",
            "register_model", "CAPABILITIES", "UnsupportedModel", "require", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE"]
 
 class _Models(Registry):
@@ -33,5 +34,5 @@ MODELS = _Models("model", Model)
 register_model = MODELS.register
 
 
-for _cls in (QuarterCar, HalfCar, BoucWenBenchmark, FullCar):
+for _cls in (QuarterCar, HalfCar, BoucWenBenchmark, FullCar, MRDamperRig):
     register_model(_cls)

@@ -2,7 +2,7 @@
 
 :func:`identify` fits; :func:`read_record` / :func:`write_record` read and write records
 (:mod:`.record` describes the CSV); :mod:`.generate` makes records (multisine, sine sweep,
-the Bouc-Wen benchmark). See docs/identification.md.
+the Bouc-Wen benchmark, the damper rig). See docs/identification.md.
 """
 
 import importlib
@@ -11,10 +11,10 @@ import importlib
 _WHERE = {"identify": "fit", "IdentificationResult": "fit", "signal_fit": "fit", "CORRELATION_LIMIT": "fit",
           "Record": "record", "read_record": "record", "write_record": "record", "generate_record": "generate",
           "benchmark_record": "generate", "benchmark_config": "generate", "multisine": "generate",
-          "sine_sweep": "generate"}
+          "sine_sweep": "generate", "damper_rig_record": "generate", "rig_config": "generate"}
 
 __all__ = ["identify", "IdentificationResult", "signal_fit", "CORRELATION_LIMIT", "Record", "read_record",
-           "write_record", "generate_record", "benchmark_record", "benchmark_config", "multisine", "sine_sweep"]
+           "write_record", "generate_record", "benchmark_record", "benchmark_config", "multisine", "sine_sweep", "damper_rig_record", "rig_config"]
 
 
 def __getattr__(name):

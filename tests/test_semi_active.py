@@ -400,3 +400,28 @@ def _write(folder, text, name):
     path = folder / name
     path.write_text(text)
     return path
+
+
+def test_frequency_and_preview_take_a_semi_active_car(tmp_path, capsys):
+    """frequency: the car linearised at rest (the MR force, a product of states, linearised by central
+    differences: exact on the linear part, checked on the passive car's linear outputs); preview: skyhook
+    is its no-preview reference (the LQR's linearisation hardly sees the voltage)."""
+    from ridecontrol.analysis.frequency import linear_outputs
+    from ridecontrol.preview import REFERENCES, SEMI_ACTIVE_REFERENCES, reference_names
+
+    config, problem = _problem(T=0.01)
+    model = problem.model
+    names = ["body_acceleration", "deflection", "tyre_load"]
+    C, D, F = linear_outputs(model, names)
+    z = np.zeros(model.n_states)
+    z[model.state_index("v2")] = 1e-4   # a small body velocity: the output moves by the linear part
+    out = model.outputs(z[None], np.zeros((1, 1)), np.zeros((1, len(model.road_input_names))))
+    for i, name in enumerate(names):
+        assert out[name][0] == pytest.approx(C[i] @ z, rel=1e-6, abs=1e-12), name
+    assert reference_names(model) == SEMI_ACTIVE_REFERENCES
+    assert reference_names(Config.from_dict({}).problem().model) == REFERENCES
+    path = tmp_path / "semi.toml"
+    path.write_text(EXAMPLE.read_text().replace("T = 5.0", "T = 0.02"))
+    assert main(["frequency", "--config", str(path), "--out", str(tmp_path / "f"), "--controllers", "passive",
+                 "--points", "50"]) == 0
+    assert "body_acceleration" in capsys.readouterr().out and (tmp_path / "f" / "transmissibility.csv").exists()

@@ -2,8 +2,8 @@
 
 For each preview length (``[controllers.mpc] horizon``, the other mpc settings as
 configured) the receding-horizon controller runs the configured plant; passive, LQR (no
-preview) and the open-loop optimum (the whole road, the bound no causal controller beats)
-are the references. Every run is scored on the problem's cost ``J`` (the whole horizon) and
+preview; on a semi-active car, whose input is a voltage, continuous skyhook) and the
+open-loop optimum (the whole road, the bound no causal controller beats) are the references. Every run is scored on the problem's cost ``J`` (the whole horizon) and
 the ISO 2631-1 Wk-weighted RMS body acceleration (over ``t >= [analysis] metrics_from``).
 
 A measured road interpolated by the global cubic spline is studied with PCHIP instead
@@ -21,10 +21,19 @@ from .controllers import build_controllers
 from .controllers.mpc import MPC
 from .roads import ISO8608Road, MeasuredRoad
 
-__all__ = ["PreviewPoint", "REFERENCES", "iso_variant", "references", "value_of_preview", "causal_road"]
+__all__ = ["PreviewPoint", "REFERENCES", "SEMI_ACTIVE_REFERENCES", "reference_names", "iso_variant", "references", "value_of_preview", "causal_road"]
 
-#: The reference controllers of the curves.
+#: The reference controllers of the curves; :func:`reference_names` of a semi-active car.
 REFERENCES = ("passive", "lqr", "optimal")
+SEMI_ACTIVE_REFERENCES = ("passive", "semi_skyhook", "optimal")
+
+
+def reference_names(model) -> tuple[str, ...]:
+    """The references on ``model``: without preview the LQR, or on a car of MR dampers (whose voltage
+    the LQR's linearisation hardly sees) continuous skyhook."""
+    from .controllers import CONTROLLERS
+
+    return SEMI_ACTIVE_REFERENCES if CONTROLLERS["semi_skyhook"].supports(model) else REFERENCES
 
 
 @dataclass(frozen=True)
@@ -59,28 +68,20 @@ def causal_road(config):
 
 
 def references(config, progress=None) -> dict:
-    """Name -> :class:`ridecontrol.comparison.Evaluation` of :data:`REFERENCES` on ``config``."""
-    controllers = build_controllers(config.sections["controllers"], REFERENCES)
-    return {e.name: e for e in compare(config.problem(), controllers, progress, config.metrics_from,
+    """Name -> :class:`ridecontrol.comparison.Evaluation` of :func:`reference_names` on ``config``."""
+    problem = config.problem()
+    controllers = build_controllers(config.sections["controllers"], reference_names(problem.model))
+    return {e.name: e for e in compare(problem, controllers, progress, config.metrics_from,
                                        config.sections["sensors"], config.sections["estimator"])}
 
 
 def check_preview(config, lengths) -> None:
-    """Refuse, before anything runs, a preview length whose mpc would not fit in memory
-    (:func:`ridecontrol.controllers.mpc.check_mpc_memory`; the longest length decides)."""
-    from .controllers.mpc import check_mpc_memory
-
+    """Refuse, before anything runs, a preview length whose mpc would not work: each as the mpc's
+    horizon (:meth:`MPC.check`: whole samples and plan steps, the memory of its window)."""
     problem = config.problem()
     params = config.sections["controllers"]
-    settings = params.of("mpc")
-    Ts = settings.sample_time or problem.dt
-    n_samples = max(1, round(problem.n_steps * problem.dt / Ts))
-    horizon = max(1, round(max(float(x) for x in lengths) / Ts))
-    if not settings.fixed_horizon:
-        horizon = min(horizon, n_samples)
-    n_road = n_samples + (horizon if settings.fixed_horizon else 0)
-    check_mpc_memory(problem.model, settings, n_samples, horizon, n_road, max(1, round(Ts / problem.dt)),
-                     getattr(problem, "output_cost", None) is not None)
+    for length in lengths:
+        MPC(params.with_settings("mpc", horizon=float(length))).check(problem)
 
 
 def value_of_preview(config, lengths):

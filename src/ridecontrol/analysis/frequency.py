@@ -69,7 +69,9 @@ def road_jacobian(model, step: float = 1e-6) -> np.ndarray:
 def linear_outputs(model, names) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(C, D, F)`` with ``y = C z + D u + F w`` for the outputs ``names``, from ``model.outputs``.
 
-    The outputs are evaluated on unit vectors; they must be linear (checked on a random point).
+    The outputs are evaluated on unit vectors when they are linear (checked on a random point);
+    otherwise (an MR damper's force, ``c1(u) ydot``, is a product of states) they are linearised at
+    rest, the point the frequency response is of, by central differences.
     """
     nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
     n = nz + nu + nw
@@ -82,7 +84,8 @@ def linear_outputs(model, names) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     M = evaluate(eye).T - evaluate(np.zeros((1, n))).T  # (ny, n)
     x = np.random.default_rng(0).normal(size=(1, n))
     if not np.allclose(evaluate(x).T, M @ x.T, rtol=1e-9, atol=1e-12 * np.abs(M).max()):
-        raise ValueError(f"the outputs {names} of {model.name} are not linear in the state, input and road")
+        h = 1e-6
+        M = (evaluate(h * eye).T - evaluate(-h * eye).T) / (2 * h)
     return M[:, :nz], M[:, nz:nz + nu], M[:, nz + nu:]
 
 

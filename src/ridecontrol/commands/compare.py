@@ -72,6 +72,16 @@ def format_table(first_heading: str, rows: dict[str, dict[str, float]], columns:
                      for line in lines)
 
 
+def box_words(box, unit: str) -> str:
+    """The input's box ``(lower, upper)`` for a title: ``|u| <= 3000 N``, ``0 <= u <= 2.25 V``, or none."""
+    lower, upper = box
+    if upper is None:
+        return "unbounded actuator"
+    if (lower == -upper).all():
+        return f"|u| <= {upper.max():g} {unit}"
+    return f"{lower.min():g} <= u <= {upper.max():g} {unit}"
+
+
 def run(args) -> int:
     config = load(args)
     from ..comparison import REQUIRES, columns, compare
@@ -83,6 +93,7 @@ def run(args) -> int:
     controllers = chosen_controllers(args, config, model)  # before the problem and the figures load
     from ..io import save_figure, write_summary, write_table
     from ..plotting import comparison_figure
+    from ..problem import input_box
 
     problem = config.problem()
     out = output_dir(args)
@@ -103,10 +114,9 @@ def run(args) -> int:
         (out / f"trajectory_{name}.csv").unlink(missing_ok=True)
     for name in set(CONTROLLERS) - {e.name for e in evaluations if getattr(e.policy, "estimation", None) is not None}:
         (out / f"estimation_{name}.csv").unlink(missing_ok=True)
-    u_max = config.u_max
     model = evaluations[0].trajectory.model
     unit = model.unit(model.input_names[0])  # N for a force actuator, V for an MR damper's command
-    title = f"{config.road.title}, " + (f"|u| <= {u_max:g} {unit}" if u_max else "unbounded actuator")
+    title = f"{config.road.title}, " + box_words(input_box(model, config.u_max), unit)
     figure = figure_name(args, "comparison")
     save_figure(comparison_figure({e.label: e.trajectory for e in evaluations}, title,
                                   {e.label: e.row() for e in evaluations}, table_columns, config.metrics_from),

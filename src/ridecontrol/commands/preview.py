@@ -17,8 +17,9 @@ UNITS = {"road": "name", "preview_s": "s", "J": "-", "wk_rms_body_acceleration":
          **{f"solve_{t}": "s" for t in _TIMES}, "solve_missed_samples": "-", "solve_mean_gn_iterations": "-"}
 #: Most preview lengths one run takes.
 MAX_LENGTHS = 1000
-STYLES = {"passive": ":", "lqr": "--", "optimal": "-."}
-REFERENCE_LABELS = {"lqr": "lqr (no preview)", "optimal": "optimal (the whole road known)"}
+STYLES = {"passive": ":", "lqr": "--", "semi_skyhook": "--", "optimal": "-."}
+REFERENCE_LABELS = {"lqr": "lqr (no preview)", "semi_skyhook": "semi_skyhook (no preview)",
+                    "optimal": "optimal (the whole road known)"}
 
 
 def register(sub) -> None:

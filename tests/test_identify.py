@@ -85,6 +85,11 @@ def test_sensitivities_match_central_differences_for_every_parameter(case):
     model = config.model()
     keys = list(model.parameters) + [f"initial_state.{n}" for n in model.state_names]
     run, theta0 = _runner(config, make_record(config), dt, z0, keys)
+    assert_sensitivities_match_central_differences(run, theta0, keys)
+
+
+def assert_sensitivities_match_central_differences(run, theta0, keys, rtol=1e-5):
+    """``run(theta, sensitivities) -> (y, dy/dtheta)``: each column of ``dy`` against central differences."""
     _, dy = run(theta0, True)
     for j, key in enumerate(keys):
         h = 1e-6 * max(abs(theta0[j]), 1e-3)
@@ -94,7 +99,7 @@ def test_sensitivities_match_central_differences_for_every_parameter(case):
         fd = (run(plus)[0] - run(minus)[0]) / (2 * h)
         scale = np.abs(fd).max()
         assert scale > 0, key
-        assert np.abs(fd - dy[:, :, j]).max() <= 1e-5 * scale, key
+        assert np.abs(fd - dy[:, :, j]).max() <= rtol * scale, key
 
 
 def test_sensitivity_taylor_remainder_is_second_order():

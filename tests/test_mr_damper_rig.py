@@ -13,6 +13,8 @@ from ridecontrol.identification.simulator import RecordSimulator
 from ridecontrol.models import MODELS
 from ridecontrol.params import ConfigError
 
+from .test_identify import assert_sensitivities_match_central_differences
+
 #: The parameters a rig fit estimates (docs/identification.md, section 7): n, A and k1 stay known.
 FITTED = ("c0a", "c0b", "k0", "c1a", "c1b", "x0", "alpha_a", "alpha_b", "gamma", "beta", "eta")
 
@@ -56,16 +58,7 @@ def test_force_sensitivities_match_central_differences():
         return sim.run(changed, z, sensitivities)
 
     theta0 = np.array([model.parameter_values()[k] for k in model.parameters] + list(z0))
-    _, dy = run(theta0, True)
-    for j, key in enumerate(keys):
-        h = 1e-6 * max(abs(theta0[j]), 1e-3)
-        plus, minus = theta0.copy(), theta0.copy()
-        plus[j] += h
-        minus[j] -= h
-        fd = (run(plus)[0] - run(minus)[0]) / (2 * h)
-        scale = np.abs(fd).max()
-        assert scale > 0, key
-        assert np.abs(fd - dy[:, :, j]).max() <= 1e-5 * scale, key
+    assert_sensitivities_match_central_differences(run, theta0, keys)
 
 
 def test_a_and_the_scale_of_alpha_trade_exactly():

@@ -181,13 +181,17 @@ def runs():
                      for name in NAMES}
 
 
-def test_commands_and_the_filtered_voltage_stay_in_the_drivers_range(runs):
-    problem, trajectories = runs
+def _assert_in_the_drivers_range(problem, trajectories):
     iu = problem.model.state_index("mr_u")
     for name, trajectory in trajectories.items():
         u, mr_u = np.array(trajectory.u), np.array(trajectory.z)[:, iu]
         assert u.min() >= 0.0 and u.max() <= V_MAX, name
         assert mr_u.min() >= -1e-12 and mr_u.max() <= V_MAX + 1e-12, name
+
+
+def test_commands_and_the_filtered_voltage_stay_in_the_drivers_range(runs):
+    problem, trajectories = runs
+    _assert_in_the_drivers_range(problem, trajectories)
     # the laws switch: each rule-based law but the fixed ones uses both ends or the inside of the range
     for name in ("semi_skyhook_on_off", "semi_skyhook", "semi_groundhook", "semi_sh_add", "semi_clipped_optimal"):
         u = np.array(trajectories[name].u)
@@ -230,13 +234,11 @@ def test_the_box_of_a_semi_active_car_is_the_drivers_range():
 def test_the_optimised_voltages_stay_in_the_box_and_meet_its_optimality_conditions(optimised):
     """gn on the voltage keeps 0 <= v <= v_max, uses both ends, and ends at a first-order point of the
     bounded problem: the exact gradient pushes out of the box where v sits on a bound (dJ/dv >= 0 at 0 V,
-    <= 0 at v_max) and is small inside; the cost is far below the soft damper's (0 V)."""
+    <= 0 at v_max) and is small inside; its cost is below the receding horizon's, below the soft damper's (0 V)."""
     problem, trajectories = optimised
-    iu = problem.model.state_index("mr_u")
+    _assert_in_the_drivers_range(problem, trajectories)
     for name, trajectory in trajectories.items():
-        u, mr_u = np.array(trajectory.u), np.array(trajectory.z)[:, iu]
-        assert u.min() >= 0.0 and u.max() <= V_MAX, name
-        assert mr_u.min() >= -1e-12 and mr_u.max() <= V_MAX + 1e-12, name
+        u = np.array(trajectory.u)
         assert u.min() == 0.0 and u.max() > 0.5 * V_MAX, name  # it uses the range, not a corner of it
     u = np.array(trajectories["optimal"].u).reshape(-1, 1)
     cost, g = problem.cost_and_gradient(u)

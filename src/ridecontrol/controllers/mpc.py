@@ -277,10 +277,13 @@ class MPCPolicy(SampledPolicy):
         times = problem.t0 + 0.5 * Ts * np.arange(2 * self.n_road + 1)
         self.Wc = np.ascontiguousarray(model.road_inputs(preview_road(problem.road, settings), times), dtype=float)
         self.Qz, self.Qu, self.QT = problem.Qz, problem.Qu, problem.QT
+        P, self.K_tail = None, np.zeros((model.n_inputs, model.n_states))
         if model.offers("linearisation"):
-            P, self.K_tail = lqr_terminal(model, problem.Qz, problem.Qu, Ts)
-        else:
-            P, self.K_tail = None, np.zeros((model.n_inputs, model.n_states))
+            try:
+                P, self.K_tail = lqr_terminal(model, problem.Qz, problem.Qu, Ts)
+            except ConfigError:  # with "QT" the LQR only seeds a window's new last interval: zero force then
+                if settings.terminal == "lqr":
+                    raise
         if settings.terminal == "QT":
             P = problem.QT
         elif P is None:

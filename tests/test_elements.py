@@ -420,6 +420,60 @@ def test_the_gradient_with_a_rate_limit_passes_the_taylor_test():
     assert result.success and result.cost < 0.5 * problem.cost(None)
 
 
+def _mpc_with_a_rate_limit(limit, comfort):
+    """mpc with 0.2 s of preview on 0.5 s: the paper's cost (the force not weighted; samples of dt) or
+    examples/comfort_iso_c.toml's (10 ms samples), with a 15 Hz lag limited to ``limit`` N/s."""
+    from ridecontrol.config import load_config
+    from ridecontrol.controllers import ControllerParams
+    from ridecontrol.controllers.mpc import MPC
+
+    from .test_objectives import EXAMPLES
+
+    suspension = {"elements": ["bouc_wen", "linear_damper", "lagged_actuator"],
+                  "parameters": {"lagged_actuator": {} if limit is None else {"rate_limit": limit}}}
+    if comfort:
+        config = load_config(EXAMPLES / "comfort_iso_c.toml")
+        config = Config.from_dict({**config.to_dict(), "horizon": {"T": 0.5, "dt": 1e-3}, "suspension": suspension})
+        settings = {"horizon": 0.2, "sample_time": 0.01}
+    else:
+        config = _rate_limited(limit, T=0.5, weights={"Qz": [1e4] * 5 + [0.0], "QT": [1e4] * 5 + [0.0]})
+        settings = {"horizon": 0.2}
+    problem = config.problem()
+    policy = MPC(ControllerParams(names=("mpc",), settings={"mpc": settings})).design(problem)
+    return problem, policy
+
+
+@pytest.mark.parametrize("comfort", [False, True], ids=["paper_cost", "comfort_cost"])
+def test_mpc_commands_only_what_the_rate_limited_actuator_follows(comfort):
+    # Through a saturated rate the model's dF/du is zero, so a plan that strays beyond |u - F| <= R tau
+    # sees no effect of its command there, and nothing but Qu holds it (windup: before the window, J
+    # above passive). The plans keep that window as each stage's box around their states, and the
+    # command given is clipped to it around the plant's force.
+    limit = 5e4
+    problem, policy = _mpc_with_a_rate_limit(limit, comfort)
+    model = problem.model
+    window = model.command_windows()
+    fa = model.state_index("fa")
+    tau = model.suspensions[0].elements[-1].params.tau
+    assert window[0].tolist() == [fa] and window[1].tolist() == [limit * tau]
+    run = policy.run(problem)
+    gap = np.abs(run.u[:, 0] - run.z[:-1, fa])
+    assert gap.max() <= limit * tau * (1 + 1e-12)
+    assert np.mean(gap > 0.999 * limit * tau) > 0.02  # the window binds: the check can fail
+    passive = problem.trajectory_cost(problem.simulate(None))
+    assert problem.trajectory_cost(run) < 0.7 * passive
+    # without a rate limit there is no window, and the plan is the plain lag's
+    assert _mpc_with_a_rate_limit(None, comfort)[0].model.command_windows() is None
+
+
+def test_the_python_comfort_planner_refuses_a_command_window():
+    from ridecontrol.controllers.mpc import MPCSettings, PythonObjectiveMPCPolicy
+
+    problem, policy = _mpc_with_a_rate_limit(5e4, comfort=True)
+    with pytest.raises(ConfigError, match=r"suspension\.parameters.*command window"):
+        PythonObjectiveMPCPolicy(problem, MPCSettings(horizon=0.2, sample_time=0.01), {})
+
+
 def test_a_rate_limit_that_is_not_positive_is_refused_naming_the_field():
     for bad in (0.0, -1e4, "fast", float("inf")):
         with pytest.raises(ConfigError, match=r"suspension\.parameters\.lagged_actuator\.rate_limit"):

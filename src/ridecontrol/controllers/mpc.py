@@ -297,6 +297,8 @@ class MPCPolicy(SampledPolicy):
         self.u_box = np.stack([self.u_min, self.u_max]) if self.bounded else unbounded_box(model.n_inputs)
         self.lower, self.upper = (self.u_box[:1].copy(), self.u_box[1:].copy()) if self.bounded else \
             (np.empty((0, model.n_inputs)),) * 2
+        # a rate-limited actuator's command windows, which the plans keep per stage (none: empty)
+        self.window_state, self.window_half = model.command_windows() or (np.empty(0, dtype=np.int64), np.empty(0))
         self.n_iter = settings.iterations
         self.solve_times = self.solve_cpu_times = np.empty(0)
         self.gn_iterations = np.empty(0, dtype=np.int64)
@@ -308,7 +310,8 @@ class MPCPolicy(SampledPolicy):
         e = np.empty
         self._plan = (e((N, nu)), e((N, nu, nz)), e((N, nz)))
         self._work = (e((N + 1, nz)), e((N, 3, nz)), e((N, nu)), e((N, nz, nz)), e((N, nz, nu)), e((N, nu)),
-                      e((N, nu, nz)), e(2), e((N + 1, nz)), e((N, 3, nz)), e((N, nu)), e((N, nu)))
+                      e((N, nu, nz)), e(2), e((N + 1, nz)), e((N, 3, nz)), e((N, nu)), e((N, nu)), e((N, nu)),
+                      e((N, nu)))
         self._state = np.zeros(1, dtype=np.int64)
         self.solve_times = np.zeros(self.n_samples)
         self.solve_cpu_times = np.zeros(self.n_samples)
@@ -317,7 +320,7 @@ class MPCPolicy(SampledPolicy):
     def _controller_args(self) -> tuple:
         m = self.model
         return (*self._functions, m.p, self.Wc, self.Ts, self.Qz, self.Qu, self.QT, self.P, self.K_tail, self.u_box,
-                self.lower, self.upper, self.n_iter, TOL)
+                self.lower, self.upper, self.window_state, self.window_half, self.n_iter, TOL)
 
     def _check_plant(self, plant) -> None:
         if (plant.n_steps, plant.dt, plant.t0) != (self.n_steps, self.dt, self.t0) \
@@ -469,7 +472,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
         self._last = np.zeros((2, max(nz, nu)))
         self._state = np.array([-1, 0], dtype=np.int64)
         self._mats = (e((N + 1, nz)), e((N + 1, nz)), e((N, m)), e((N, m)), e((N, m)), e((N, nx)), e((N, nu)),
-                      e((N, nu)), e((N, nu)), e((N, nu)), e((N + 1, nx)), e((nx, nx)))
+                      e((N, nu)), e((N, nu)), e((N, nu)), e((N + 1, nx)), e((nx, nx)), e((N, nu)), e((N, nu)))
         self._cubes = (e((N, 3, nz)), e((N, 3, nz)), e((N, nz, nz)), e((N, nz, nu)), e((N, m, nz)), e((N, m, nu)),
                        e((N, nx, nx)), e((N, nx, nu)), e((N, nx, nx)), e((N, nu, nx)), e((N, nu, nu)), e((N, nu, nx)))
         self._vectors = (e(nx), e(2), e(nu))
@@ -502,8 +505,8 @@ class ObjectiveMPCPolicy(MPCPolicy):
 
     def _cost_args(self) -> tuple:
         """The cost, the limits and the stopping tests: the kernels' arguments after the step."""
-        return (self.Qz, self.Qu, self.QT, self.P, self._box, self._plant_box, self.n_iter, *self._tolerances,
-                TOL)
+        return (self.Qz, self.Qu, self.QT, self.P, self._box, self._plant_box, self.window_state, self.window_half,
+                self.n_iter, *self._tolerances, TOL)
 
     def _work_args(self) -> tuple:
         return (self._plan, self._filters, self._ring, self._last, self._state, self._mats, self._cubes,
@@ -541,6 +544,9 @@ class PythonObjectiveMPCPolicy(ObjectiveMPCPolicy):
         super().__init__(problem, settings, info)
         if self.plan_steps != 1:
             raise ConfigError("controllers.mpc.plan_step", "the Python planner plans on the problem's grid dt")
+        if len(self.window_state):
+            raise ConfigError("suspension.parameters", "the Python planner keeps no command window (an actuator's "
+                                                       "rate limit): plan with the compiled one")
 
     def reset(self, plant) -> None:
         self._check_plant(plant)

@@ -78,6 +78,13 @@ class Element:
         """The values the corner's input can take when the element takes it (a force: any)."""
         return -np.inf, np.inf
 
+    def command_window(self) -> float | None:
+        """For an element whose first state follows the corner's input at a limited rate: the
+        half-width ``h`` of the commands ``F - h <= u <= F + h`` that keep the rate within its limit
+        (a plan keeps it as a box on the command around the state, so that it never asks for what
+        the element cannot follow); None for the others."""
+        return None
+
     @classmethod
     def parameter_names(cls) -> tuple[str, ...]:
         """Its physical parameters, the columns of ``param_partials``: the fields of :attr:`Params`."""

@@ -94,6 +94,12 @@ class LaggedActuator(Element):
     rate_partials = staticmethod(_rate_partials)
     param_partials = staticmethod(_param_partials)
 
+    def command_window(self):
+        """``R tau``: a command within it of ``F`` keeps the rate ``(u - F)/tau`` within ``+-R``, all
+        along a step held from there (``F`` moves towards the command)."""
+        limit = self.params.rate_limit
+        return None if limit is None else float(limit) * float(self.params.tau)
+
     def pack(self):
         limit = self.params.rate_limit
         return (float(self.params.tau), float("inf") if limit is None else float(limit))

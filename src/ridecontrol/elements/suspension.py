@@ -83,6 +83,17 @@ class Suspension:
     def pack(self) -> np.ndarray:
         return np.array([v for e in self.elements for v in e.pack()], dtype=float)
 
+    def command_window(self) -> tuple[int, float] | None:
+        """``(index in the suspension's states, h)`` of the element with a command window
+        (:meth:`Element.command_window`), or None."""
+        at = 0
+        for e in self.elements:
+            h = e.command_window()
+            if h is not None:
+                return at, h
+            at += e.n_states
+        return None
+
     def following_states(self) -> tuple[int, ...]:
         """Indices in the suspension's states of those that follow the deflection near rest (hysteresis)."""
         at, out = 0, []

@@ -27,7 +27,7 @@ from numba import types
 from .jit import njit
 from .types import VEC as _vec, MAT as _mat
 
-__all__ = ["box_qp", "box_qp_gains", "BOX_QP_MAX_ITER"]
+__all__ = ["box_qp", "box_qp_gains", "window_box", "clip_to_window", "BOX_QP_MAX_ITER"]
 
 _mask = types.boolean[::1]
 
@@ -269,3 +269,39 @@ def box_qp_gains(Quu, Qu, Qux, lower, upper, kff, K, free, L, work):
             else:
                 K[i, c] = 0.0
     return True
+
+
+@njit(nogil=True)
+def window_box(Z, lower, upper, window_state, window_half, stage_lower, stage_upper):
+    """Per stage ``k < len(stage_lower)``, the box ``lower, upper`` (shape (1, nu); (0, nu): none)
+    narrowed to each input's command window around the plan's state ``Z[k]``:
+    ``Z[k, s_i] - h_i <= u_k,i <= Z[k, s_i] + h_i`` where ``s_i = window_state[i] >= 0``
+    (:meth:`ridecontrol.models.Model.command_windows`), into ``stage_lower, stage_upper``.
+
+    The window is frozen at the plan's states (not a constraint on the state's step), so a plan
+    never asks for a command its actuator cannot follow: through a saturated rate the model's
+    ``dF/du`` is zero, and a plan that strays there sees no effect of its command (windup).
+    """
+    n, nu = stage_lower.shape
+    bounded = lower.shape[0] > 0
+    for k in range(n):
+        for i in range(nu):
+            lo = lower[0, i] if bounded else -np.inf
+            hi = upper[0, i] if bounded else np.inf
+            s = window_state[i]
+            if s >= 0:
+                a, b = max(lo, Z[k, s] - window_half[i]), min(hi, Z[k, s] + window_half[i])
+                # a state beyond the box (the window outside it): the box's nearest bound
+                lo, hi = (a, b) if a <= b else ((hi, hi) if a > hi else (lo, lo))
+            stage_lower[k, i] = lo
+            stage_upper[k, i] = hi
+
+
+@njit(nogil=True)
+def clip_to_window(z, window_state, window_half, u):
+    """``u`` (shape (nu,)) clipped, in place, to the command windows around the state ``z``: a
+    command the actuator cannot follow is never given (:func:`window_box`)."""
+    for i in range(window_state.shape[0]):
+        s = window_state[i]
+        if s >= 0:
+            u[i] = min(max(u[i], z[s] - window_half[i]), z[s] + window_half[i])

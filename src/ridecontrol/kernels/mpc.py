@@ -11,7 +11,9 @@ over each interval (as the plant receives it), with the RK4 step of docs/method.
    forward pass, from the new state), which gives a feasible trajectory and its stages;
 2. linearises the RK4 map along it and solves the window's linear-quadratic problem by one
    backward Riccati sweep, with the force limit a box-constrained QP at each stage
-   (:func:`ridecontrol.kernels.riccati_sweep_boxed`, control-limited DDP);
+   (:func:`ridecontrol.kernels.riccati_sweep_boxed`, control-limited DDP); a rate-limited
+   actuator's command window around its force (:func:`ridecontrol.kernels.boxqp.window_box`)
+   narrows each stage's box, so the plan never commands beyond what the actuator follows;
 3. applies ``u_0 + kff_0`` and keeps ``(u + kff, K, z)`` as the plan of the next sample.
 
 With ``n_iter > 1`` steps 2-3 repeat within the sample, each new step taken by a rollout
@@ -37,6 +39,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .jit import njit
+from .boxqp import clip_to_window, window_box
 from .riccati import riccati_sweep_boxed, step_jacobians
 from .rk4 import quadratic_cost, rk4_sweep
 from .types import (
@@ -107,15 +110,16 @@ def _shift(plan_u, plan_K, plan_z, K_tail, n, n_prev):
                 plan_z[j, c] = 0.0
 
 
-_SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _i8, _f8, _i8, _i8,
-              _vec,
-              _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
-              _vec)
+_SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _ivec, _vec, _i8,
+              _f8, _i8, _i8, _vec,
+              _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _mat,
+              _mat, _ivec, _vec)
 
 
 @njit(_SAMPLE, nogil=True, error_model="numpy")
-def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, n_iter, tol, s, n_road, z,
-               plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u_out):
+def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, window_state, window_half, n_iter,
+               tol, s, n_road, z, plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff,
+               stage_lower, stage_upper, state, u_out):
     """One sample of the receding-horizon controller (see the module docstring).
 
     Parameters
@@ -128,6 +132,9 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, 
     u_box : shape (2, nu), the lower and upper bounds of the inputs the plan keeps (``-inf, inf``: none)
     lower, upper : its rows as shape (1, nu), for the box-constrained QP of each stage; shape
         (0, nu) without bounds (see :func:`ridecontrol.kernels.riccati_sweep_boxed`)
+    window_state, window_half : shape (nu,), the inputs' command windows (a rate-limited actuator:
+        :func:`ridecontrol.kernels.boxqp.window_box`), kept per stage around the plan's states by
+        the QPs (``window_state[i] = -1``: none); shape (0,): no input has one
     n_iter : Gauss-Newton iterations, >= 1; tol : stop earlier when the predicted decrease
         is below ``tol`` times the window's cost
     s, n_road : this sample and the samples of previewed road; a window ends at the road's
@@ -135,7 +142,8 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, 
     z : shape (nz,), the measured state
     plan_u, plan_K, plan_z : shapes (N, nu), (N, nu, nz), (N, nz): the plan, kept between
         samples; ``N`` is the horizon in samples
-    Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff : work arrays of the window sizes
+    Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, stage_lower, stage_upper : work arrays of the
+        window sizes
     state : shape (1,) int64: the previous window's length (0 before the first sample)
     u_out : shape (nu,), output: the force to hold over this sample
 
@@ -158,11 +166,15 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, 
     mu_scale = 0.0
     for i in range(nu):
         mu_scale = max(mu_scale, Ts * Qu[i, i])
+    windowed = window_state.shape[0] > 0
+    lo, hi = (stage_lower[:n], stage_upper[:n]) if windowed else (lower, upper)
     iterations = 0
     while True:
         step_jacobians(jac, Z[:n + 1], Y[:n], U[:n], W, p, Ts, A[:n], B[:n])
+        if windowed:
+            window_box(Z, u_box[:1], u_box[1:], window_state, window_half, lo, hi)
         mu = 0.0
-        while not riccati_sweep_boxed(A[:n], B[:n], Z[:n + 1], U[:n], Ts, terminal, Qz, Qu, mu, lower, upper, kff[:n],
+        while not riccati_sweep_boxed(A[:n], B[:n], Z[:n + 1], U[:n], Ts, terminal, Qz, Qu, mu, lo, hi, kff[:n],
                                       K[:n], expected):
             mu = _raised_regularisation(mu, mu_scale)
             if mu > MU_MAX * mu_scale:
@@ -199,20 +211,23 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, 
             plan_z[j, c] = Z[j, c]
     for i in range(nu):
         u_out[i] = min(max(plan_u[0, i], u_box[0, i]), u_box[1, i])
+    clip_to_window(z, window_state, window_half, u_out)  # (the first stage's QP kept it, to rounding)
     return iterations
 
 
 _LOOP = _i8(RHS_TYPE, _vec, _mat, _mat, _f8, _i8, _i8, _i8,
-            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _i8, _f8, _i8,
-            _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _ivec,
+            RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _mat, _ivec, _vec, _i8,
+            _f8, _i8,
+            _mat, _cube, _mat, _mat, _cube, _mat, _cube, _cube, _mat, _cube, _vec, _mat, _cube, _mat, _mat, _mat,
+            _mat, _ivec,
             _mat, _mat, _vec, _vec, _ivec)
 
 
 @njit(_LOOP, nogil=True, error_model="numpy")
 def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_box, dt, m, s_start, s_stop,
-                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, n_iter, tol, n_road,
-                    plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state,
-                    Zp, Up, seconds, cpu_seconds, iterations):
+                    rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, window_state, window_half,
+                    n_iter, tol, n_road, plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff,
+                    stage_lower, stage_upper, state, Zp, Up, seconds, cpu_seconds, iterations):
     """Samples ``s_start`` to ``s_stop - 1`` of the closed loop: controller and plant.
 
     Parameters
@@ -246,8 +261,9 @@ def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_box, dt, m, s_start, s_st
         for i in range(nz):
             z[i] = Zp[k, i]
         start, start_cpu = monotonic_ns(), thread_cpu_ns()
-        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, n_iter, tol, s, n_road, z,
-                            plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff, state, u)
+        status = mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, window_state,
+                            window_half, n_iter, tol, s, n_road, z, plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K,
+                            expected, Zt, Yt, Ut, Uff, stage_lower, stage_upper, state, u)
         seconds[s] = 1e-9 * (monotonic_ns() - start)
         cpu_seconds[s] = 1e-9 * (thread_cpu_ns() - start_cpu)
         iterations[s] = status

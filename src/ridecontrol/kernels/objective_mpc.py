@@ -24,6 +24,7 @@ from numba import types
 
 from .jit import njit
 from .mpc import RICCATI_FAILED, ROLLOUT_DIVERGED, monotonic_ns, thread_cpu_ns
+from .boxqp import clip_to_window, window_box
 from .outputs import lq_direction, output_signals
 from .riccati import lq_sweep, step_jacobians
 from .rk4 import forward, quadratic_cost
@@ -45,8 +46,9 @@ ROWS = types.Tuple((_mat, _mat, _mat, _mat, _vec, _ivec, _ivec, _ivec, _f8))
 #: The Wk filter at the plan's step: Ad, Bd, Cd, Dd, and 1 if Ad is block-diagonal in 2x2 blocks (a modal
 #: form, whose zeros the Riccati sweep skips), else 0.
 FILTER = types.Tuple((_mat, _vec, _vec, _f8, _i8))
-#: Work matrices of a window: Z, Zt (N+1, nz); Y, R, S (N, m); lx (N, nx); lu, kff, dU, Ut (N, nu); lam (N+1, nx); LxxN (nx, nx).
-WORK_MATRICES = 12
+#: Work matrices of a window: Z, Zt (N+1, nz); Y, R, S (N, m); lx (N, nx); lu, kff, dU, Ut (N, nu); lam (N+1, nx); LxxN (nx, nx);
+#: the per-stage box of the command windows, stage_lower, stage_upper (N, nu).
+WORK_MATRICES = 14
 #: Work cubes: stages, stages_t (N, 3, nz); A (N, nz, nz); B (N, nz, nu); Yz (N, m, nz); Yu (N, m, nu);
 #: Ax (N, nx, nx); Bx (N, nx, nu); Lxx (N, nx, nx); Lux (N, nu, nx); Luu (N, nu, nu); K (N, nu, nx).
 WORK_CUBES = 12
@@ -226,6 +228,7 @@ def _projected_gradient_norm(Ax, Bx, lx, lu, lxN, U, lower, upper, dt, lam):
     nx = lx.shape[1]
     scale = np.sqrt(dt)
     bounded = lower.shape[0] > 0
+    per_step = lower.shape[0] > 1
     for i in range(nx):
         lam[n, i] = lxN[i]
     acc2 = 0.0
@@ -237,7 +240,8 @@ def _projected_gradient_norm(Ax, Bx, lx, lu, lxN, U, lower, upper, dt, lam):
             g /= scale
             if bounded:
                 x = U[k, j] * scale
-                g = min(max(x - g, lower[0, j] * scale), upper[0, j] * scale) - x
+                b = k if per_step else 0
+                g = min(max(x - g, lower[b, j] * scale), upper[b, j] * scale) - x
             acc2 += g * g
         for i in range(nx):
             acc = lx[k, i]
@@ -247,13 +251,14 @@ def _projected_gradient_norm(Ax, Bx, lx, lu, lxN, U, lower, upper, dt, lam):
     return np.sqrt(acc2)
 
 
-_GN = _i8(RHS_TYPE, JAC_TYPE, _vec, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _i8, _f8, _f8, _f8, ROWS, FILTER,
+_GN = _i8(RHS_TYPE, JAC_TYPE, _vec, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _ivec, _vec, _i8, _f8, _f8, _f8, ROWS,
+          FILTER,
           _mat, _mat, types.UniTuple(_mat, WORK_MATRICES), types.UniTuple(_cube, WORK_CUBES), _vec, _vec)
 
 
 @njit(_GN, nogil=True, error_model="numpy")
-def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, n_iter, tol, gtol, small, rows, filt, X0, U,
-                 mats, cubes, lxN, expected):
+def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, window_state, window_half, n_iter, tol, gtol,
+                 small, rows, filt, X0, U, mats, cubes, lxN, expected):
     """At most ``n_iter`` Gauss-Newton iterations on one window, from the warm start ``U``.
 
     Parameters
@@ -262,6 +267,8 @@ def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, n_iter, tol, 
     z0 : shape (nz,), the window's first state; W : shape (2n+1, nw), its road inputs on half steps
     dt : the plan's step [s]; Qz, Qu, QT : the quadratic cost, QT the window's terminal weight
     lower, upper : shape (1, nu), the force limit; shape (0, nu): none
+    window_state, window_half : the inputs' command windows (:func:`ridecontrol.kernels.mpc.mpc_sample`),
+        kept per stage around the iterate's states; shape (0,): none
     n_iter, tol, gtol : iteration limit, relative-decrease and gradient tests (the optimiser's)
     small : a step predicted to lower the cost by less than this share of it is not taken
     rows, filt : the output terms (:data:`ROWS`, :data:`FILTER`); X0 : shape (filtered rows, ns),
@@ -276,19 +283,27 @@ def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, n_iter, tol, 
         The iterations done, or ``ROLLOUT_DIVERGED`` / ``RICCATI_FAILED``.
     """
     n, nu = U.shape
-    Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN = mats
+    Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN, stage_lower, stage_upper = mats
     stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K = cubes
     Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam = (Z[:n + 1], Zt[:n + 1], Y[:n], R[:n], S[:n], lx[:n], lu[:n], kff[:n],
                                                 dU[:n], Ut[:n], lam[:n + 1])
     stages, stages_t, A, B, Yz, Yu = stages[:n], stages_t[:n], A[:n], B[:n], Yz[:n], Yu[:n]
     Ax, Bx, Lxx, Lux, Luu, K = Ax[:n], Bx[:n], Lxx[:n], Lux[:n], Luu[:n], K[:n]
     bounded = lower.shape[0] > 0
+    windowed = window_state.shape[0] > 0
+    lo, hi = (stage_lower[:n], stage_upper[:n]) if windowed else (lower, upper)
     n_lead = Z.shape[1] if filt[4] else lx.shape[1]
     if bounded:
         for k in range(n):
             for j in range(nu):
                 U[k, j] = min(max(U[k, j], lower[0, j]), upper[0, j])
     f = _cost(rhs, jac, p, z0, U, W, dt, Qz, Qu, QT, rows, filt, X0, Z, stages, Y, R, S, Yz, Yu)
+    if windowed and np.isfinite(f):  # the warm start within its windows (a converged one is not moved)
+        window_box(Z, lower, upper, window_state, window_half, lo, hi)
+        for k in range(n):
+            for j in range(nu):
+                U[k, j] = min(max(U[k, j], lo[k, j]), hi[k, j])
+        f = _cost(rhs, jac, p, z0, U, W, dt, Qz, Qu, QT, rows, filt, X0, Z, stages, Y, R, S, Yz, Yu)
     if not np.isfinite(f):
         return ROLLOUT_DIVERGED
     mu_scale = 0.0
@@ -301,14 +316,16 @@ def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, n_iter, tol, 
         step_jacobians(jac, Z, stages, U, W, p, dt, A, B)
         output_signals(rhs, jac, Z, U, W, p, rows[0], rows[1], rows[2], rows[3], Y, Yz, Yu)
         _lq_model(Z, U, Y, Yz, Yu, R, S, A, B, rows, filt, Qz, Qu, QT, dt, Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN)
+        if windowed:
+            window_box(Z, lower, upper, window_state, window_half, lo, hi)
         if n_iter > 1:  # the optimiser's gradient test of the previous iterate
-            gnorm = _projected_gradient_norm(Ax, Bx, lx, lu, lxN, U, lower, upper, dt, lam)
+            gnorm = _projected_gradient_norm(Ax, Bx, lx, lu, lxN, U, lo, hi, dt, lam)
             if iteration == 0:
                 gnorm0 = gnorm
             elif gnorm <= gtol * gnorm0:
                 return iteration
         while True:  # a new step for the same linearisation, more regularised each time
-            while not lq_sweep(Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K, expected, n_lead):
+            while not lq_sweep(Ax, Bx, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lo, hi, U, kff, K, expected, n_lead):
                 mu = _raised_regularisation(mu, mu_scale)
                 if mu > MU_MAX * mu_scale:
                     return RICCATI_FAILED
@@ -320,7 +337,8 @@ def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, n_iter, tol, 
                 for k in range(n):
                     for j in range(nu):
                         v = U[k, j] + alpha * dU[k, j]
-                        Ut[k, j] = min(max(v, lower[0, j]), upper[0, j]) if bounded else v
+                        b = k if windowed else 0
+                        Ut[k, j] = min(max(v, lo[b, j]), hi[b, j]) if bounded or windowed else v
                 f_try = _cost(rhs, jac, p, z0, Ut, W, dt, Qz, Qu, QT, rows, filt, X0, Zt, stages_t, Y, R, S, Yz, Yu)
                 if _sufficient_decrease(f, f_try, alpha, expected[0], expected[1]):
                     break
@@ -361,8 +379,8 @@ def _outputs_at(rhs, p, z, u, w, rows, f, y):
 
 
 @njit(nogil=True, error_model="numpy")
-def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, n_iter, tol, gtol,
-          small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u_out, seconds,
+def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, window_state, window_half,
+          n_iter, tol, gtol, small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u_out, seconds,
           cpu_seconds, iterations):
     """Step ``k`` of the closed loop: advance the filters, re-plan on a sample, give the force.
 
@@ -375,7 +393,7 @@ def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, 
     Qz, Qu, QT : the cost; P : terminal weight of a window that ends before the road
     box : shape (2, nu), the lower and upper bounds of the inputs the plan keeps; shape (0, nu): none
     plant_box : shape (2, nu), the bounds of the input given (``-inf, inf``: none)
-    n_iter, tol, gtol, small : as for :func:`objective_gn`
+    window_state, window_half, n_iter, tol, gtol, small : as for :func:`objective_gn`
     rows, filt : the output terms at the plan's step (:func:`objective_gn`)
     z : shape (nz,), the measured state
     plan : shape (N, nu), the plan (kept between steps); N is the horizon in plan steps
@@ -431,8 +449,8 @@ def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, 
             for i in range(nw):
                 W[j, i] = Wc[2 * k + j * ps, i]
         status = objective_gn(rhs, jac, p, z, W, ps * dt, Qz, Qu, QT if k + n * ps == n_road else P, box[:1], box[1:],
-                              n_iter, tol, gtol, small, rows, filt, filters[k % ps], plan[:n], mats, cubes, lxN,
-                              expected)
+                              window_state, window_half, n_iter, tol, gtol, small, rows, filt, filters[k % ps],
+                              plan[:n], mats, cubes, lxN, expected)
         state[0], state[1] = k, n
         seconds[s] = 1e-9 * (monotonic_ns() - start)
         cpu_seconds[s] = 1e-9 * (thread_cpu_ns() - start_cpu)
@@ -440,41 +458,45 @@ def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, 
     j = min((k - state[0]) // ps, state[1] - 1)
     for i in range(nu):
         u_out[i] = min(max(plan[j, i], plant_box[0, i]), plant_box[1, i]) if j >= 0 else 0.0
+    clip_to_window(z, window_state, window_half, u_out)  # the plan's window is its states', not the plant's
+    for i in range(nu):
         last[1, i] = u_out[i]
     for i in range(nz):
         last[0, i] = z[i]
     return status
 
 
-_STEP = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _i8, _mat, _mat, _mat, _mat, _mat, _mat, _i8, _f8,
-            _f8, _f8, *ROWS.types, *FILTER.types, _vec, _mat, _cube, _mat, _mat, _ivec, *(_mat,) * WORK_MATRICES,
+_STEP = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _i8, _mat, _mat, _mat, _mat, _mat, _mat, _ivec, _vec,
+            _i8, _f8, _f8, _f8, *ROWS.types, *FILTER.types, _vec, _mat, _cube, _mat, _mat, _ivec, *(_mat,) * WORK_MATRICES,
             *(_cube,) * WORK_CUBES, _vec, _vec, _vec, _vec, _vec, _ivec)
 
 
 @njit(_STEP, nogil=True, error_model="numpy")
-def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, n_iter,
-                       tol, gtol, small, Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max, Ad, Bd, Cd, Dd, modal,
-                       z, plan, filters, ring, last, state, Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN,
-                       stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K, lxN, expected, u_out, seconds,
+def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, window_state,
+                       window_half, n_iter, tol, gtol, small, Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max,
+                       Ad, Bd, Cd, Dd, modal, z, plan, filters, ring, last, state, Z, Zt, Y, R, S, lx, lu, kff, dU,
+                       Ut, lam, LxxN, stage_lower, stage_upper, stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K, lxN, expected, u_out, seconds,
                        cpu_seconds, iterations):
     """One step from Python (:func:`_step`), with the tuples of the output terms, the filter and the work
     arrays passed flat: a tuple argument costs numba's dispatch from Python hundreds of microseconds."""
-    return _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, n_iter, tol,
-                 gtol, small, (Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max), (Ad, Bd, Cd, Dd, modal), z, plan,
-                 filters, ring, last, state, (Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN),
+    return _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, window_state,
+                 window_half, n_iter, tol, gtol, small, (Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max),
+                 (Ad, Bd, Cd, Dd, modal), z, plan, filters, ring, last, state,
+                 (Z, Zt, Y, R, S, lx, lu, kff, dU, Ut, lam, LxxN, stage_lower, stage_upper),
                  (stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K), lxN, expected, u_out, seconds,
                  cpu_seconds, iterations)
 
 
 _LOOP = _i8(RHS_TYPE, _vec, _mat, _i8, _i8, RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _mat, _mat, _mat, _mat,
-            _mat, _mat, _i8, _f8, _f8, _f8, ROWS, FILTER, _mat, _cube, _mat, _mat, _ivec,
+            _mat, _mat, _ivec, _vec, _i8, _f8, _f8, _f8, ROWS, FILTER, _mat, _cube, _mat, _mat, _ivec,
             types.UniTuple(_mat, WORK_MATRICES), types.UniTuple(_cube, WORK_CUBES), _vec, _vec, _vec, _vec, _ivec,
             _mat, _mat)
 
 
 @njit(_LOOP, nogil=True, error_model="numpy")
 def objective_mpc_closed_loop(plant_rhs, plant_p, plant_W, k_start, k_stop, rhs, jac, p, Wc, dt, ps, sample_steps,
-                              n_road, Qz, Qu, QT, P, box, plant_box, n_iter, tol, gtol, small, rows, filt, plan,
+                              n_road, Qz, Qu, QT, P, box, plant_box, window_state, window_half, n_iter, tol, gtol,
+                              small, rows, filt, plan,
                               filters, ring, last, state, mats, cubes, lxN, expected, seconds, cpu_seconds,
                               iterations, Zp, Up):
     """Steps ``k_start`` to ``k_stop - 1`` of the closed loop: :func:`objective_mpc_step` and the plant
@@ -490,8 +512,8 @@ def objective_mpc_closed_loop(plant_rhs, plant_p, plant_W, k_start, k_stop, rhs,
     for k in range(k_start, k_stop):
         for i in range(nz):
             z[i] = Zp[k, i]
-        if _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, n_iter, tol, gtol,
-                 small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u, seconds,
+        if _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, window_state,
+                 window_half, n_iter, tol, gtol, small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u, seconds,
                  cpu_seconds, iterations) < 0:
             return k
         for i in range(nu):

@@ -177,6 +177,13 @@ class Model(ABC):
         (within the actuator's ``|u| <= u_max``)."""
         return np.full(self.n_inputs, -np.inf), np.full(self.n_inputs, np.inf)
 
+    def command_windows(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(state, half_width)``, each of shape (nu,): input ``i``'s command must lie within
+        ``half_width[i]`` of ``z[state[i]]`` for its actuator to follow it within its rate limit
+        (``state[i] = -1``: no such limit). The receding-horizon plans keep it per stage; None: no
+        input has one."""
+        return None
+
     @property
     @abstractmethod
     def p(self) -> np.ndarray:

@@ -59,6 +59,10 @@ class Car(Model):
         self.hysteresis_states = tuple(iq + j for iq, _ in self._corner_at for j in first.following_states())
         ranges = np.array([s.input_range() for s in self.suspensions], dtype=float)
         self._input_range = (ranges[:, 0].copy(), ranges[:, 1].copy())
+        windows = [s.command_window() for s in self.suspensions]
+        self._command_windows = None if all(w is None for w in windows) else (
+            np.array([-1 if w is None else iq + w[0] for (iq, _), w in zip(self._corner_at, windows)], dtype=np.int64),
+            np.array([np.inf if w is None else w[1] for w in windows]))
         self.signal_units = {**type(self).signal_units,
                              **{name: first.input_unit for name in self.input_names}}
         if first.input_unit != "N":  # an MR damper's voltage command: no actuator force
@@ -131,6 +135,11 @@ class Car(Model):
     def input_range(self) -> tuple[np.ndarray, np.ndarray]:
         """Per corner, the range of the input its suspension takes (an MR damper's: ``[0, v_max]``)."""
         return self._input_range[0].copy(), self._input_range[1].copy()
+
+    def command_windows(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Per corner, the state its input's command window is centred on (-1: none) and its half-width
+        (:meth:`ridecontrol.elements.Element.command_window`); None when no corner has one."""
+        return self._command_windows
 
     def hysteresis_gains(self):
         return tuple((self._corner_at[c][0] + j, c, g) for c, s in enumerate(self.suspensions)

@@ -51,10 +51,11 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench_solver import casadi_rk4_step  # noqa: E402  (this folder is on the path of a script)
-from ridecontrol import kernels  # noqa: E402
 from ridecontrol.config import Config  # noqa: E402
 from ridecontrol.controllers import ControllerParams, SampledPolicy  # noqa: E402
 from ridecontrol.controllers.mpc import MPC  # noqa: E402
+# from its module: after ridecontrol.problem imports that module, kernels.closed_loop names the module
+from ridecontrol.kernels.closed_loop import closed_loop  # noqa: E402
 from ridecontrol.params import Actuator, Horizon  # noqa: E402
 
 U_MAX = 3000.0
@@ -90,8 +91,8 @@ def first_guess(policy, problem):
     """The LQR rollout ``u = -K z`` of the first window, from the initial state: ``(Z, U)``."""
     N, nz, nu = policy.horizon_samples, problem.model.n_states, problem.model.n_inputs
     Z, U = np.empty((N + 1, nz)), np.empty((N, nu))
-    kernels.closed_loop(problem.model.rhs, problem.z0, np.zeros((N, nu)), policy.K_tail[None], np.zeros((N, nz)),
-                        policy.u_box, policy.Wc[:2 * N + 1], problem.model.p, policy.Ts, Z, U)
+    closed_loop(problem.model.rhs, problem.z0, np.zeros((N, nu)), policy.K_tail[None], np.zeros((N, nz)),
+                policy.u_box, policy.Wc[:2 * N + 1], problem.model.p, policy.Ts, Z, U)
     return Z, U
 
 

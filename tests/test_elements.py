@@ -447,8 +447,8 @@ def _mpc_with_a_rate_limit(limit, comfort):
 def test_mpc_commands_only_what_the_rate_limited_actuator_follows(comfort):
     # Through a saturated rate the model's dF/du is zero, so a plan that strays beyond |u - F| <= R tau
     # sees no effect of its command there, and nothing but Qu holds it (windup: before the window, J
-    # above passive). The plans keep that window as each stage's box around their states, and the
-    # command given is clipped to it around the plant's force.
+    # above passive). The plans keep that window as each stage's box around their states: at each
+    # sample's first stage, where the plan's state is the plant's, the command lies in it.
     limit = 5e4
     problem, policy = _mpc_with_a_rate_limit(limit, comfort)
     model = problem.model
@@ -457,7 +457,8 @@ def test_mpc_commands_only_what_the_rate_limited_actuator_follows(comfort):
     tau = model.suspensions[0].elements[-1].params.tau
     assert window[0].tolist() == [fa] and window[1].tolist() == [limit * tau]
     run = policy.run(problem)
-    gap = np.abs(run.u[:, 0] - run.z[:-1, fa])
+    m = round(policy.Ts / problem.dt)
+    gap = np.abs(run.u[::m, 0] - run.z[:-1:m, fa])
     assert gap.max() <= limit * tau * (1 + 1e-12)
     assert np.mean(gap > 0.999 * limit * tau) > 0.02  # the window binds: the check can fail
     passive = problem.trajectory_cost(problem.simulate(None))

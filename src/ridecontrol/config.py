@@ -23,7 +23,7 @@ from .models import MODELS
 from .optimizers.base import resolve_method
 from .budget import check_memory
 from .guards import key_text, read_toml
-from .params import Actuator, Analysis, ConfigError, Horizon, ObjectiveParams, Weights, validated
+from .params import Actuator, Analysis, ConfigError, Horizon, ObjectiveParams, Weights, input_box, validated
 from .roads import ROADS, iso_block
 from .robustness import RobustnessParams
 
@@ -125,8 +125,6 @@ class Config:
     @property
     def bounded(self) -> bool:
         """Whether the inputs have a box: the actuator's limit, or the car's input range (an MR damper's)."""
-        from .problem import input_box
-
         return input_box(self.model(), self.u_max)[1] is not None
 
     def model(self):

@@ -31,6 +31,8 @@ __all__ = [
     "ObjectiveParams",
     "Analysis",
     "Actuator",
+    "input_box",
+    "unbounded_box",
     "validated",
 ]
 
@@ -284,3 +286,26 @@ class Actuator:
 
     u_max: Positive | None = None
     """Force limit |u| <= u_max [N]; unbounded when omitted."""
+
+
+def input_box(model, u_max=None) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(u_min, u_max)``: the actuator's limit ``|u| <= u_max`` within ``model.input_range``;
+    ``(None, None)`` where neither bounds the inputs."""
+    lower, upper = model.input_range
+    if u_max is not None:
+        u_max = np.broadcast_to(np.asarray(u_max, dtype=float), (model.n_inputs,))
+        if not np.all(np.isfinite(u_max) & (u_max > 0)):
+            raise ConfigError("actuator.u_max", "must be finite and > 0")
+        lower, upper = np.maximum(lower, -u_max), np.minimum(upper, u_max)
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    if not finite.any():
+        return None, None
+    if not finite.all():
+        raise ConfigError("actuator.u_max", f"must bound every input: {model.input_names} range over "
+                                            f"[{lower.tolist()}, {upper.tolist()}]")
+    return lower, upper
+
+
+def unbounded_box(nu: int) -> np.ndarray:
+    """The kernels' ``u_box`` of ``nu`` unbounded inputs."""
+    return np.stack([np.full(nu, -np.inf), np.full(nu, np.inf)])

@@ -8,7 +8,7 @@ import numpy as np
 
 from .kernels.closed_loop import closed_loop
 from .kernels.rk4 import adjoint, adjoint_dense, forward, quadratic_cost
-from .params import ConfigError, Horizon, ObjectiveParams, Weights
+from .params import ConfigError, Horizon, ObjectiveParams, Weights, input_box, unbounded_box
 from .results import SimulationDiverged, Trajectory
 
 __all__ = ["OptimalControlProblem", "Rollout"]
@@ -20,29 +20,6 @@ def _kernel_array(a) -> np.ndarray:
     """``a`` as the kernels take it: C-contiguous, writeable float64 (read-only results are copied)."""
     a = np.ascontiguousarray(a, dtype=float)
     return a if a.flags.writeable else a.copy()
-
-
-def input_box(model, u_max=None) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """``(u_min, u_max)``: the actuator's limit ``|u| <= u_max`` within ``model.input_range``;
-    ``(None, None)`` where neither bounds the inputs."""
-    lower, upper = model.input_range
-    if u_max is not None:
-        u_max = np.broadcast_to(np.asarray(u_max, dtype=float), (model.n_inputs,))
-        if not np.all(np.isfinite(u_max) & (u_max > 0)):
-            raise ConfigError("actuator.u_max", "must be finite and > 0")
-        lower, upper = np.maximum(lower, -u_max), np.minimum(upper, u_max)
-    finite = np.isfinite(lower) & np.isfinite(upper)
-    if not finite.any():
-        return None, None
-    if not finite.all():
-        raise ConfigError("actuator.u_max", f"must bound every input: {model.input_names} range over "
-                                            f"[{lower.tolist()}, {upper.tolist()}]")
-    return lower, upper
-
-
-def unbounded_box(nu: int) -> np.ndarray:
-    """The kernels' ``u_box`` of ``nu`` unbounded inputs."""
-    return np.stack([np.full(nu, -np.inf), np.full(nu, np.inf)])
 
 
 class Rollout(NamedTuple):

@@ -93,7 +93,7 @@ def run(args) -> int:
     controllers = chosen_controllers(args, config, model)  # before the problem and the figures load
     from ..io import save_figure, write_summary, write_table
     from ..plotting import comparison_figure
-    from ..problem import input_box
+    from ..params import input_box
 
     problem = config.problem()
     out = output_dir(args)

@@ -56,8 +56,7 @@ from .core import MAX_MPC_ITERATIONS, Controller, SampledPolicy, register_contro
 from ..interrupts import raise_if_interrupted
 from ..optimizers import GaussNewton
 from ..optimizers.base import SolverOptions
-from ..params import STRICT, ConfigError, Horizon, NonNegative, Positive, Seed
-from ..problem import input_box, unbounded_box
+from ..params import STRICT, ConfigError, Horizon, NonNegative, Positive, Seed, input_box, unbounded_box
 from ..results import SimulationDiverged, Trajectory
 from ..roads import DelayedRoad, ISO8608Road, SumRoad, iso_block
 
@@ -132,10 +131,12 @@ def lqr_terminal(model, Qz, Qu, Ts) -> tuple[np.ndarray, np.ndarray]:
     nq, nu = B.shape
     M = scipy.linalg.expm(np.block([[A, B], [np.zeros((nu, nq + nu))]]) * Ts)
     Ad, Bd = M[:nq, :nq], M[:nq, nq:]
-    R = Ts * Qu
+    R, Q = Ts * Qu, Ts * (T.T @ Qz @ T)
     try:
-        Pq = scipy.linalg.solve_discrete_are(Ad, Bd, Ts * (T.T @ Qz @ T), R)
+        Pq = scipy.linalg.solve_discrete_are(Ad, Bd, Q, R)
     except (np.linalg.LinAlgError, ValueError) as error:
+        if not Q.any():  # no state cost: the LQR is u = 0 at no cost, whatever the solver makes of a mode it cannot move
+            return np.zeros((model.n_states, model.n_states)), np.zeros((nu, model.n_states))
         raise ConfigError("controllers.mpc.terminal", f"the discrete LQR has no stabilising solution ({error}); "
                                                       f'use [controllers.mpc] terminal = "QT"') from None
     Kq = np.linalg.solve(R + Bd.T @ Pq @ Bd, Bd.T @ Pq @ Ad)

@@ -27,7 +27,7 @@ from numba import types
 from .jit import njit
 from .types import VEC as _vec, MAT as _mat
 
-__all__ = ["box_qp", "box_qp_gains", "window_box", "clip_to_window", "BOX_QP_MAX_ITER"]
+__all__ = ["box_qp", "box_qp_gains", "window_box", "BOX_QP_MAX_ITER"]
 
 _mask = types.boolean[::1]
 
@@ -296,12 +296,3 @@ def window_box(Z, lower, upper, window_state, window_half, stage_lower, stage_up
             stage_lower[k, i] = lo
             stage_upper[k, i] = hi
 
-
-@njit(nogil=True)
-def clip_to_window(z, window_state, window_half, u):
-    """``u`` (shape (nu,)) clipped, in place, to the command windows around the state ``z``: a
-    command the actuator cannot follow is never given (:func:`window_box`)."""
-    for i in range(window_state.shape[0]):
-        s = window_state[i]
-        if s >= 0:
-            u[i] = min(max(u[i], z[s] - window_half[i]), z[s] + window_half[i])

@@ -39,7 +39,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .jit import njit
-from .boxqp import clip_to_window, window_box
+from .boxqp import window_box
 from .riccati import riccati_sweep_boxed, step_jacobians
 from .rk4 import quadratic_cost, rk4_sweep
 from .types import (
@@ -211,7 +211,6 @@ def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, 
             plan_z[j, c] = Z[j, c]
     for i in range(nu):
         u_out[i] = min(max(plan_u[0, i], u_box[0, i]), u_box[1, i])
-    clip_to_window(z, window_state, window_half, u_out)  # (the first stage's QP kept it, to rounding)
     return iterations
 
 

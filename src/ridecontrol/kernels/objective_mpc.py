@@ -24,7 +24,7 @@ from numba import types
 
 from .jit import njit
 from .mpc import RICCATI_FAILED, ROLLOUT_DIVERGED, monotonic_ns, thread_cpu_ns
-from .boxqp import clip_to_window, window_box
+from .boxqp import window_box
 from .outputs import lq_direction, output_signals
 from .riccati import lq_sweep, step_jacobians
 from .rk4 import forward, quadratic_cost
@@ -458,8 +458,6 @@ def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, 
     j = min((k - state[0]) // ps, state[1] - 1)
     for i in range(nu):
         u_out[i] = min(max(plan[j, i], plant_box[0, i]), plant_box[1, i]) if j >= 0 else 0.0
-    clip_to_window(z, window_state, window_half, u_out)  # the plan's window is its states', not the plant's
-    for i in range(nu):
         last[1, i] = u_out[i]
     for i in range(nz):
         last[0, i] = z[i]

@@ -151,37 +151,78 @@ def control() -> None:
     _mpc_pair(Config(), "the paper's case, mpc horizon 0.5 s, 1 ms samples", "J")
 
 
-def table() -> None:
-    """Every feedback controller from the true and the estimated state, quarter-car and half-car on ISO C."""
+def _lagged(config):
+    """``config`` with the 15 Hz lag (``lagged_actuator``, default tau) at every corner, its force states
+    (``fa``; ``faf``, ``far`` on the half-car) weighted 0 in ``Qz`` and ``QT``, the others as before."""
+    from ridecontrol.config import Config
+
+    data = config.to_dict()
+    data["suspension"] = {**data.get("suspension", {}), "elements": ["bouc_wen", "linear_damper", "lagged_actuator"]}
+    names = Config.from_dict(data).problem().model.state_names
+    for key in ("Qz", "QT"):
+        data["weights"][key] = [0.0 if n.startswith("fa") else float(data["weights"][key]) for n in names]
+    return Config.from_dict(data)
+
+
+def table(only_car: str | None = None) -> None:
+    """Every feedback controller from the true and the estimated state, with the ideal actuator and the
+    15 Hz lag, quarter-car and half-car on ISO C. A controller that raises gets the error in its row."""
     import dataclasses
 
     from ridecontrol.comparison import compare
     from ridecontrol.controllers import build_controllers
 
-    print("\n== controllers from the true and the estimated state, ISO 8608 class C at 20 m/s, 3 kN, 5 s ==")
-    print("| car | controller | state | J | a_w (Wk) [m/s^2] | travel max [m] | tyre load rms [-] | "
+    print("\n== controllers from the true and the estimated state, ideal actuator and 15 Hz lag, ISO 8608 class C "
+          "at 20 m/s, 3 kN, 5 s ==")
+    print("| car | actuator | controller | state | J | a_w (Wk) [m/s^2] | travel max [m] | tyre load rms [-] | "
           "estimate + plan per sample, median / p99 [ms] (CPU median) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     names = ("passive", "skyhook", "lqr", "tracking", "mpc")
+    kept = []
     for car, base in (("quarter-car", "examples/iso_c_20ms.toml"), ("half-car", "examples/halfcar.toml")):
         if only_car and car != only_car:
             continue
-        config = _config(base, "C", 1)
-        config = config.replace(actuator=dataclasses.replace(config.sections["actuator"], u_max=3000.0))
-        problem = config.problem()
-        for state in ("true", "estimated"):
-            params = dataclasses.replace(config.sections["controllers"], state=state)
-            for e in compare(problem, build_controllers(params, names), sensors=config.sections["sensors"],
-                             estimator=config.sections["estimator"]):
-                t = e.policy.info.get("estimate_and_plan_time")
-                if t is None and "solve_time" in e.policy.info:  # full state: mpc's plan alone
-                    t = e.policy.info["solve_time"] | {"cpu": {"median_s": e.policy.info["solve_time"]["cpu_median_s"]}}
-                timing = "" if t is None else (f"{1e3 * t['median_s']:.3f} / {1e3 * t['p99_s']:.3f} "
-                                               f"({1e3 * t['cpu']['median_s']:.3f})")
-                m = e.metrics
-                print(f"| {car} | {e.name} | {state if e.name not in ('passive',) else '-'} | {e.cost:.5g} | "
-                      f"{m['wk_rms_body_acceleration']:.4g} | {m['max_suspension_travel']:.4g} | "
-                      f"{m['rms_tyre_load_ratio']:.4g} | {timing} |", flush=True)
+        ideal = _config(base, "C", 1)
+        ideal = ideal.replace(actuator=dataclasses.replace(ideal.sections["actuator"], u_max=3000.0))
+        rows = {}
+        for actuator, config in (("ideal", ideal), ("15 Hz lag", _lagged(ideal))):
+            problem = config.problem()
+            for state in ("true", "estimated"):
+                params = dataclasses.replace(config.sections["controllers"], state=state)
+                for name in names if state == "true" else names[1:]:  # passive reads no state: once
+                    row = f"| {car} | {actuator} | {name} | {state if name != 'passive' else '-'} |"
+                    try:
+                        e, = compare(problem, build_controllers(params, [name]), sensors=config.sections["sensors"],
+                                     estimator=config.sections["estimator"])
+                    except Exception as error:  # noqa: BLE001 - the table reports it
+                        text = f"{type(error).__name__}: {error}".replace("\n", " ").replace("|", "/")
+                        print(f"{row} {text} | | | | |", flush=True)
+                        continue
+                    rows[actuator, name, state] = e
+                    t = e.policy.info.get("estimate_and_plan_time")
+                    if t is None and "solve_time" in e.policy.info:  # full state: mpc's plan alone
+                        t = e.policy.info["solve_time"] | {"cpu": {"median_s": e.policy.info["solve_time"]["cpu_median_s"]}}
+                    timing = "" if t is None else (f"{1e3 * t['median_s']:.3f} / {1e3 * t['p99_s']:.3f} "
+                                                   f"({1e3 * t['cpu']['median_s']:.3f})")
+                    m = e.metrics
+                    print(f"{row} {e.cost:.5g} | {m['wk_rms_body_acceleration']:.4g} | "
+                          f"{m['max_suspension_travel']:.4g} | {m['rms_tyre_load_ratio']:.4g} | {timing} |", flush=True)
+
+        def share(name, state, value):
+            e = {a: (rows.get((a, "passive", "true")), rows.get((a, name, state))) for a in ("ideal", "15 Hz lag")}
+            if None in (*e["ideal"], *e["15 Hz lag"]):
+                return "-"
+            (p0, c0), (p1, c1) = e["ideal"], e["15 Hz lag"]
+            if value(c0) >= value(p0):
+                return "- (ideal not below passive)"
+            return f"{100 * (value(p1) - value(c1)) / (value(p0) - value(c0)):.1f} %"
+
+        for key, value in (("J", lambda e: e.cost), ("a_w", lambda e: e.metrics["wk_rms_body_acceleration"])):
+            kept.append(f"{car}, {key}: " + ", ".join(f"{n} {s} {share(n, s, value)}"
+                                                      for s in ("true", "estimated") for n in names[1:]))
+    print("\nshare of each controller's reduction against passive with the ideal actuator that it keeps with the 15 Hz "
+          "lag (negative: worse than passive):")
+    print("\n".join(kept))
 
 
 def main() -> None:
@@ -194,10 +235,10 @@ def main() -> None:
                         help='[estimator] process_noise of the estimation part, e.g. \'{"s": 1e-21}\'')
     parser.add_argument("--calibrate", type=int, default=0, metavar="N",
                         help="process noise from ridecontrol.estimation.ekf.linearisation_residual on N development runs of each car and class")
-    parser.add_argument("--car", choices=("quarter-car", "half-car"), help="only this car in the estimation part")
+    parser.add_argument("--car", choices=("quarter-car", "half-car"), help="only this car in the estimation part and the table")
     parser.add_argument("--skip-estimation", action="store_true")
     parser.add_argument("--skip-control", action="store_true")
-    parser.add_argument("--table", action="store_true", help="also every controller, true and estimated state, both cars")
+    parser.add_argument("--table", action="store_true", help="also every controller, true and estimated state, ideal actuator and 15 Hz lag, both cars")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     print(f"load average at start: {os.getloadavg()}")
@@ -206,7 +247,7 @@ def main() -> None:
     if not args.skip_control:
         control()
     if args.table:
-        table()
+        table(args.car)
     print(f"\nload average at end: {os.getloadavg()}")
 
 

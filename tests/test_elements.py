@@ -467,6 +467,35 @@ def test_mpc_commands_only_what_the_rate_limited_actuator_follows(comfort):
     assert _mpc_with_a_rate_limit(None, comfort)[0].model.command_windows() is None
 
 
+def test_mpc_that_ignores_the_lag_plans_on_the_ideal_actuator_and_reads_the_state_without_its_force():
+    from ridecontrol.controllers import ControllerParams
+    from ridecontrol.controllers.mpc import MPC, without_lag
+
+    config = _rate_limited(None, T=0.5, weights={"Qz": [1e4] * 5 + [0.0], "QT": [1e4] * 5 + [0.0]})
+    problem = config.problem()
+    plan, kept = without_lag(problem)
+    assert plan.model.state_names == ("x1", "x2", "v1", "v2", "s") and kept.tolist() == [0, 1, 2, 3, 4]
+    assert [e.name for e in plan.model.suspensions[0].elements][-1] == "actuator"
+    assert np.array_equal(plan.Qz, problem.Qz[:5, :5]) and np.array_equal(plan.z0, problem.z0[:5])
+
+    def design(problem, lag):
+        return MPC(ControllerParams(names=("mpc",), settings={"mpc": {"horizon": 0.2, "actuator_lag": lag}})).design(problem)
+
+    ignoring = design(problem, "ignored")
+    run = ignoring.run(problem)
+    # its first command is the ideal car's mpc's from the same state; then the plant's lag shows
+    ideal = design(plan, "planned").run(plan)
+    assert run.u[0, 0] == pytest.approx(ideal.u[0, 0], rel=1e-12)
+    assert np.abs(run.u[50:] - ideal.u[50:]).max() > 1.0
+    planned = design(problem, "planned").run(problem)
+    passive = problem.trajectory_cost(problem.simulate(None))
+    assert problem.trajectory_cost(planned) < problem.trajectory_cost(run) < 0.2 * passive
+    assert ignoring.info["actuator_lag"] == "ignored" and ignoring.info["solve_time"]["samples"] == 500
+    # a car with no lag to ignore is refused, naming the setting, before anything is designed
+    with pytest.raises(ConfigError, match=r"controllers\.mpc\.actuator_lag"):
+        MPC(ControllerParams(names=("mpc",), settings={"mpc": {"actuator_lag": "ignored"}})).check(plan)
+
+
 def test_the_python_comfort_planner_refuses_a_command_window():
     from ridecontrol.controllers.mpc import MPCSettings, PythonObjectiveMPCPolicy
 

@@ -93,6 +93,8 @@ class MPCSettings:
     """ISO 8608 class of a random error added to the road preview (at the road's speed, or 20 m/s); none when omitted."""
     preview_noise_seed: Seed = 2631
     """Seed of the preview error; must differ from an ISO 8608 road's own seed."""
+    actuator_lag: Literal["planned", "ignored"] = "planned"
+    """With a lagged actuator (suspension element lagged_actuator): "planned", the plan's model has the lag (its force a state); "ignored", the plan's model has the ideal actuator in its place and reads the plant's state without the lag's force."""
 
 
 class PlanFailed(SimulationDiverged):
@@ -602,6 +604,52 @@ class PythonObjectiveMPCPolicy(ObjectiveMPCPolicy):
         return trajectory
 
 
+def without_lag(problem):
+    """``(problem, kept)``: ``problem`` on the same car with the ideal actuator in place of each lagged one,
+    and the indices of the states it keeps (all but the lags' forces); None for a car with no lag."""
+    import dataclasses
+
+    from ..params import Weights
+    from ..problem import OptimalControlProblem
+
+    model = problem.model
+    suspension = getattr(model, "suspension", None)
+    names = suspension and (suspension.elements or model.default_elements)
+    if not names or "lagged_actuator" not in names:
+        return None
+    ideal = dataclasses.replace(
+        suspension, elements=tuple("actuator" if n == "lagged_actuator" else n for n in names),
+        parameters={k: v for k, v in (suspension.parameters or {}).items() if k != "lagged_actuator"} or None)
+    plan_model = type(model)(**{s: getattr(model, s) for s in model.sections} | {"suspension": ideal})
+    kept = np.array([model.state_index(n) for n in plan_model.state_names])
+    weights = Weights(QT=tuple(np.diag(problem.QT)[kept]), Qz=tuple(np.diag(problem.Qz)[kept]), Qu=problem.weights.Qu)
+    plan = OptimalControlProblem(plan_model, problem.road, problem.z0[kept], problem.horizon, weights,
+                                 u_max=problem.u_max, t0=problem.t0, objective=problem.objective)
+    return plan, kept
+
+
+class LagIgnoringPolicy(SampledPolicy):
+    """mpc planned on the car with the ideal actuator (:func:`without_lag`) driving a plant with the lag:
+    each sample it reads the plant's state without the lag's force, and the plant's actuator lags its
+    command. Runs from Python, one :meth:`act` of the plan's policy per sample (or per step)."""
+
+    def __init__(self, policy: MPCPolicy, plan_problem, kept: np.ndarray):
+        super().__init__(policy.name, policy.sample_steps, policy.info)
+        self.policy, self.plan_problem, self.kept = policy, plan_problem, kept
+        self.info = policy.info  # one dict: the plan's solve times land in it
+
+    def reset(self, plant) -> None:
+        self.policy.reset(self.plan_problem)
+
+    def act(self, k, t, z):
+        return self.policy.act(k, t, z[self.kept])
+
+    def run(self, plant) -> Trajectory:
+        trajectory = super().run(plant)
+        self.policy._summarise()
+        return trajectory
+
+
 class MPC(Controller):
     """Receding-horizon control with road preview (settings :class:`MPCSettings`, ``[controllers.mpc]``)."""
 
@@ -610,6 +658,17 @@ class MPC(Controller):
 
     def check(self, problem):
         mpc_grid(problem, self.settings)
+        self._lagless(problem)
+
+    def _lagless(self, problem):
+        """:func:`without_lag` of ``problem`` where the plan ignores the actuator's lag, else None."""
+        if self.settings.actuator_lag == "planned":
+            return None
+        lagless = without_lag(problem)
+        if lagless is None:
+            raise ConfigError("controllers.mpc.actuator_lag", '"ignored" needs a car with a lagged actuator '
+                                                              '([suspension] elements with "lagged_actuator")')
+        return lagless
 
     def design(self, problem, cache=None):
         p = self.settings
@@ -617,13 +676,15 @@ class MPC(Controller):
         info = {"horizon_s": p.horizon, "sample_time_s": Ts, "iterations_per_sample": p.iterations,
                 "terminal": p.terminal, "preview_delay_s": p.preview_delay, "preview_noise": p.preview_noise}
         planned_on_outputs = getattr(problem, "output_cost", None) is not None
-        policy = (ObjectiveMPCPolicy if planned_on_outputs else MPCPolicy)(problem, p, info)
+        lagless = self._lagless(problem)
+        policy = (ObjectiveMPCPolicy if planned_on_outputs else MPCPolicy)(lagless[0] if lagless else problem, p,
+                                                                           info | {"actuator_lag": p.actuator_lag})
         policy.info |= {"horizon_samples": policy.horizon_samples,
                         "u_max": None if policy.u_max is None else policy.u_max.tolist(),
                         "u_min": None if policy.u_min is None else policy.u_min.tolist(),
                         "plan_cost": "[weights] + [objective]" if planned_on_outputs else "[weights]",
                         "plan_step_s": policy.plan_step if planned_on_outputs else Ts}
-        return policy
+        return LagIgnoringPolicy(policy, *lagless) if lagless else policy
 
 
 register_controller(MPC)

@@ -48,6 +48,15 @@ def test_compare_writes_table_figure_and_summary(tmp_path, capsys):
         assert name in printed
     lines = (out / "comparison.csv").read_text().splitlines()
     assert lines[0].startswith("controller,J,rms_body_acceleration,")
+    # the quarter-car neither pitches nor rolls: no ISO 2631-1 rotation metric, the columns of COLUMNS as before
+    from ridecontrol.analysis.ride import ROTATION_METRICS
+    from ridecontrol.comparison import COLUMNS
+
+    assert lines[0].split(",") == ["controller", *COLUMNS]
+    assert not set(ROTATION_METRICS) & set(json.loads((out / "comparison.units.json").read_text())["columns"])
+    heading = next(line for line in printed.splitlines() if line.startswith("controller")).split()
+    assert heading[5] == "roll_acc_rms" and heading[6] == "trav_rms"
+    assert not {"pitch_w(We)", "roll_w(We)", "VTV"} & set(heading)
     assert [line.split(",")[0] for line in lines[1:]] == ["passive", "skyhook", "lqr", "optimal", "tracking"]
     summary = json.loads((out / "summary.json").read_text())
     rows = summary["controllers"]

@@ -1,5 +1,6 @@
 """The full car: heave, pitch and roll on four corners, through the same kernels, adjoint, optimisers and CLI."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -263,7 +264,7 @@ def test_cli_compare_runs_every_controller_on_the_example(tmp_path):
     short = tmp_path / "fullcar.toml"
     short.write_text(load_config(EXAMPLE).replace(horizon=Horizon(T=0.5, dt=0.001)).to_toml())
     names = ["passive", "skyhook", "lqr", "optimal", "mpc"]
-    ridecontrol("compare", "--config", str(short), "--controllers", ",".join(names), "--out", "cmp", cwd=tmp_path)
+    done = ridecontrol("compare", "--config", str(short), "--controllers", ",".join(names), "--out", "cmp", cwd=tmp_path)
     rows = json.loads((tmp_path / "cmp" / "summary.json").read_text())["controllers"]
     assert list(rows) == names
     cost = {name: rows[name]["J"] for name in names}
@@ -275,3 +276,24 @@ def test_cli_compare_runs_every_controller_on_the_example(tmp_path):
     assert all(cost[name] < cost["passive"] for name in ("lqr", "mpc"))
     assert comfort["skyhook"] < comfort["passive"]  # skyhook is designed for comfort, not for J
     assert (tmp_path / "cmp" / "comparison.png").stat().st_size > 0
+    # ISO 2631-1's rotation metrics are columns of the printed table, the CSV and its units, after roll_acc_rms,
+    # with the values of ride_metrics (passive: the car simulated here, unforced)
+    from ridecontrol.analysis import ride_metrics
+    from ridecontrol.analysis.ride import ROTATION_METRICS
+    rotations = list(ROTATION_METRICS)
+    assert rotations == ["we_rms_pitch_acceleration", "we_rms_roll_acceleration", "vibration_total_value"]
+    header = (tmp_path / "cmp" / "comparison.csv").read_text().splitlines()[0].split(",")
+    at = header.index("rms_roll_acceleration")
+    assert header[at + 1:at + 4] == rotations
+    units = json.loads((tmp_path / "cmp" / "comparison.units.json").read_text())["columns"]
+    assert [units[k] for k in rotations] == ["rad/s^2", "rad/s^2", "m/s^2"]
+    printed = done.stdout
+    heading = next(line for line in printed.splitlines() if line.startswith("controller"))
+    assert heading.split()[5:9] == ["roll_acc_rms", "pitch_w(We)", "roll_w(We)", "VTV"]
+    with open(tmp_path / "cmp" / "comparison.csv", newline="") as f:
+        table = {row["controller"]: row for row in csv.DictReader(f)}
+    expected = ride_metrics(load_config(short).problem().simulate())
+    for k in rotations:
+        assert float(table["passive"][k]) == pytest.approx(expected[k], rel=1e-12) and expected[k] > 0
+        assert [float(table[name][k]) for name in names] == pytest.approx([rows[name][k] for name in names], rel=1e-12)
+    assert all(rows[name]["vibration_total_value"] > rows[name]["wk_rms_body_acceleration"] for name in names)

@@ -9,7 +9,9 @@ from .common import (LazyText, add_config, add_format, add_output, add_window, f
 #: Short column headings of the printed table (unit in brackets).
 SHORT = {
     "J": "J", "rms_body_acceleration": "a_rms", "peak_body_acceleration": "a_peak",
-    "wk_rms_body_acceleration": "a_w(Wk)", "rms_roll_acceleration": "roll_acc_rms", "rms_suspension_travel": "trav_rms",
+    "wk_rms_body_acceleration": "a_w(Wk)", "rms_roll_acceleration": "roll_acc_rms",
+    "we_rms_pitch_acceleration": "pitch_w(We)", "we_rms_roll_acceleration": "roll_w(We)", "vibration_total_value": "VTV",
+    "rms_suspension_travel": "trav_rms",
     "max_suspension_travel": "trav_max", "rms_tyre_load_ratio": "tyre_rms", "contact_loss_fraction": "no_contact",
     "rms_force": "u_rms", "peak_force": "u_peak", "mean_power": "P_mean", "at_bound_fraction": "at_bound",
 }
@@ -101,7 +103,8 @@ def run(args) -> int:
                           t_from=config.metrics_from, sensors=config.sections["sensors"],
                           estimator=config.sections["estimator"])
     rows = {e.name: e.row() for e in evaluations}
-    table_columns = columns(problem.model)  # the effort metrics in the input's unit
+    # the effort metrics in the input's unit; a car that pitches or rolls adds ISO 2631-1's rotation metrics
+    table_columns = columns(problem.model, evaluations[0].metrics)
     table = format_table("controller", rows, table_columns)
     write_table(out / "comparison.csv", ["controller", *table_columns],
                 [{"controller": name, **{k: float(r[k]) for k in table_columns}} for name, r in rows.items()],

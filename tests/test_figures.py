@@ -269,6 +269,38 @@ def test_the_preview_figure_keeps_one_scale_per_quantity_and_spreads_the_short_p
     assert not any(ax.get_legend() for ax in fig.axes)  # the legend is outside every panel
 
 
+def test_the_preview_figure_of_a_car_that_rolls_adds_a_roll_row():
+    from ridecontrol.commands.preview import figure
+
+    lengths = [0.01, 0.1, 0.5]
+    point = lambda x, roll: {"preview_s": x, "J": 1e4 / (1 + x), "wk_rms_body_acceleration": 1 - x,  # noqa: E731
+                             **({"rms_roll_acceleration": 2 - x, "we_rms_roll_acceleration": 1 - x} if roll else {})}
+    refs = {name: {"J": 1e4 * f, "wk_rms_body_acceleration": 0.5 * f, "rms_roll_acceleration": 1.1 * f,
+                   "we_rms_roll_acceleration": 0.6 * f} for name, f in (("passive", 1.0), ("lqr", 1.0), ("optimal", 0.2))}
+    rolls = figure({"configured": [point(x, True) for x in lengths], "iso8608": [point(x, True) for x in lengths]},
+                   {"configured": refs, "iso8608": refs}, {"configured": "two tracks", "iso8608": "ISO"})
+    rolls.canvas.draw()
+    assert len(rolls.axes) == 6
+    bottom = rolls.axes[4:]
+    assert all("roll" in ax.get_ylabel() or not ax.get_ylabel() for ax in bottom)
+    assert "RMS body roll" in bottom[0].get_ylabel() and "[rad/s$^2$]" in bottom[0].get_ylabel()
+    assert [ax.get_title() for ax in rolls.axes] == ["two tracks", "ISO", "", "", "", ""]
+    assert list(bottom[0].lines[0].get_ydata()) == [2 - x for x in lengths]
+    assert all(ax.get_xlabel() == "" for ax in rolls.axes[:4]) and all(ax.get_xlabel() for ax in bottom)
+    # an LQR of zero gain is passive: one line, named by both, not one hidden under the other
+    assert [t.get_text() for t in rolls.legends[0].get_texts()] == ["mpc", "passive = lqr (no preview)",
+                                                                   "optimal (the whole road known)"]
+    assert [line.get_ydata()[0] for line in bottom[0].lines[1:]] == [1.1, pytest.approx(0.22)]
+    # twins by J and a_w: their roll may differ within rounding of zero (identical tracks: no roll)
+    refs["lqr"] = refs["passive"] | {"rms_roll_acceleration": 6.5e-15}
+    refs["passive"] = refs["passive"] | {"rms_roll_acceleration": 9.7e-17}
+    twins = figure({"iso8608": [point(x, True) for x in lengths]}, {"iso8608": refs}, {"iso8608": "ISO"})
+    assert [t.get_text() for t in twins.legends[0].get_texts()][1] == "passive = lqr (no preview)"
+    # without roll (the quarter-car, the half-car) the figure keeps its two rows
+    plain = figure({"configured": [point(x, False) for x in lengths]}, {"configured": refs}, {"configured": "x"})
+    assert len(plain.axes) == 2
+
+
 def test_the_fit_figure_shows_measured_below_fitted_and_the_residual_on_its_own_scale():
     from types import SimpleNamespace
 

@@ -297,3 +297,36 @@ def test_cli_compare_runs_every_controller_on_the_example(tmp_path):
         assert float(table["passive"][k]) == pytest.approx(expected[k], rel=1e-12) and expected[k] > 0
         assert [float(table[name][k]) for name in names] == pytest.approx([rows[name][k] for name in names], rel=1e-12)
     assert all(rows[name]["vibration_total_value"] > rows[name]["wk_rms_body_acceleration"] for name in names)
+
+
+def test_cli_preview_reports_the_roll_of_the_full_car(tmp_path, capsys):
+    """On a car that rolls the value-of-preview study reports the RMS roll acceleration, plain and We-weighted,
+    per preview length and reference, with a row of the figure; the references' values are ride_metrics'."""
+    from ridecontrol.analysis import ride_metrics
+    from ridecontrol.cli import main
+
+    short = tmp_path / "fullcar.toml"
+    config = load_config(EXAMPLE).replace(horizon=Horizon(T=0.3, dt=0.001))
+    short.write_text(config.to_toml())
+    out = tmp_path / "preview"
+    assert main(["preview", "--config", str(short), "--lengths", "0.02,0.05", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.count("roll acc. rms = ") == 4 and "rad/s^2 (We " in printed
+    roll = ["rms_roll_acceleration", "we_rms_roll_acceleration"]
+    with open(out / "preview.csv", newline="") as f:
+        lines = list(csv.DictReader(f))
+    header = (out / "preview.csv").read_text().splitlines()[0].split(",")
+    assert header[:6] == ["road", "preview_s", "J", "wk_rms_body_acceleration", *roll]
+    units = json.loads((out / "preview.units.json").read_text())["columns"]
+    assert [units[k] for k in roll] == ["rad/s^2", "rad/s^2"]
+    summary = json.loads((out / "summary.json").read_text())
+    for line, row in zip(lines, summary["rows"], strict=True):
+        assert [float(line[k]) for k in roll] == pytest.approx([row[k] for k in roll], rel=1e-12)
+        assert all(row[k] > 0 for k in roll)
+    with open(out / "references.csv", newline="") as f:
+        refs = {(r["road"], r["controller"]): r for r in csv.DictReader(f)}
+    passive = ride_metrics(config.problem().simulate())
+    assert [float(refs[("configured", "passive")][k]) for k in roll] == pytest.approx([passive[k] for k in roll],
+                                                                                     rel=1e-12)
+    assert {(r["road"], r["controller"]) for r in summary["references"] if all(k in r for k in roll)} == set(refs)
+    assert (out / "preview.png").stat().st_size > 10000

@@ -383,6 +383,9 @@ def test_the_preview_command_writes_the_curves_and_references(tmp_path, capsys):
     assert main(["preview", "--config", str(config), "--lengths", "0.05,0.01", "--out", str(out)]) == 0
     lines = (out / "preview.csv").read_text().splitlines()
     assert lines[0].startswith("road,preview_s,J,wk_rms_body_acceleration,solve_median_s")
+    # the quarter-car does not roll: no roll columns, none in the printed rows
+    assert (out / "references.csv").read_text().splitlines()[0] == "road,controller,J,wk_rms_body_acceleration"
+    assert "roll" not in capsys.readouterr().out
     assert [tuple(line.split(",")[:2]) for line in lines[1:]] == [
         ("configured", "0.01"), ("configured", "0.05"), ("iso8608", "0.01"), ("iso8608", "0.05")]
     summary = json.loads((out / "summary.json").read_text())

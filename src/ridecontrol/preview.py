@@ -4,7 +4,9 @@ For each preview length (``[controllers.mpc] horizon``, the other mpc settings a
 configured) the receding-horizon controller runs the configured plant; passive, LQR (no
 preview; on a semi-active car, whose input is a voltage, continuous skyhook) and the
 open-loop optimum (the whole road, the bound no causal controller beats) are the references. Every run is scored on the problem's cost ``J`` (the whole horizon) and
-the ISO 2631-1 Wk-weighted RMS body acceleration (over ``t >= [analysis] metrics_from``).
+the ISO 2631-1 Wk-weighted RMS body acceleration (over ``t >= [analysis] metrics_from``); a car that
+rolls (the full car) also on its RMS roll acceleration, plain and ISO 2631-1 We-weighted
+(:data:`ROLL_METRICS`).
 
 A measured road interpolated by the global cubic spline is studied with PCHIP instead
 (:func:`causal_road`): the spline makes the road at ``t`` depend on samples far ahead, so a
@@ -14,14 +16,14 @@ study of how far ahead the controller sees would not be exactly causal.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .comparison import compare, evaluate, with_state
 from .controllers import build_controllers
 from .controllers.mpc import MPC
 from .roads import ISO8608Road, MeasuredRoad
 
-__all__ = ["PreviewPoint", "REFERENCES", "SEMI_ACTIVE_REFERENCES", "reference_names", "iso_variant", "references", "value_of_preview", "causal_road"]
+__all__ = ["PreviewPoint", "ROLL_METRICS", "roll_metrics", "REFERENCES", "SEMI_ACTIVE_REFERENCES", "reference_names", "iso_variant", "references", "value_of_preview", "causal_road"]
 
 #: The reference controllers of the curves; :func:`reference_names` of a semi-active car.
 REFERENCES = ("passive", "lqr", "optimal")
@@ -36,17 +38,31 @@ def reference_names(model) -> tuple[str, ...]:
     return SEMI_ACTIVE_REFERENCES if CONTROLLERS["semi_skyhook"].supports(model) else REFERENCES
 
 
+#: The ride metrics of the body's roll a study of a car that rolls reports beside a_w (none for the
+#: quarter-car and the half-car), in the order of the tables.
+ROLL_METRICS = ("rms_roll_acceleration", "we_rms_roll_acceleration")
+
+
+def roll_metrics(metrics: dict) -> dict[str, float]:
+    """The :data:`ROLL_METRICS` of ``metrics`` (:func:`ridecontrol.analysis.ride.ride_metrics`) of a car
+    that rolls, the one that outputs ``roll_acceleration`` (its We-weighted roll is a metric); else none."""
+    if "we_rms_roll_acceleration" not in metrics:
+        return {}
+    return {k: metrics[k] for k in ROLL_METRICS}
+
+
 @dataclass(frozen=True)
 class PreviewPoint:
-    """mpc with one preview length on one road."""
+    """mpc with one preview length on one road; ``roll``: its :func:`roll_metrics` (empty without roll)."""
 
     preview_s: float
     cost: float
     wk: float
     solve_time: dict
+    roll: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        return {"preview_s": self.preview_s, "J": self.cost, "wk_rms_body_acceleration": self.wk,
+        return {"preview_s": self.preview_s, "J": self.cost, "wk_rms_body_acceleration": self.wk, **self.roll,
                 **{f"solve_{k}": v for k, v in self.solve_time.items() if k != "samples"}}
 
 
@@ -94,4 +110,5 @@ def value_of_preview(config, lengths):
         # [controllers] state = "estimated": the plan starts from the estimator's state
         run = with_state([policy], problem, [controller], config.sections["sensors"], config.sections["estimator"])[0]
         e = evaluate(problem, run, t_from=config.metrics_from)
-        yield PreviewPoint(float(length), e.cost, e.metrics["wk_rms_body_acceleration"], policy.info["solve_time"])
+        yield PreviewPoint(float(length), e.cost, e.metrics["wk_rms_body_acceleration"], policy.info["solve_time"],
+                           roll_metrics(e.metrics))

@@ -46,17 +46,40 @@ class EstimatedStatePolicy(Policy):
         self.design_problem, self.sensor_params, self.estimator_params = problem, sensors, estimator
         self.estimation: EstimationResult | None = None
 
-    def run(self, plant) -> Trajectory:
-        from ..kernels import forward
+    def compiled(self) -> bool:
+        """Whether :meth:`run` takes the compiled loop (:mod:`ridecontrol.kernels.output_feedback`): the
+        policy is an :class:`~ridecontrol.controllers.mpc.MPCPolicy` (the paper's cost; not its
+        ``[objective]`` subclass) and the estimator's road is known, without ``linearisation_noise``;
+        and :attr:`use_compiled` (True by default; False: always the Python loop, :meth:`run_python`)."""
+        from ..controllers.mpc import MPCPolicy
 
+        e = self.estimator_params
+        return self.use_compiled and type(self.policy) is MPCPolicy and e.road == "known" \
+            and not e.linearisation_noise
+
+    #: False: :meth:`run` always takes the Python loop.
+    use_compiled = True
+
+    def run(self, plant) -> Trajectory:
+        """The closed loop on ``plant`` from the estimate: compiled where :meth:`compiled`, else in Python."""
+        return self.run_compiled(plant) if self.compiled() else self.run_python(plant)
+
+    def _setup(self, plant):
         design = self.design_problem
         if (plant.n_steps, plant.dt) != (design.n_steps, design.dt):
             raise ValueError("the plant must have the design problem's grid")
-        n, nu, nz = plant.n_steps, plant.model.n_inputs, plant.model.n_states
         reading = Sensors(plant.model, self.sensor_params, plant.dt)  # what the plant's sensors read
         sensors = Sensors(design.model, self.sensor_params, design.dt)  # what the estimator expects
         ekf = make_filter(design.model, sensors, self.estimator_params, design.dt, design.road, design.W, design.z0)
-        noise = reading.noise_sequence(n + 1) + reading.bias
+        noise = reading.noise_sequence(plant.n_steps + 1) + reading.bias
+        return reading, sensors, ekf, noise
+
+    def run_python(self, plant) -> Trajectory:
+        """The closed loop in Python: per step the filter's methods and the policy's ``act``."""
+        from ..kernels import forward
+
+        reading, _, ekf, noise = self._setup(plant)
+        n, nu, nz = plant.n_steps, plant.model.n_inputs, plant.model.n_states
         u_min, u_max = plant.u_box
         policy = self.policy
         sampled = isinstance(policy, SampledPolicy)
@@ -115,6 +138,59 @@ class EstimatedStatePolicy(Policy):
             t_est[k] += ekf.predict_time
             c_est[k] += ekf.predict_cpu_time
             u_prev = u
+        return self._finish(plant, reading, ekf, Z, U, X, P, Y_true, Y, Y_est, (t_est, c_est, t_plan, c_plan),
+                            every if sampled else 1)
+
+    def run_compiled(self, plant) -> Trajectory:
+        """The closed loop of :meth:`run_python` for an ``MPCPolicy`` in one compiled loop
+        (:func:`ridecontrol.kernels.output_feedback.output_feedback_loop`), one call per
+        :data:`~ridecontrol.controllers.mpc._CHUNK` samples (an interrupt is seen between calls);
+        each step's estimate and plan timed inside it."""
+        from ..controllers.mpc import _CHUNK
+        from ..kernels.output_feedback import FILTER_DIVERGED, PLAN_FAILED, output_feedback_loop
+        from ..kernels.types import JAC_SIGNATURE, RHS_SIGNATURE, addressed
+
+        if not self.compiled():
+            raise ValueError("the compiled output-feedback loop runs an MPCPolicy with [estimator] road = \"known\" "
+                             "and no linearisation_noise")
+        reading, sensors, ekf, noise = self._setup(plant)
+        design, policy = self.design_problem, self.policy
+        n, nu, nz, ny = plant.n_steps, plant.model.n_inputs, plant.model.n_states, reading.n_signals
+        policy.reset(plant)
+        every = policy.sample_steps
+        Z = np.empty((n + 1, nz))
+        Z[0] = plant.z0
+        U = np.empty((n, nu))
+        Y, Y_true, Y_est = np.empty((n + 1, ny)), np.empty((n + 1, ny)), np.empty((n + 1, ny))
+        X, P = np.empty((n + 1, ekf.n)), np.empty((n + 1, ekf.n, ekf.n))
+        times = tuple(np.zeros(n + 1) for _ in range(4))  # estimate wall, CPU; plan wall, CPU
+        x, Pk = np.array(ekf.x, dtype=float), np.ascontiguousarray(ekf.P, dtype=float)
+        u_prev, u, failure = np.zeros(nu), np.zeros(nu), np.zeros(1, dtype=np.int64)
+        c = np.ascontiguousarray
+        plant_args = (addressed(plant.model.rhs, RHS_SIGNATURE), plant.model.p, c(plant.W), c(plant.u_box),
+                      float(plant.dt), c(reading.C), c(reading.D), int(reading.uses_rates), c(noise), reading.steps)
+        m = design.model
+        filter_args = (addressed(m.rhs, RHS_SIGNATURE), addressed(m.jac, JAC_SIGNATURE), m.p, ekf.W, c(sensors.C),
+                       c(sensors.D), int(sensors.uses_rates), c(ekf.R), c(ekf.Q_states))
+        chunk = _CHUNK * every
+        for k0 in range(0, n + 1, chunk):
+            failed = output_feedback_loop(*plant_args, *filter_args, every, k0, min(k0 + chunk, n + 1),
+                                          *policy._controller_args(), policy.n_road, *policy._plan, *policy._work,
+                                          policy._state, x, Pk, u_prev, u, Z, U, Y_true, Y, X, P, Y_est,
+                                          times[0], times[1], times[2], times[3], policy.solve_times,
+                                          policy.solve_cpu_times, policy.gn_iterations, failure)
+            if failed >= 0:
+                if failure[0] == PLAN_FAILED:
+                    policy._raise_failed(failed // every, int(policy.gn_iterations[failed // every]))
+                raise SimulationDiverged(float("nan") if failure[0] == FILTER_DIVERGED else float(plant.t[failed + 1]))
+        ekf.x, ekf.P = x, Pk
+        t_est, c_est, t_plan, c_plan = times
+        return self._finish(plant, reading, ekf, Z, U, X, P, Y_true, Y, Y_est, (t_est, c_est, t_plan, c_plan), every)
+
+    def _finish(self, plant, reading, ekf, Z, U, X, P, Y_true, Y, Y_est, times, every) -> Trajectory:
+        design, policy, n = self.design_problem, self.policy, plant.n_steps
+        t_est, c_est, t_plan, c_plan = times
+        sampled = isinstance(policy, SampledPolicy)
         trajectory = Trajectory(plant.model, plant.t, Z, U, plant.W[::2])
         truth = true_states(ekf, trajectory) if plant.model.n_states == design.model.n_states else None
         self.estimation = EstimationResult(plant.t, ekf.state_names, tuple(design.model.state_units)

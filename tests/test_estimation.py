@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -312,3 +313,75 @@ def test_the_linearisation_residual_is_the_hysteresis_curvature_and_vanishes_on_
     assert set(curved) == {"x1", "x2", "v1", "v2", "s"}
     assert curved["s"] > 1e-24 and curved["s"] == max(curved.values())   # the Bouc-Wen rate's remainder leads
     assert max(linear.values()) < 1e-6 * curved["s"]                    # the linear car's is rounding
+
+
+def _mpc_feedback(problem, mpc_settings, sensors, estimator, compiled):
+    from ridecontrol.controllers import MPC
+
+    params = ControllerParams(names=("mpc",), settings={"mpc": mpc_settings})
+    policy = EstimatedStatePolicy(MPC(params).design(problem), problem, sensors, estimator)
+    policy.use_compiled = compiled
+    return policy, policy.run(problem)
+
+
+@pytest.mark.parametrize("model,sample_time,mpc_sample_time", [
+    ("quarter_car", {}, 0.001),
+    ("quarter_car", {"deflection": 0.002}, 0.001),  # a signal missing every other step
+    ("quarter_car", {"body_acceleration": 0.002}, 0.002),  # mpc holding its force over two steps
+    ("half_car", {"deflection": 0.002}, 0.001),
+])
+def test_the_compiled_output_feedback_loop_is_the_python_loop(model, sample_time, mpc_sample_time):
+    """kernels/output_feedback.py against EstimatedStatePolicy.run_python: the same run to rounding
+    (states, forces, estimates, covariances, signals), 0.3 s with 0.1 s of preview."""
+    problem = iso_config(T=0.3, model=model).problem()
+    hysteresis = problem.model.state_names[problem.model.hysteresis_states[0]]
+    sensors = SensorParams(sample_time=sample_time, bias={"deflection": 1e-4})
+    estimator = EstimatorParams(process_noise={hysteresis: 1e-21})
+    settings = {"horizon": 0.1, "sample_time": mpc_sample_time}
+    fast, a = _mpc_feedback(problem, settings, sensors, estimator, True)
+    slow, b = _mpc_feedback(problem, settings, sensors, estimator, False)
+    assert fast.compiled() and not slow.compiled()
+
+    def close(x, y):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-10 * np.abs(y).max())
+
+    close(a.z, b.z)
+    close(a.u, b.u)
+    ea, eb = fast.estimation, slow.estimation
+    for x, y in ((ea.x_hat, eb.x_hat), (ea.P, eb.P), (ea.y_true, eb.y_true), (ea.y_estimated, eb.y_estimated)):
+        close(x, y)
+    missing = np.isnan(eb.y_measured)
+    np.testing.assert_array_equal(np.isnan(ea.y_measured), missing)
+    close(ea.y_measured[~missing], eb.y_measured[~missing])
+    for name, steps in sample_time.items():
+        for j, signal in enumerate(eb.signal_names):
+            if signal.startswith(name):
+                assert missing[1::2, j].all() and not missing[::2, j].any()
+    np.testing.assert_array_equal(fast.policy.gn_iterations, slow.policy.gn_iterations)
+    # timed inside the loop: every step's estimator work, a plan per sample, reported as the Python loop does
+    t = fast.info["estimate_and_plan_time"]
+    assert t["samples"] == round(0.3 / mpc_sample_time) and t["sample_time_s"] == mpc_sample_time
+    assert np.all(fast.estimate_times > 0) and np.all(fast.plan_times[::int(mpc_sample_time / 0.001)] > 0)
+    assert 0 < t["median_s"] <= t["p99_s"] <= t["max_s"] and t["cpu"]["median_s"] > 0
+    np.testing.assert_array_equal(fast.policy.solve_times, fast.plan_times[::int(mpc_sample_time / 0.001)])
+    assert fast.info["solve_time"]["samples"] == t["samples"]
+
+
+def test_only_mpc_on_the_papers_cost_with_the_known_road_takes_the_compiled_loop():
+    from ridecontrol.controllers import MPC
+    from ridecontrol.controllers.mpc import ObjectiveMPCPolicy
+
+    problem = iso_config(T=0.1).problem()
+    mpc = MPC(ControllerParams()).design(problem)
+    lqr = design_all(build_controllers(ControllerParams(), ("lqr",)), problem)[0]
+    wrap = lambda policy, **e: EstimatedStatePolicy(policy, problem, SensorParams(), EstimatorParams(**e))
+    assert wrap(mpc).compiled() and wrap(mpc, process_noise={"s": 1e-21}).compiled()
+    assert not wrap(mpc, road="iso8608").compiled()
+    assert not wrap(mpc, linearisation_noise=True).compiled()
+    assert not wrap(lqr).compiled()
+    comfort = load_config(Path(__file__).resolve().parents[1] / "examples" / "comfort_iso_c.toml").problem()
+    objective = MPC(ControllerParams()).design(comfort)
+    assert isinstance(objective, ObjectiveMPCPolicy)
+    assert not EstimatedStatePolicy(objective, comfort, SensorParams(), EstimatorParams()).compiled()
+    with pytest.raises(ValueError, match="compiled output-feedback loop"):
+        wrap(lqr).run_compiled(problem)

@@ -132,9 +132,18 @@ def _mpc_pair(config, label: str, key: str) -> None:
           f"p99 {1e3 * t['p99_s']:.3f} / max {1e3 * t['max_s']:.3f} ms, thread CPU median "
           f"{1e3 * t['cpu']['median_s']:.3f} / p99 {1e3 * t['cpu']['p99_s']:.3f} / max {1e3 * t['cpu']['max_s']:.3f} ms; "
           f"{t['missed_samples']} of {t['samples']} samples over the sample time")
+    every = t["samples"] and len(policy.estimate_times) // t["samples"]
+    cpu = np.add.reduceat(policy.estimate_cpu_times + policy.plan_cpu_times, np.arange(0, len(policy.estimate_times), every))
+    print(f"  {int(np.sum(cpu > t['sample_time_s']))} of {t['samples']} samples over the sample time in thread CPU time; "
+          f"{'compiled loop' if getattr(policy, 'compiled', lambda: False)() else 'Python loop'}")
     est_step = policy.info["estimate_time_per_step"]
     print(f"  of which the estimator per step: median {1e3 * est_step['median_s']:.3f} ms; the plan alone "
           f"(mpc's solve time): median {1e3 * s.get('median_s', float('nan')):.3f} ms")
+    s_true = getattr(true.policy, "info", {}).get("solve_time")
+    if s_true:
+        print(f"  mpc from the true state, its compiled loop: plan median {1e3 * s_true['median_s']:.3f} / p99 "
+              f"{1e3 * s_true['p99_s']:.3f} ms wall, CPU median {1e3 * s_true['cpu_median_s']:.3f} / p99 "
+              f"{1e3 * s_true['cpu_p99_s']:.3f} ms; {s_true['missed_samples']} of {s_true['samples']} samples over")
     print(f"  estimation errors: {policy.info['estimation']['rms_error']}")
 
 
@@ -151,7 +160,7 @@ def control() -> None:
     _mpc_pair(Config(), "the paper's case, mpc horizon 0.5 s, 1 ms samples", "J")
 
 
-def table() -> None:
+def table(only_car: str | None = None) -> None:
     """Every feedback controller from the true and the estimated state, quarter-car and half-car on ISO C."""
     import dataclasses
 
@@ -206,7 +215,7 @@ def main() -> None:
     if not args.skip_control:
         control()
     if args.table:
-        table()
+        table(args.car)
     print(f"\nload average at end: {os.getloadavg()}")
 
 

@@ -139,7 +139,8 @@ def run(args) -> int:
     if above:  # the body points the per-corner objective terms weight, beside the seat's a_w of the table
         seat = getattr(getattr(problem.model, "vehicle", None), "seat_x", None)  # a model may have no seat
         where = "the centre of mass" if not seat else f"the seat, {seat:g} m ahead of the centre of mass"
-        print(f"\na_w(Wk) [m/s^2] above each axle (the table's a_w is at {where}):")
+        points = "axle" if len(above) == 2 else "corner"
+        print(f"\na_w(Wk) [m/s^2] above each {points} (the table's a_w is at {where}):")
         first = evaluations[0].metrics
         for e in evaluations:
             cells = []

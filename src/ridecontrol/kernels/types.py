@@ -17,8 +17,10 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 
 # The kernels take the model's functions as numba's first-class function type (``addressed``);
 # numba warns that the type is experimental each time a kernel using it compiles, which a
-# user of the command line would read on every first run: not here, for this package's calls.
-warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning, module=r"ridecontrol\.")
+# user of the command line would read on every first run. numba attributes the warning to the
+# calling kernel's file (not a module name a ``module=`` filter sees), so it is matched by its text.
+warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
+                        category=NumbaExperimentalFeatureWarning)
 
 __all__ = ["addressed", "MIN_STEP", "MU_START", "MU_MAX", "ACCEPT", "raised_regularisation", "sufficient_decrease", "F8", "I8", "VEC", "IVEC", "MAT", "CUBE", "RHS_SIGNATURE", "JAC_SIGNATURE", "VJP_SIGNATURE", "DFDP_SIGNATURE",
            "RHS_TYPE", "JAC_TYPE", "VJP_TYPE", "DFDP_TYPE"]

@@ -3,11 +3,13 @@
 Usage::
 
     python benchmarks/bench_estimation.py [--runs 20] [--skip-estimation] [--skip-control] [--road known] [--table]
-        [--car quarter-car|half-car] [--calibrate N | --process-noise JSON] [--linearisation-noise]
+        [--car quarter-car|half-car] [--calibrate N | --process-noise JSON] [--linearisation-noise] [--filter ekf|ukf]
 
 ``--calibrate N`` sets the estimation part's ``[estimator] process_noise`` per car and class from
 :func:`ridecontrol.estimation.ekf.linearisation_residual` on N development runs (road seeds 101..,
-sensor seeds 201..), then evaluates on the held-out seeds.
+sensor seeds 201..), then evaluates on the held-out seeds. ``--filter ukf``: the estimation part's
+``[estimator] filter`` (the unscented filter; the calibration's remainder is still the extended
+filter's linearisation, at the unscented filter's estimates).
 
 1. **Estimation** (default sensors): the quarter-car (``examples/iso_c_20ms.toml``) and the
    half-car (``examples/halfcar.toml`` on an ISO road, at rest), each on ISO 8608 class C and D
@@ -49,13 +51,13 @@ def _config(base: str, road_class: str, seed: int):
 
 
 def estimation(runs: int, road: str, linearisation_noise: bool = False, only_car: str | None = None,
-               process_noise: dict | None = None, calibrate: int = 0) -> None:
+               process_noise: dict | None = None, calibrate: int = 0, filter: str = "ekf") -> None:
     import dataclasses
 
     from ridecontrol.estimation.ekf import estimate, nees_bounds
     from ridecontrol.estimation.params import EstimatorParams, SensorParams
 
-    print(f"\n== estimation: default sensors, [estimator] road = {road!r}, linearisation_noise = "
+    print(f"\n== estimation: default sensors, [estimator] filter = {filter!r}, road = {road!r}, linearisation_noise = "
           f"{linearisation_noise}, process_noise = {'calibrated per case' if calibrate else process_noise or {}}, "
           f"{runs} runs per case ==")
     print("car          class  s rms error / rms of s (mean, worst)         NEES: run average over time  "
@@ -71,7 +73,7 @@ def estimation(runs: int, road: str, linearisation_noise: bool = False, only_car
                 dev = [(_config(base, road_class, 101 + r).problem(u_max=None),
                         dataclasses.replace(SensorParams(), seed=201 + r)) for r in range(calibrate)]
                 process_noise = {n: float(f"{q:.2g}") for n, q in
-                                 linearisation_residual(dev, EstimatorParams(road=road)).items() if q > 0}
+                                 linearisation_residual(dev, EstimatorParams(road=road, filter=filter)).items() if q > 0}
                 print(f"{car}, class {road_class}: process_noise calibrated on {calibrate} development runs (road "
                       f"seeds 101.., sensor seeds 201..), 2 digits: {process_noise}")
             for r in range(runs):
@@ -79,7 +81,7 @@ def estimation(runs: int, road: str, linearisation_noise: bool = False, only_car
                 problem = config.problem(u_max=None)
                 sensors = dataclasses.replace(SensorParams(), seed=9001 + r)
                 result = estimate(problem, sensors, EstimatorParams(road=road, linearisation_noise=linearisation_noise,
-                                                                  process_noise=process_noise or {}))
+                                                                  process_noise=process_noise or {}, filter=filter))
                 model = problem.model
                 e, x = result.errors, result.x_true
                 ratios.append([np.sqrt(np.mean(e[:, i] ** 2)) / np.sqrt(np.mean(x[:, i] ** 2))
@@ -244,6 +246,7 @@ def main() -> None:
                         help='[estimator] process_noise of the estimation part, e.g. \'{"s": 1e-21}\'')
     parser.add_argument("--calibrate", type=int, default=0, metavar="N",
                         help="process noise from ridecontrol.estimation.ekf.linearisation_residual on N development runs of each car and class")
+    parser.add_argument("--filter", choices=("ekf", "ukf"), default="ekf", help="[estimator] filter of the estimation part")
     parser.add_argument("--car", choices=("quarter-car", "half-car"), help="only this car in the estimation part and the table")
     parser.add_argument("--skip-estimation", action="store_true")
     parser.add_argument("--skip-control", action="store_true")
@@ -252,7 +255,8 @@ def main() -> None:
     warnings.simplefilter("ignore")
     print(f"load average at start: {os.getloadavg()}")
     if not args.skip_estimation:
-        estimation(args.runs, args.road, args.linearisation_noise, args.car, args.process_noise, args.calibrate)
+        estimation(args.runs, args.road, args.linearisation_noise, args.car, args.process_noise, args.calibrate,
+                   args.filter)
     if not args.skip_control:
         control()
     if args.table:

@@ -9,7 +9,7 @@ from .common import add_config, add_format, add_output, add_window, figure_name,
 def register(sub) -> None:
     parser = sub.add_parser(
         "estimate", help=SUMMARIES["estimate"],
-        description="Run the extended Kalman filter of [estimator] on the signals of [sensors]: on the "
+        description="Run the Kalman filter of [estimator] (extended or unscented) on the signals of [sensors]: on the "
                     "configured vehicle's passive run on the configured road (sensor noise seeded by "
                     "[sensors] seed), or on a measured record (--record, the CSV format of `identify`: "
                     "t, the forces, the road inputs and the measured signals). Writes estimation.csv "
@@ -72,7 +72,8 @@ def run(args) -> int:
     from ..io import save_figure, write_summary
     from ..plotting import estimation_figure
 
-    print(f"estimating {'the record' if args.record else f'{config.horizon.n_steps} steps'} with the extended "
+    kind = {"ekf": "extended", "ukf": "unscented"}[config.sections["estimator"].filter]
+    print(f"estimating {'the record' if args.record else f'{config.horizon.n_steps} steps'} with the {kind} "
           f"Kalman filter ...", flush=True)
     if args.record is not None:
         estimation = _record_run(config, args)
@@ -96,7 +97,7 @@ def run(args) -> int:
     write_summary(out / "summary.json", summary)
     hysteresis = tuple(model.state_names[i] for i in model.hysteresis_states)
     figure = figure_name(args, "estimation")
-    save_figure(estimation_figure(estimation, hysteresis, f"Extended Kalman filter: {where}", config.metrics_from),
+    save_figure(estimation_figure(estimation, hysteresis, f"{kind.capitalize()} Kalman filter: {where}", config.metrics_from),
                 out / figure)
     s = summary["estimation"]
     if "rms_error" in s:

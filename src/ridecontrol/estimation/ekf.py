@@ -24,6 +24,8 @@ the RK4 step (exact for the linear tyre, which is linear in the road).
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -71,6 +73,19 @@ def road_process(params: EstimatorParams, road) -> tuple[float, float, float, st
     var_hdot = 2.0 * q * ISO8608_BAND[1] * speed  # = 4 pi^2 Gd(n0) n0^2 V^2 n_max with the default q
     a = 2.0 * math.pi * params.road_cutoff * speed if params.road == "iso8608" else 0.0
     return a, q, var_hdot, road_class
+
+
+def timed(kind: str):
+    """Decorate a filter's ``predict`` or ``update``: its wall and thread CPU time in ``<kind>_time``, ``<kind>_cpu_time``."""
+    def decorate(method):
+        @functools.wraps(method)
+        def run(self, *args):
+            start, start_cpu = time.perf_counter(), time.thread_time()
+            method(self, *args)
+            setattr(self, f"{kind}_time", time.perf_counter() - start)
+            setattr(self, f"{kind}_cpu_time", time.thread_time() - start_cpu)
+        return run
+    return decorate
 
 
 def nees_bounds(n_states: int, runs: int = 1, probability: float = 0.95) -> tuple[float, float]:
@@ -190,11 +205,11 @@ class ExtendedKalmanFilter:
         out[nz:] = self.phi * x[nz:]
         return out
 
+    @timed("predict")
     def predict(self, k: int, u) -> None:
         """From ``t_k`` to ``t_{k+1}`` with the force ``u`` (nu,) held; :attr:`Phi` is the step's Jacobian."""
         from ..kernels import forward, step_jacobians
 
-        start, start_cpu = time.perf_counter(), time.thread_time()
         m, nz = self.model, self.nz
         self._U1[0] = u
         z = np.ascontiguousarray(self.x[:nz])
@@ -213,26 +228,32 @@ class ExtendedKalmanFilter:
         Q = self.Q_states.copy()
         if self.wheels:
             x_new[nz:] = self.phi * r
-            zero = np.zeros(len(self.wheels))
             for c in range(len(self.wheels)):
                 d = np.zeros(len(self.wheels))
                 d[c] = _EPS_ROAD
                 Phi[:nz, nz + c] = (self._step(z, u, self._stage_inputs(k, r + d))
                                     - self._step(z, u, self._stage_inputs(k, r - d))) / (2 * _EPS_ROAD)
                 Phi[nz + c, nz + c] = self.phi
-                d[c] = _EPS_XI
-                G = np.zeros(self.n)
-                G[:nz] = (self._step(z, u, self._stage_inputs(k, r, zero + d))
-                          - self._step(z, u, self._stage_inputs(k, r, zero - d))) / (2 * _EPS_XI * self.dt)
-                G[nz + c] = 1.0
-                Q += self.var_road * np.outer(G, G)
+            self.add_road_noise(Q, k, z, u, r)
         if self.params.linearisation_noise:
             bias, Q_lin = self.second_order(k, u, x_new)
             x_new += bias
             Q += Q_lin
         self.x, self.Phi = x_new, Phi
         self.P = Phi @ self.P @ Phi.T + Q
-        self.predict_time, self.predict_cpu_time = time.perf_counter() - start, time.thread_time() - start_cpu
+
+    def add_road_noise(self, Q, k: int, z, u, r) -> None:
+        """Add to ``Q`` the covariance ``var_road G G'`` of each road state's noise over the step from
+        ``(z, r)``, ``G`` its effect on the step (a central difference in the road-velocity noise)."""
+        nz, zero = self.nz, np.zeros(len(self.wheels))
+        for c in range(len(self.wheels)):
+            d = np.zeros(len(self.wheels))
+            d[c] = _EPS_XI
+            G = np.zeros(self.n)
+            G[:nz] = (self._step(z, u, self._stage_inputs(k, r, zero + d))
+                      - self._step(z, u, self._stage_inputs(k, r, zero - d))) / (2 * _EPS_XI * self.dt)
+            G[nz + c] = 1.0
+            Q += self.var_road * np.outer(G, G)
 
     def second_order(self, k: int, u, x_mean) -> tuple[np.ndarray, np.ndarray]:
         """``(bias, Q)``: mean and covariance of the prediction's second-order remainder, which ``Phi``
@@ -282,9 +303,9 @@ class ExtendedKalmanFilter:
                 R_road += self.var_hdot * np.outer(g, g)
         return y, H, R_road
 
+    @timed("update")
     def update(self, k: int, y, u_prev) -> None:
         """With the signals ``y`` (ny,) read at ``t_k`` (NaN: not read) and the force held before."""
-        start, start_cpu = time.perf_counter(), time.thread_time()
         read = np.isfinite(y)
         if read.any():
             y_hat, H, R_road = self.measurement(k, self.x, u_prev)
@@ -299,7 +320,6 @@ class ExtendedKalmanFilter:
             self.x = self.x + K @ (y[read] - y_hat[read])
             IKH = np.eye(self.n) - K @ H
             self.P = IKH @ self.P @ IKH.T + K @ R @ K.T
-        self.update_time, self.update_cpu_time = time.perf_counter() - start, time.thread_time() - start_cpu
 
     @property
     def z(self) -> np.ndarray:
@@ -330,12 +350,18 @@ def initial_estimate(model, params: EstimatorParams, sensors: Sensors, z0, road0
 
 
 def make_filter(model, sensors, params, dt, road, W, z0) -> ExtendedKalmanFilter:
-    """The filter of ``params`` started from ``z0`` (and the road heights of ``W`` at its start)."""
+    """The filter of ``params`` (its ``filter``: :class:`ExtendedKalmanFilter`, or
+    :class:`~ridecontrol.estimation.ukf.UnscentedKalmanFilter`) started from ``z0`` (and the road
+    heights of ``W`` at its start)."""
+    if params.filter == "ukf":
+        from .ukf import UnscentedKalmanFilter as cls
+    else:
+        cls = ExtendedKalmanFilter
     wheels = [] if params.road == "known" else road_pairs(model)
     names = list(model.state_names) + [model.road_input_names[ih] for ih, _ in wheels]
     road0 = [W[0, ih] for ih, _ in wheels]
     x0, P0 = initial_estimate(model, params, sensors, z0, road0, names)
-    return ExtendedKalmanFilter(model, sensors, params, dt, road, W, x0, P0)
+    return cls(model, sensors, params, dt, road, W, x0, P0)
 
 
 @dataclass(eq=False)
@@ -510,7 +536,8 @@ def linearisation_residual(runs, estimator: EstimatorParams | None = None, t_fro
         trajectory = problem.simulate()
         s = Sensors(problem.model, sensor_params, problem.dt)
         result = estimate(problem, sensor_params, estimator, trajectory=trajectory)
-        ekf = make_filter(problem.model, s, estimator, problem.dt, problem.road, problem.W, problem.z0)
+        ekf = make_filter(problem.model, s, dataclasses.replace(estimator, filter="ekf"), problem.dt, problem.road,
+                          problem.W, problem.z0)  # the step's linearisation, along the configured filter's estimates
         nz, U = problem.model.n_states, np.asarray(trajectory.u)
         sq = np.zeros(nz)
         first = int(round(t_from / problem.dt))

@@ -30,7 +30,7 @@ def reads_state(policy) -> bool:
 
 
 class EstimatedStatePolicy(Policy):
-    """``policy`` run from the estimate of an extended Kalman filter (module docstring).
+    """``policy`` run from the estimate of the ``[estimator]``'s filter, extended or unscented (module docstring).
 
     Attributes
     ----------
@@ -49,12 +49,13 @@ class EstimatedStatePolicy(Policy):
     def compiled(self) -> bool:
         """Whether :meth:`run` takes the compiled loop (:mod:`ridecontrol.kernels.output_feedback`): the
         policy is an :class:`~ridecontrol.controllers.mpc.MPCPolicy` (the paper's cost; not its
-        ``[objective]`` subclass) and the estimator's road is known, without ``linearisation_noise``;
+        ``[objective]`` subclass) and the estimator is the extended filter (``filter = "ekf"``) with the
+        road known, without ``linearisation_noise``;
         and :attr:`use_compiled` (True by default; False: always the Python loop, :meth:`run_python`)."""
         from ..controllers.mpc import MPCPolicy
 
         e = self.estimator_params
-        return self.use_compiled and type(self.policy) is MPCPolicy and e.road == "known" \
+        return self.use_compiled and type(self.policy) is MPCPolicy and e.filter == "ekf" and e.road == "known" \
             and not e.linearisation_noise
 
     #: False: :meth:`run` always takes the Python loop.
@@ -151,8 +152,8 @@ class EstimatedStatePolicy(Policy):
         from ..kernels.types import JAC_SIGNATURE, RHS_SIGNATURE, addressed
 
         if not self.compiled():
-            raise ValueError("the compiled output-feedback loop runs an MPCPolicy with [estimator] road = \"known\" "
-                             "and no linearisation_noise")
+            raise ValueError("the compiled output-feedback loop runs an MPCPolicy with [estimator] filter = \"ekf\", "
+                             "road = \"known\" and no linearisation_noise")
         reading, sensors, ekf, noise = self._setup(plant)
         design, policy = self.design_problem, self.policy
         n, nu, nz, ny = plant.n_steps, plant.model.n_inputs, plant.model.n_states, reading.n_signals

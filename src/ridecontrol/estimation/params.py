@@ -73,7 +73,7 @@ class SensorParams:
 
 @dataclass(frozen=True, config=STRICT)
 class EstimatorParams:
-    """The extended Kalman filter (configuration section ``[estimator]``).
+    """The state estimator (configuration section ``[estimator]``): an extended or an unscented Kalman filter.
 
     It runs on the model's own RK4 step and its exact step Jacobians. The road under each
     wheel is either known to it (``road = "known"``: the road the plant meets, as a preview
@@ -83,6 +83,8 @@ class EstimatorParams:
     of a class with waviness 2 is white with that intensity.
     """
 
+    filter: Literal["ekf", "ukf"] = "ekf"
+    """The filter: "ekf", the extended Kalman filter on the step's exact Jacobians, or "ukf", the unscented one (sigma points through the same RK4 step and signals; not with linearisation_noise)."""
     road: Literal["known", "integrated", "iso8608"] = "known"
     """The road under each wheel: "known" (given to the estimator), or estimated as "integrated" white noise or the ISO 8608 first-order shaping filter."""
     road_class: ROAD_CLASSES | None = None

@@ -56,11 +56,12 @@ def known_start(model, road="known"):
     return {n: 0.0 for n in list(model.state_names) + roads}
 
 
-@pytest.mark.parametrize("model,road", [("quarter_car", "known"), ("half_car", "known")])
-def test_zero_noise_and_known_start_track_the_true_state_to_rounding(model, road):
+@pytest.mark.parametrize("model,road,filter", [("quarter_car", "known", "ekf"), ("half_car", "known", "ekf"),
+                                               ("quarter_car", "known", "ukf"), ("half_car", "known", "ukf")])
+def test_zero_noise_and_known_start_track_the_true_state_to_rounding(model, road, filter):
     config = iso_config(model=model)
     problem = config.problem()
-    params = EstimatorParams(road=road, initial_error=False, initial_std=known_start(problem.model, road))
+    params = EstimatorParams(road=road, initial_error=False, initial_std=known_start(problem.model, road), filter=filter)
     result = estimate(problem, no_noise(problem.model), params)
     scale = np.abs(result.x_true).max(axis=0) + 1e-300
     assert np.max(np.abs(result.errors) / scale) < 1e-12
@@ -182,6 +183,8 @@ def test_config_errors_name_the_key(tmp_path, capsys):
                       ('[sensors]\nsample_time = {deflection = 0.0015}\n', "sensors.sample_time.deflection"),
                       ('[estimator]\nprocess_noise = {q = 1.0}\n', "estimator.process_noise.q"),
                       ('[estimator]\nlinearisation_noise = "yes"\n', "estimator.linearisation_noise"),
+                      ('[estimator]\nfilter = "pf"\n', "estimator.filter"),
+                      ('[estimator]\nfilter = "ukf"\nlinearisation_noise = true\n', "estimator.filter"),
                       ('[controllers]\nstate = "estimate"\n', "controllers.state")):
         path = write(tmp_path, text, "bad.toml")
         out = tmp_path / "out"
@@ -385,3 +388,63 @@ def test_only_mpc_on_the_papers_cost_with_the_known_road_takes_the_compiled_loop
     assert not EstimatedStatePolicy(objective, comfort, SensorParams(), EstimatorParams()).compiled()
     with pytest.raises(ValueError, match="compiled output-feedback loop"):
         wrap(lqr).run_compiled(problem)
+
+
+LINEAR_CAR = "[bouc_wen]\nbeta = 0.0\ngamma = 0.0\n"  # ds/dt = a dd: the car is linear, s observable
+
+
+@pytest.mark.parametrize("model,road,tol", [("quarter_car", "known", 1e-9), ("half_car", "known", 1e-9),
+                                            ("quarter_car", "iso8608", 1e-6), ("half_car", "iso8608", 1e-6)])
+def test_the_unscented_filter_is_the_extended_one_on_a_linear_car(model, road, tol):
+    """Both filters are exact for a linear-Gaussian model: the same estimates and covariances to rounding
+    (with road states, to the extended filter's central differences in the road)."""
+    problem = iso_config(T=0.5, model=model, extra=LINEAR_CAR).problem()
+    ekf, ukf = (estimate(problem, SensorParams(), EstimatorParams(road=road, filter=f, process_noise={
+        problem.model.state_names[0]: 1e-12})) for f in ("ekf", "ukf"))
+    assert np.max(np.abs(ukf.x_hat - ekf.x_hat) / np.abs(ekf.x_true).max(axis=0)) < tol
+    assert np.max(np.abs(ukf.P - ekf.P)) < tol * np.abs(ekf.P).max()
+
+
+def test_the_unscented_filter_carries_the_curvature_the_linearisation_misses():
+    """One prediction from a wide covariance where the Bouc-Wen rate is curved: the unscented mean moves
+    off ``F(x)`` (the extended filter's mean) by the Monte Carlo mean of the remainder ``F(x + e) - F(x)
+    - Phi e``, ``e ~ N(0, P)``, and its variance of s is the Monte Carlo one."""
+    problem = iso_config(T=0.5, seed=5).problem()
+    Z = problem.simulate().z
+    k = int(np.argmax(np.abs(Z[:, 4] * (Z[:, 3] - Z[:, 2]))))
+    sensors = Sensors(problem.model, SensorParams(), problem.dt)
+    ekf, ukf = (make_filter(problem.model, sensors, EstimatorParams(initial_error=False, filter=f), problem.dt,
+                            problem.road, problem.W, Z[k]) for f in ("ekf", "ukf"))
+    P = np.diag(np.array([2e-3, 2e-3, 5e-2, 5e-2, 4e-3]) ** 2)
+    u, x = np.zeros(1), Z[k].copy()
+    for f in (ekf, ukf):
+        f.P = P.copy()
+        f.predict(k, u)
+    mean, Phi = ekf.x, ekf.Phi
+    e = np.random.default_rng(8).multivariate_normal(np.zeros(5), P, size=4000)
+    Y = np.array([ekf.transition(k, x + ei, u) for ei in e])
+    r = Y - mean - e @ Phi.T
+    assert abs(r[:, 4].mean()) > 20 * r[:, 4].std() / np.sqrt(len(r))   # the curvature's bias, resolved
+    np.testing.assert_allclose(ukf.x[4] - mean[4], r[:, 4].mean(), rtol=0.1)
+    np.testing.assert_allclose(ukf.P[4, 4], Y[:, 4].var(), rtol=0.1)
+
+
+def test_the_unscented_filter_runs_from_python_in_output_feedback_and_the_command(tmp_path, capsys):
+    from ridecontrol.controllers import MPC
+
+    problem = iso_config(T=0.1).problem()
+    estimator = EstimatorParams(filter="ukf")
+    mpc = MPC(ControllerParams(names=("mpc",), settings={"mpc": {"horizon": 0.05}})).design(problem)
+    policy = EstimatedStatePolicy(mpc, problem, SensorParams(), estimator)
+    assert not policy.compiled()                                         # the compiled loop is the EKF's
+    with pytest.raises(ValueError, match="compiled output-feedback loop"):
+        policy.run_compiled(problem)
+    lqr = design_all(build_controllers(ControllerParams(), ("lqr",)), problem)[0]
+    for p in (policy, EstimatedStatePolicy(lqr, problem, SensorParams(), estimator)):
+        p.run(problem)
+        assert p.info["estimation"]["rms_error"]["s"] < 1e-3
+    path = write(tmp_path, ISO.format(T=0.3, seed=3, cls="C") + '[estimator]\nfilter = "ukf"\n', "case.toml")
+    assert main(["estimate", "--config", str(path), "--out", str(tmp_path / "est")]) == 0
+    assert "unscented Kalman filter" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "est" / "summary.json").read_text())
+    assert summary["config"]["estimator"]["filter"] == "ukf"

@@ -2,9 +2,9 @@
 
 * :mod:`~ridecontrol.estimation.params`: the settings, ``[sensors]`` and ``[estimator]``;
 * :mod:`~ridecontrol.estimation.sensors`: measured signals of a model, with seeded noise;
-* :mod:`~ridecontrol.estimation.ekf`: the extended Kalman filter on the model's RK4 step,
-  and :func:`estimate`, the filter run on a simulated run or a measured record;
-* :mod:`~ridecontrol.estimation.ukf`: the unscented Kalman filter on the same step (``filter = "ukf"``);
+* :mod:`~ridecontrol.estimation.ekf`: the extended Kalman filter on the model's RK4 step, the
+  unscented one on the same step (``filter = "ukf"``), and :func:`estimate`, the filter run on a
+  simulated run or a measured record;
 * :mod:`~ridecontrol.estimation.feedback`: a designed policy run from the estimate.
 
 Importing this package loads nothing heavy; each name loads its module on first use.
@@ -15,7 +15,7 @@ from ..lazy import lazy_exports
 _EXPORTS = {
     "SensorParams": "params", "EstimatorParams": "params",
     "Sensors": "sensors",
-    "ExtendedKalmanFilter": "ekf", "UnscentedKalmanFilter": "ukf", "EstimationResult": "ekf", "estimate": "ekf", "nees_bounds": "ekf",
+    "ExtendedKalmanFilter": "ekf", "UnscentedKalmanFilter": "ekf", "EstimationResult": "ekf", "estimate": "ekf", "nees_bounds": "ekf",
     "EstimatedStatePolicy": "feedback", "output_feedback": "feedback",
 }
 

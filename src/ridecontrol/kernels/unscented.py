@@ -1,5 +1,5 @@
 """Compiled loops over the sigma points of the unscented Kalman filter
-(:mod:`ridecontrol.estimation.ukf`): one call per prediction and per update, not one per point.
+(:class:`ridecontrol.estimation.ekf.UnscentedKalmanFilter`): one call per prediction and per update, not one per point.
 
 Each point's step is :func:`ridecontrol.kernels.rk4.rk4_sweep` on one step, the step of the plant,
 of the planners and of the extended filter's prediction; each point's signals are ``C z + D f(z, u, w)``

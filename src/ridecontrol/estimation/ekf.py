@@ -1,4 +1,5 @@
-"""An extended Kalman filter on the model's own discrete RK4 step.
+"""An extended Kalman filter on the model's own discrete RK4 step, and an unscented one
+(:class:`UnscentedKalmanFilter`, ``[estimator] filter = "ukf"``) on the same step.
 
 The filter's state is the model's (every state, the hysteresis ``s`` included), and with
 ``[estimator] road = "integrated"`` or ``"iso8608"`` also the road height under each wheel
@@ -24,6 +25,8 @@ the RK4 step (exact for the linear tyre, which is linear in the road).
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -32,11 +35,11 @@ import numpy as np
 import scipy.linalg
 import scipy.stats
 
-from ..errors import ConfigError
+from ..errors import ConfigError, SimulationDiverged
 from .params import DEFAULT_INITIAL_STD, DEFAULT_NOISE, EstimatorParams, SensorParams
 from .sensors import Sensors
 
-__all__ = ["ExtendedKalmanFilter", "EstimationResult", "estimate", "nees_bounds", "road_pairs", "road_process",
+__all__ = ["ExtendedKalmanFilter", "UnscentedKalmanFilter", "EstimationResult", "estimate", "nees_bounds", "road_pairs", "road_process",
            "linearisation_residual"]
 
 #: Central-difference steps of the road derivatives: road height [m] and road-velocity noise [m/s].
@@ -71,6 +74,19 @@ def road_process(params: EstimatorParams, road) -> tuple[float, float, float, st
     var_hdot = 2.0 * q * ISO8608_BAND[1] * speed  # = 4 pi^2 Gd(n0) n0^2 V^2 n_max with the default q
     a = 2.0 * math.pi * params.road_cutoff * speed if params.road == "iso8608" else 0.0
     return a, q, var_hdot, road_class
+
+
+def timed(kind: str):
+    """Decorate a filter's ``predict`` or ``update``: its wall and thread CPU time in ``<kind>_time``, ``<kind>_cpu_time``."""
+    def decorate(method):
+        @functools.wraps(method)
+        def run(self, *args):
+            start, start_cpu = time.perf_counter(), time.thread_time()
+            method(self, *args)
+            setattr(self, f"{kind}_time", time.perf_counter() - start)
+            setattr(self, f"{kind}_cpu_time", time.thread_time() - start_cpu)
+        return run
+    return decorate
 
 
 def nees_bounds(n_states: int, runs: int = 1, probability: float = 0.95) -> tuple[float, float]:
@@ -190,11 +206,11 @@ class ExtendedKalmanFilter:
         out[nz:] = self.phi * x[nz:]
         return out
 
+    @timed("predict")
     def predict(self, k: int, u) -> None:
         """From ``t_k`` to ``t_{k+1}`` with the force ``u`` (nu,) held; :attr:`Phi` is the step's Jacobian."""
         from ..kernels import forward, step_jacobians
 
-        start, start_cpu = time.perf_counter(), time.thread_time()
         m, nz = self.model, self.nz
         self._U1[0] = u
         z = np.ascontiguousarray(self.x[:nz])
@@ -213,26 +229,32 @@ class ExtendedKalmanFilter:
         Q = self.Q_states.copy()
         if self.wheels:
             x_new[nz:] = self.phi * r
-            zero = np.zeros(len(self.wheels))
             for c in range(len(self.wheels)):
                 d = np.zeros(len(self.wheels))
                 d[c] = _EPS_ROAD
                 Phi[:nz, nz + c] = (self._step(z, u, self._stage_inputs(k, r + d))
                                     - self._step(z, u, self._stage_inputs(k, r - d))) / (2 * _EPS_ROAD)
                 Phi[nz + c, nz + c] = self.phi
-                d[c] = _EPS_XI
-                G = np.zeros(self.n)
-                G[:nz] = (self._step(z, u, self._stage_inputs(k, r, zero + d))
-                          - self._step(z, u, self._stage_inputs(k, r, zero - d))) / (2 * _EPS_XI * self.dt)
-                G[nz + c] = 1.0
-                Q += self.var_road * np.outer(G, G)
+            self.add_road_noise(Q, k, z, u, r)
         if self.params.linearisation_noise:
             bias, Q_lin = self.second_order(k, u, x_new)
             x_new += bias
             Q += Q_lin
         self.x, self.Phi = x_new, Phi
         self.P = Phi @ self.P @ Phi.T + Q
-        self.predict_time, self.predict_cpu_time = time.perf_counter() - start, time.thread_time() - start_cpu
+
+    def add_road_noise(self, Q, k: int, z, u, r) -> None:
+        """Add to ``Q`` the covariance ``var_road G G'`` of each road state's noise over the step from
+        ``(z, r)``, ``G`` its effect on the step (a central difference in the road-velocity noise)."""
+        nz, zero = self.nz, np.zeros(len(self.wheels))
+        for c in range(len(self.wheels)):
+            d = np.zeros(len(self.wheels))
+            d[c] = _EPS_XI
+            G = np.zeros(self.n)
+            G[:nz] = (self._step(z, u, self._stage_inputs(k, r, zero + d))
+                      - self._step(z, u, self._stage_inputs(k, r, zero - d))) / (2 * _EPS_XI * self.dt)
+            G[nz + c] = 1.0
+            Q += self.var_road * np.outer(G, G)
 
     def second_order(self, k: int, u, x_mean) -> tuple[np.ndarray, np.ndarray]:
         """``(bias, Q)``: mean and covariance of the prediction's second-order remainder, which ``Phi``
@@ -282,9 +304,9 @@ class ExtendedKalmanFilter:
                 R_road += self.var_hdot * np.outer(g, g)
         return y, H, R_road
 
+    @timed("update")
     def update(self, k: int, y, u_prev) -> None:
         """With the signals ``y`` (ny,) read at ``t_k`` (NaN: not read) and the force held before."""
-        start, start_cpu = time.perf_counter(), time.thread_time()
         read = np.isfinite(y)
         if read.any():
             y_hat, H, R_road = self.measurement(k, self.x, u_prev)
@@ -299,12 +321,120 @@ class ExtendedKalmanFilter:
             self.x = self.x + K @ (y[read] - y_hat[read])
             IKH = np.eye(self.n) - K @ H
             self.P = IKH @ self.P @ IKH.T + K @ R @ K.T
-        self.update_time, self.update_cpu_time = time.perf_counter() - start, time.thread_time() - start_cpu
 
     @property
     def z(self) -> np.ndarray:
         """The estimate of the model's state."""
         return self.x[:self.nz]
+
+
+#: Spread of the sigma points, the prior's kurtosis term and the secondary scaling of the scaled
+#: unscented transform: ``alpha = 1, kappa = 0`` puts the points at ``+- sqrt(n)`` standard deviations
+#: with no weight on the centre's mean (every weight positive), ``beta = 2`` is the Gaussian's optimum.
+ALPHA, BETA, KAPPA = 1.0, 2.0, 0.0
+
+
+class UnscentedKalmanFilter(ExtendedKalmanFilter):
+    """An unscented Kalman filter on the model's own discrete RK4 step (``[estimator] filter = "ukf"``).
+
+    The extended filter (:class:`ExtendedKalmanFilter`) with its prediction and update replaced by
+    the scaled unscented transform (Julier, "The scaled unscented transformation", American Control
+    Conference 2002; in the filter of Wan and van der Merwe, "The unscented Kalman filter for nonlinear
+    estimation", IEEE AS-SPCC 2000, with additive noise). From the estimate ``x`` and its covariance
+    ``P = sum_i lambda_i v_i v_i'`` (principal axes: the covariance may be singular to rounding, where
+    a Cholesky factor fails) the ``2n + 1`` sigma points are ``x`` and ``x +- sqrt(n + l) sqrt(lambda_i) v_i``,
+    ``l = alpha^2 (n + kappa) - n``, with the mean weights ``l/(n + l)`` and ``1/(2(n + l))`` and the
+    covariance weights those plus ``1 - alpha^2 + beta`` on the centre (:data:`ALPHA`, :data:`BETA`,
+    :data:`KAPPA`). Each step ``k``:
+
+    * **predict**: each point through the model's RK4 step with the force held
+      (:func:`ridecontrol.kernels.unscented.sigma_steps`: :func:`~ridecontrol.kernels.rk4.rk4_sweep` on one
+      step, the extended filter's and the plant's step), a road state by its decay; the weighted mean
+      and covariance of the images, plus the extended filter's process noise (``process_noise``, and the
+      road states' noise through the step at the mean);
+    * **update**: sigma points drawn again from the prediction, each through the signals ``C z + D f(z,
+      u_{k-1}, w_k)`` (:func:`~ridecontrol.kernels.unscented.sigma_signals`); the innovation covariance
+      ``S`` and the state-signal cross covariance ``Pxy`` from them, plus the extended filter's
+      measurement noise (and the road velocity's, at the mean); ``K = Pxy S^-1``, ``P - K S K'``.
+
+    The transform carries the second-order terms of the step and of the signals that the extended
+    filter's linearisation leaves out (the curvature of the Bouc-Wen rate in ``s``), over the filter's
+    own covariance; ``linearisation_noise`` is the extended filter's way to them, and is refused here.
+    On a linear model both filters are exact and agree to rounding.
+
+    The arguments are the extended filter's.
+    """
+
+    def __init__(self, model, sensors, params, dt, road, W, x0, P0):
+        if params.linearisation_noise:
+            raise ConfigError("estimator.filter", '"ukf" carries the linearisation\'s second-order terms itself; '
+                                                  'linearisation_noise is for filter = "ekf"')
+        super().__init__(model, sensors, params, dt, road, W, x0, P0)
+        n = self.n
+        lam = ALPHA ** 2 * (n + KAPPA) - n
+        self.spread = math.sqrt(n + lam)
+        self.Wm = np.full(2 * n + 1, 0.5 / (n + lam))
+        self.Wm[0] = lam / (n + lam)
+        self.Wc = self.Wm.copy()
+        self.Wc[0] += 1.0 - ALPHA ** 2 + BETA
+        self._D = np.zeros_like(sensors.D) if not sensors.uses_rates else np.ascontiguousarray(sensors.D)
+
+    def sigma_points(self) -> np.ndarray:
+        """The ``2n + 1`` points of :attr:`x`, :attr:`P`, shape (2n+1, n); negative rounding variances as 0."""
+        lam, V = np.linalg.eigh(0.5 * (self.P + self.P.T))
+        S = (V * (self.spread * np.sqrt(np.maximum(lam, 0.0)))).T
+        return np.concatenate([self.x[None], self.x + S, self.x - S])
+
+    def _moments(self, Y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(mean, deviations, weighted deviations')`` of the images ``Y`` (2n+1, m) of the sigma points:
+        the mean taken on the differences from the centre's image (no cancellation of the states' size)."""
+        mean = Y[0] + self.Wm[1:] @ (Y[1:] - Y[0])
+        D = Y - mean
+        return mean, D, D.T * self.Wc
+
+    @timed("predict")
+    def predict(self, k: int, u) -> None:
+        """From ``t_k`` to ``t_{k+1}`` with the force ``u`` (nu,) held."""
+        from ..kernels.unscented import sigma_steps
+
+        nz, X = self.nz, self.sigma_points()
+        self._U1[0] = u
+        W3 = self.W[None, 2 * k: 2 * k + 3] if self.known_road else np.stack([self._stage_inputs(k, x[nz:]) for x in X])
+        Z = np.empty((len(X), nz))
+        if sigma_steps(self._rhs, np.ascontiguousarray(X[:, :nz]), self._U1, np.ascontiguousarray(W3), self.model.p,
+                       self.dt, Z) >= 0:
+            raise SimulationDiverged(float("nan"))
+        Y = np.hstack([Z, self.phi * X[:, nz:]])
+        mean, D, DW = self._moments(Y)
+        Q = self.Q_states.copy()
+        if self.wheels:
+            self.add_road_noise(Q, k, np.ascontiguousarray(self.x[:nz]), u, self.x[nz:])
+        self.x, self.P = mean, DW @ D + Q
+
+    @timed("update")
+    def update(self, k: int, y, u_prev) -> None:
+        """With the signals ``y`` (ny,) read at ``t_k`` (NaN: not read) and the force held before."""
+        from ..kernels.unscented import sigma_signals
+
+        read = np.isfinite(y)
+        if not read.any():
+            return
+        s, nz, X = self.sensors, self.nz, self.sigma_points()
+        Wp = self.W[None, 2 * k] if self.known_road else np.stack([self._point_inputs(k, x[nz:]) for x in X])
+        Ys = np.empty((len(X), s.n_signals))
+        sigma_signals(self._rhs, np.ascontiguousarray(X[:, :nz]), np.array(u_prev, dtype=float),
+                      np.ascontiguousarray(Wp), self.model.p, s.C, self._D, s.uses_rates, Ys)
+        y_hat, Dy, DyW = self._moments(Ys[:, read])
+        R = self.R if not self.wheels else self.R + self.measurement(k, self.x, u_prev)[2]
+        S = DyW @ Dy + R[np.ix_(read, read)]
+        Pxy = ((X - self.x).T * self.Wc) @ Dy
+        try:
+            K = np.linalg.solve(S, Pxy.T).T
+        except np.linalg.LinAlgError:  # S = 0: nothing to learn
+            K = np.zeros_like(Pxy)
+        self.x = self.x + K @ (y[read] - y_hat)
+        P = self.P - K @ S @ K.T
+        self.P = 0.5 * (P + P.T)
 
 
 def initial_estimate(model, params: EstimatorParams, sensors: Sensors, z0, road0, names) -> tuple[np.ndarray, np.ndarray]:
@@ -330,12 +460,15 @@ def initial_estimate(model, params: EstimatorParams, sensors: Sensors, z0, road0
 
 
 def make_filter(model, sensors, params, dt, road, W, z0) -> ExtendedKalmanFilter:
-    """The filter of ``params`` started from ``z0`` (and the road heights of ``W`` at its start)."""
+    """The filter of ``params`` (its ``filter``: :class:`ExtendedKalmanFilter`, or
+    :class:`UnscentedKalmanFilter`) started from ``z0`` (and the road
+    heights of ``W`` at its start)."""
+    cls = UnscentedKalmanFilter if params.filter == "ukf" else ExtendedKalmanFilter
     wheels = [] if params.road == "known" else road_pairs(model)
     names = list(model.state_names) + [model.road_input_names[ih] for ih, _ in wheels]
     road0 = [W[0, ih] for ih, _ in wheels]
     x0, P0 = initial_estimate(model, params, sensors, z0, road0, names)
-    return ExtendedKalmanFilter(model, sensors, params, dt, road, W, x0, P0)
+    return cls(model, sensors, params, dt, road, W, x0, P0)
 
 
 @dataclass(eq=False)
@@ -510,7 +643,8 @@ def linearisation_residual(runs, estimator: EstimatorParams | None = None, t_fro
         trajectory = problem.simulate()
         s = Sensors(problem.model, sensor_params, problem.dt)
         result = estimate(problem, sensor_params, estimator, trajectory=trajectory)
-        ekf = make_filter(problem.model, s, estimator, problem.dt, problem.road, problem.W, problem.z0)
+        ekf = make_filter(problem.model, s, dataclasses.replace(estimator, filter="ekf"), problem.dt, problem.road,
+                          problem.W, problem.z0)  # the step's linearisation, along the configured filter's estimates
         nz, U = problem.model.n_states, np.asarray(trajectory.u)
         sq = np.zeros(nz)
         first = int(round(t_from / problem.dt))

@@ -31,6 +31,7 @@ from numba import types
 
 from .jit import njit
 from .mpc import monotonic_ns, mpc_sample, thread_cpu_ns
+from .outputs import measured_signals
 from .riccati import _cholesky_solve, step_jacobians
 from .rk4 import rk4_sweep
 from .types import (JAC_TYPE, RHS_TYPE, F8 as _f8, I8 as _i8, VEC as _vec, IVEC as _ivec, MAT as _mat,
@@ -44,24 +45,15 @@ PLAN_FAILED, PLANT_DIVERGED, FILTER_DIVERGED = 1, 2, 3
 
 @njit(nogil=True)
 def _signals(rhs, jac, p, z, u, w, C, D, rates, y, H, f, J, G, with_jacobian):
-    """``y = C z + D f(z, u, w)`` and, ``with_jacobian``, ``H = C + D df/dz`` (the model's ``rhs``, ``jac``)."""
-    ny, nz = C.shape
-    for i in range(ny):
-        acc = 0.0
-        for c in range(nz):
-            acc += C[i, c] * z[c]
-        y[i] = acc
-        if with_jacobian:
+    """``y = C z + D f(z, u, w)`` (:func:`~ridecontrol.kernels.outputs.measured_signals`) and,
+    ``with_jacobian``, ``H = C + D df/dz`` (the model's ``jac``)."""
+    measured_signals(rhs, p, z, u, w, C, D, rates, f, y)
+    if with_jacobian:
+        ny, nz = C.shape
+        for i in range(ny):
             for c in range(nz):
                 H[i, c] = C[i, c]
-    if rates:
-        rhs(z, u, w, p, f)
-        for i in range(ny):
-            acc = 0.0
-            for c in range(nz):
-                acc += D[i, c] * f[c]
-            y[i] += acc
-        if with_jacobian:
+        if rates:
             jac(z, u, w, p, J, G)
             for i in range(ny):
                 for c in range(nz):

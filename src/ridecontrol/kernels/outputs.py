@@ -20,7 +20,7 @@ from numba import types
 from .jit import njit
 from .types import JAC_TYPE, RHS_TYPE, F8 as _f8, VEC as _vec, MAT as _mat, CUBE as _cube
 
-__all__ = ["output_signals", "lq_direction"]
+__all__ = ["output_signals", "measured_signals", "lq_direction"]
 
 
 @njit(
@@ -102,3 +102,23 @@ def lq_direction(A, B, kff, K, dU):
             nxt[i] = acc
         for i in range(nx):
             dx[i] = nxt[i]
+
+
+@njit(nogil=True)
+def measured_signals(rhs, p, z, u, w, C, D, rates, f, y):
+    """A sensor's signals ``y = C z + D f(z, u, w)`` at one point (``rates`` False: ``D`` is zero and the
+    model's ``rhs`` is not called; ``f`` (nz,) scratch), as :class:`ridecontrol.estimation.sensors.Sensors`
+    reads them."""
+    ny, nz = C.shape
+    for i in range(ny):
+        acc = 0.0
+        for c in range(nz):
+            acc += C[i, c] * z[c]
+        y[i] = acc
+    if rates:
+        rhs(z, u, w, p, f)
+        for i in range(ny):
+            acc = 0.0
+            for c in range(nz):
+                acc += D[i, c] * f[c]
+            y[i] += acc

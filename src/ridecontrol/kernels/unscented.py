@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import njit
+from .outputs import measured_signals
 from .rk4 import no_box, rk4_sweep
 
 __all__ = ["sigma_steps", "sigma_signals"]
@@ -40,25 +41,13 @@ def sigma_steps(rhs, X, U1, W3, p, dt, out):
 
 @njit(nogil=True)
 def sigma_signals(rhs, X, u, W, p, C, D, rates, out):
-    """``C z + D f(z, u, w)`` at each row ``z`` of ``X`` (m, nz); ``W`` (m or 1, nw) the road inputs;
-    ``rates`` False: ``D`` is zero and ``f`` is not evaluated. ``out`` (m, ny)."""
+    """``C z + D f(z, u, w)`` at each row ``z`` of ``X`` (m, nz) (:func:`~ridecontrol.kernels.outputs.measured_signals`);
+    ``W`` (m or 1, nw) the road inputs; ``rates`` False: ``D`` is zero and ``f`` is not evaluated. ``out`` (m, ny)."""
     m, nz = X.shape
-    ny = C.shape[0]
     z, w, f = np.empty(nz), np.empty(W.shape[1]), np.empty(nz)
     for i in range(m):
         for c in range(nz):
             z[c] = X[i, c]
         for c in range(W.shape[1]):
             w[c] = W[0 if W.shape[0] == 1 else i, c]
-        for j in range(ny):
-            acc = 0.0
-            for c in range(nz):
-                acc += C[j, c] * z[c]
-            out[i, j] = acc
-        if rates:
-            rhs(z, u, w, p, f)
-            for j in range(ny):
-                acc = 0.0
-                for c in range(nz):
-                    acc += D[j, c] * f[c]
-                out[i, j] += acc
+        measured_signals(rhs, p, z, u, w, C, D, rates, f, out[i])

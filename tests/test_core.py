@@ -419,6 +419,31 @@ def test_version_and_help_load_no_kernels():
     assert out.strip() == "[]"
 
 
+def test_an_interrupt_that_surfaces_as_another_error_ends_the_command_as_interrupted(monkeypatch, capsys, tmp_path):
+    """Ctrl-C during numba's compilation is dropped by llvmlite's ctypes callback, which then fails
+    with a RuntimeError ("no compiled object yet"): with the command's interrupt flag up, that is
+    the interrupt (exit 130), not a crash, and nothing is published."""
+    import ridecontrol.commands.simulate as simulate
+    from ridecontrol.interrupts import _State
+
+    def compiling(args):
+        _State.flag.set()  # what the SIGINT handler does before it raises
+        raise RuntimeError("no compiled object yet for <Library '_step'>")
+
+    monkeypatch.setattr(simulate, "run", compiling)
+    out = tmp_path / "sim"
+    assert main(["simulate", "--out", str(out)]) == 130
+    assert capsys.readouterr().err.strip() == "ridecontrol simulate: interrupted"
+    assert not out.exists()
+
+    def failing(args):  # without an interrupt the error is the error
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(simulate, "run", failing)
+    with pytest.raises(RuntimeError, match="a bug"):
+        main(["simulate"])
+
+
 def test_an_interrupted_command_leaves_the_callers_signal_handlers_as_they_were(monkeypatch, capsys):
     """main() may run inside another program (a test runner, a notebook): after an interrupt it
     returns 130 and leaves SIGINT and SIGTERM handled as before."""

@@ -111,7 +111,14 @@ def main(argv=None) -> int:
             with interrupts.handling():  # one SIGINT handler for the whole command, nested solves included
                 args = build_parser(argv).parse_args(argv)
                 command = f"ridecontrol {args.command}"
-                return _run(args, command)
+                try:
+                    return _run(args, command)
+                except Exception:
+                    # an interrupt inside numba's compilation is dropped by llvmlite's callback and
+                    # surfaces as another error; the flag says the command was interrupted
+                    if interrupts.interrupted():
+                        raise KeyboardInterrupt from None
+                    raise
         except KeyboardInterrupt:
             _forget_the_interrupt()
             print(f"{command}: interrupted", file=sys.stderr)

@@ -20,6 +20,7 @@ anything numerical loads.
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 
@@ -55,13 +56,21 @@ def handling():
         yield
         return
     previous = signal.signal(signal.SIGINT, _handler)
+    previous_hook = sys.unraisablehook
     _State.flag.clear()
     _State.command = True
+
+    def unraisable(report):  # an interrupt a C callback (numba's compiler) could not raise: the flag carries it
+        if not isinstance(report.exc_value, KeyboardInterrupt):
+            previous_hook(report)
+
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
         _State.command = False
         _State.flag.clear()
+        sys.unraisablehook = previous_hook
         signal.signal(signal.SIGINT, previous)
 
 

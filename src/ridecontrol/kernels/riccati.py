@@ -133,71 +133,6 @@ def _cholesky_solve(M, rhs, out, nu, ncol, L):
     return True
 
 
-@njit(nogil=True)
-def stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff, K, Vx, Vxx, m, M, rhs, sol, L, free, work,
-                 expected) -> bool:
-    """One stage of a backward sweep: its step ``du = kff + K dx`` and the value function before it.
-
-    From the stage's quadratic model ``Qx, Qxx, Qu, Quu`` (``mu`` already on its diagonal) and
-    ``Qux``: ``kff``, ``K`` (one stage's rows) by the Cholesky solve, or with ``bounded`` the
-    box-QP of ``lo <= du <= hi`` (:func:`ridecontrol.kernels.boxqp.box_qp_gains`); then ``Vx``,
-    ``Vxx`` in place and the predicted change added to ``expected``. ``m, M, rhs, sol, L, free,
-    work`` are scratch. False if ``Quu`` is not positive definite.
-    """
-    nu, nz = K.shape
-    if bounded:
-        for i in range(nu):
-            kff[i] = 0.0
-        if not box_qp_gains(Quu, Qu, Qux, lo, hi, kff, K, free, L, work):
-            return False
-    else:
-        for i in range(nu):
-            rhs[i, 0] = -Qu[i]
-            for j in range(nz):
-                rhs[i, j + 1] = -Qux[i, j]
-        if not _cholesky_solve(Quu, rhs, sol, nu, nz + 1, L):
-            return False
-        for i in range(nu):
-            kff[i] = sol[i, 0]
-            for j in range(nz):
-                K[i, j] = sol[i, j + 1]
-    for i in range(nu):
-        Quu[i, i] -= mu  # the value function uses the model's own Q_uu
-    # V_x = Q_x + K' (Q_uu kff + Q_u) + Q_ux' kff ; V_xx = Q_xx + K' (Q_uu K + Q_ux) + Q_ux' K
-    for q in range(nu):
-        acc = 0.0
-        for r in range(nu):
-            acc += Quu[q, r] * kff[r]
-        m[q] = acc + Qu[q]
-        for j in range(nz):
-            acc = 0.0
-            for r in range(nu):
-                acc += Quu[q, r] * K[r, j]
-            M[q, j] = acc + Qux[q, j]
-    for i in range(nz):
-        acc = Qx[i]
-        for q in range(nu):
-            acc += K[q, i] * m[q] + Qux[q, i] * kff[q]
-        Vx[i] = acc
-        for j in range(nz):
-            Vxx[i, j] = Qxx[i, j]
-        for q in range(nu):
-            a = K[q, i]
-            c = Qux[q, i]
-            for j in range(nz):
-                Vxx[i, j] += a * M[q, j] + c * K[q, j]
-    for i in range(nz):  # keep V_xx symmetric against round-off
-        for j in range(i):
-            s = 0.5 * (Vxx[i, j] + Vxx[j, i])
-            Vxx[i, j] = s
-            Vxx[j, i] = s
-    for i in range(nu):
-        expected[0] += kff[i] * Qu[i]
-        for j in range(nu):
-            expected[1] += kff[i] * Quu[i, j] * kff[j]
-    return True
-
-
 @njit(
     types.boolean(_cube, _cube, _mat, _mat, _cube, _cube, _cube, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _cube, _vec,
                   types.int64),
@@ -256,6 +191,10 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K
     hi = np.empty(nu)
     free = np.empty(nu, dtype=np.bool_)
     work = np.empty((5, nu))
+    # the stage's step, copied to kff[k], K[k] at the end of the stage: views of those rows, or a
+    # helper taking the stage's arrays, cost reference-count updates that took as long as the algebra
+    kk = np.empty(nu)
+    Kk = np.empty((nu, nx))
     for i in range(nx):
         Vx[i] = lxN[i]
         for j in range(nx):
@@ -340,9 +279,60 @@ def lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, mu, lower, upper, U, kff, K
             for i in range(nu):
                 lo[i] = lower[b, i] - U[k, i] if shifted else lower[b, i]
                 hi[i] = upper[b, i] - U[k, i] if shifted else upper[b, i]
-        if not stage_policy(Qx, Qxx, Qu, Quu, Qux, mu, bounded, lo, hi, kff[k], K[k], Vx, Vxx, m, M, rhs, sol, L,
-                            free, work, expected):
-            return False
+        # the step du = kk + Kk dx: the box-QP, or the Cholesky solve of Q_uu [kk Kk] = -[Q_u Q_ux]
+        if bounded:
+            for i in range(nu):
+                kk[i] = 0.0
+            if not box_qp_gains(Quu, Qu, Qux, lo, hi, kk, Kk, free, L, work):
+                return False
+        else:
+            for i in range(nu):
+                rhs[i, 0] = -Qu[i]
+                for j in range(nx):
+                    rhs[i, j + 1] = -Qux[i, j]
+            if not _cholesky_solve(Quu, rhs, sol, nu, nx + 1, L):
+                return False
+            for i in range(nu):
+                kk[i] = sol[i, 0]
+                for j in range(nx):
+                    Kk[i, j] = sol[i, j + 1]
+        for i in range(nu):
+            Quu[i, i] -= mu  # the value function uses the model's own Q_uu
+        # V_x = Q_x + K' (Q_uu kff + Q_u) + Q_ux' kff ; V_xx = Q_xx + K' (Q_uu K + Q_ux) + Q_ux' K
+        for q in range(nu):
+            acc = 0.0
+            for r in range(nu):
+                acc += Quu[q, r] * kk[r]
+            m[q] = acc + Qu[q]
+            for j in range(nx):
+                acc = 0.0
+                for r in range(nu):
+                    acc += Quu[q, r] * Kk[r, j]
+                M[q, j] = acc + Qux[q, j]
+        for i in range(nx):
+            acc = Qx[i]
+            for q in range(nu):
+                acc += Kk[q, i] * m[q] + Qux[q, i] * kk[q]
+            Vx[i] = acc
+            for j in range(nx):
+                Vxx[i, j] = Qxx[i, j]
+            for q in range(nu):
+                a = Kk[q, i]
+                c = Qux[q, i]
+                for j in range(nx):
+                    Vxx[i, j] += a * M[q, j] + c * Kk[q, j]
+        for i in range(nx):  # keep V_xx symmetric against round-off
+            for j in range(i):
+                v = 0.5 * (Vxx[i, j] + Vxx[j, i])
+                Vxx[i, j] = v
+                Vxx[j, i] = v
+        for i in range(nu):
+            expected[0] += kk[i] * Qu[i]
+            for j in range(nu):
+                expected[1] += kk[i] * Quu[i, j] * kk[j]
+            kff[k, i] = kk[i]
+            for j in range(nx):
+                K[k, i, j] = Kk[i, j]
     return True
 
 

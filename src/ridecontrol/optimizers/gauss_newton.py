@@ -61,13 +61,20 @@ class GaussNewton(Optimizer):
         self.U_new = np.empty((n, nu))
         self.mu_scale = p.dt * float(np.abs(np.diag(p.Qu)).max())
         self.mu = 0.0
+        # the kernels compiled for this model's sizes (the generic ones' arithmetic, unrolled), and
+        # the quadratic cost's stage rows for the sweep
+        from ..kernels.riccati import sized_lq_sweep, sized_step_jacobians
+
+        self._step_jacobians = sized_step_jacobians(nz, nu, p.W.shape[1])
+        self._lq_sweep = sized_lq_sweep(nx, nu)
+        self._stage_costs = (np.empty((n, nz)), np.empty((n, nu)), np.empty((1, nz)), np.empty((1, nz, nz)),
+                             np.empty((1, nu, nu)))
+        self._no_cross = np.zeros((1, nu, nz))
 
     def iterate(self, x, f, g):
         obj, p = self.obj, self.obj.problem
         model = p.model
-        from ..kernels import step_jacobians  # compiled kernels load on first use, not on import
-
-        step_jacobians(model.jac, self.Z, self.Y, self.U, p.W, model.p, p.dt, self.A, self.B)
+        self._step_jacobians(model.jac, self.Z, self.Y, self.U, p.W, model.p, p.dt, self.A, self.B)
         if p.output_cost is None:
             sweep, search = self._riccati, self._line_search
         else:
@@ -98,20 +105,23 @@ class GaussNewton(Optimizer):
         return False
 
     def _riccati(self) -> bool:
+        """The sweep of :func:`ridecontrol.kernels.riccati_sweep_boxed`, on the sized kernel."""
         p = self.obj.problem
-        from ..kernels import riccati_sweep_boxed
+        from ..kernels.riccati import quadratic_stage_costs
 
-        return riccati_sweep_boxed(self.A, self.B, self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, self.mu, self.lower,
-                                   self.upper, self.kff, self.K, self.expected)
+        lx, lu, lxN, Lxx, Luu = self._stage_costs
+        quadratic_stage_costs(self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, lx, lu, lxN, Lxx, Luu)
+        return self._lq_sweep(self.A, self.B, lx, lu, Lxx, self._no_cross, Luu, lxN[0], p.QT, self.mu, self.lower,
+                              self.upper, self.U, self.kff, self.K, self.expected, self.Z.shape[1])
 
     def _lq_step(self, lq) -> bool:
         """The Riccati sweep on the augmented state, then the step ``dU`` of its policy."""
         from ..kernels.outputs import lq_direction  # only output objectives load these kernels
-        from ..kernels.riccati import lq_sweep
 
         # bounds on the step: the limit less the control
         lower, upper = (self.lower - self.U, self.upper - self.U) if self.bounded else (self.lower, self.upper)
-        if not lq_sweep(*lq, self.mu, lower, upper, self._no_shift, self.kff, self.K, self.expected, self.K.shape[2]):
+        if not self._lq_sweep(*lq, self.mu, lower, upper, self._no_shift, self.kff, self.K, self.expected,
+                              self.K.shape[2]):
             return False
         lq_direction(lq[0], lq[1], self.kff, self.K, self.dU)
         return True

@@ -292,7 +292,26 @@ def _lq_sweep_for(NX, NU):
                     lo[i] = lower[b, i] - U[k, i] if shifted else lower[b, i]
                     hi[i] = upper[b, i] - U[k, i] if shifted else upper[b, i]
             # the step du = kk + Kk dx: the box-QP, or the Cholesky solve of Q_uu [kk Kk] = -[Q_u Q_ux]
-            if bounded:
+            if nu == 1:  # one input: the one-variable cases of both, their arithmetic written here (the
+                # calls, with their arrays' reference counts, cost more than the algebra)
+                h = Quu[0, 0]
+                if bounded:  # box_qp's projected Newton point; box_qp_gains' gain on a free input
+                    if not h > 0.0:
+                        return False
+                    root = np.sqrt(h)
+                    newton = -Qu[0] / h
+                    kk[0] = min(max(newton, lo[0]), hi[0])
+                    free_input = lo[0] <= newton <= hi[0]
+                    for j in range(nx):
+                        Kk[0, j] = -Qux[0, j] / root / root if free_input else 0.0
+                else:  # _cholesky_solve's
+                    if h <= 0.0:
+                        return False
+                    root = np.sqrt(h)
+                    kk[0] = -Qu[0] / root / root
+                    for j in range(nx):
+                        Kk[0, j] = -Qux[0, j] / root / root
+            elif bounded:
                 for i in range(nu):
                     kk[i] = 0.0
                 if not box_qp_gains(Quu, Qu, Qux, lo, hi, kk, Kk, free, L, work):

@@ -22,7 +22,7 @@ compiled code (the C loop, or a small ``@njit`` loop: no call overhead counted),
 ``time.thread_time``'s clock), so that all medians are per call, as the RTI's are per sample:
 
 - the C floor: sweep + rollout;
-- ridecontrol's compiled sweep (``riccati_sweep_boxed`` unbounded, which is ``riccati_sweep``)
+- ridecontrol's compiled sweep (``riccati_sweep_boxed`` unbounded, compiled for nx = 5, nu = 1 as ``mpc`` runs it)
   + the same linear rollout compiled by numba; and the sweep with ``|u| <= 3 kN`` (its
   box-QP per stage) against the same, unboxed, floor;
 - the rest of ridecontrol's real-time iteration: the closed-loop RK4 rollout storing its
@@ -53,7 +53,7 @@ from bench_mpc import U_MAX, case, first_guess, run_ridecontrol  # this folder i
 from ridecontrol import kernels
 from ridecontrol.kernels.jit import njit
 from ridecontrol.kernels.mpc import monotonic_ns, thread_cpu_ns
-from ridecontrol.kernels.riccati import riccati_sweep_boxed, step_jacobians
+from ridecontrol.kernels.riccati import sized_riccati_sweep_boxed, sized_step_jacobians
 from ridecontrol.kernels.rk4 import rk4_sweep
 from ridecontrol.kernels.types import JAC_SIGNATURE, RHS_SIGNATURE, addressed  # the handles mpc's kernels get
 
@@ -114,8 +114,9 @@ def linear_rollout(A, B, kff, K, dz0, dZ, dU):
 
 
 @njit(nogil=True)
-def sweep_rollout(A, B, Z, U, dt, P, Qz, Qu, lower, upper, dz0, kff, K, expected, dZ, dU, reps, wall, cpu):
-    """ridecontrol's sweep and the linear rollout."""
+def sweep_rollout(riccati_sweep_boxed, A, B, Z, U, dt, P, Qz, Qu, lower, upper, dz0, kff, K, expected, dZ, dU, reps,
+                  wall, cpu):
+    """ridecontrol's sweep (compiled for the model's sizes, as mpc runs it) and the linear rollout."""
     ok = True
     for r in range(reps):
         w0, c0 = monotonic_ns(), thread_cpu_ns()
@@ -127,7 +128,7 @@ def sweep_rollout(A, B, Z, U, dt, P, Qz, Qu, lower, upper, dz0, kff, K, expected
 
 
 @njit(nogil=True)
-def linearise(rhs, jac, z0, Uff, K, Zref, u_box, W, p, dt, Z, U, Y, A, B, reps, wall, cpu):
+def linearise(step_jacobians, rhs, jac, z0, Uff, K, Zref, u_box, W, p, dt, Z, U, Y, A, B, reps, wall, cpu):
     """The rest of a real-time iteration: the closed-loop RK4 rollout of the plan and its step Jacobians."""
     no_rates = np.empty((0, z0.shape[0]))
     for r in range(reps):
@@ -190,14 +191,15 @@ def main(argv=None) -> int:
         rc, rc_box, c = outputs(N, nz, nu), outputs(N, nz, nu), outputs(N, nz, nu)
         reps = CALLS_PER_ROUND
         wall, cpu = np.empty(reps), np.empty(reps)
+        sweep, jacobians = sized_riccati_sweep_boxed(nz, nu), sized_step_jacobians(nz, nu, d["W"].shape[1])
         work = {
-            "rc": lambda r: sweep_rollout(A, B, Z, U, Ts, P, Qz, Qu, none, none, dz0, *rc, r, wall, cpu),
-            "rc_box": lambda r: sweep_rollout(A, B, Z, U, Ts, P, Qz, Qu, *box, dz0, *rc_box, r, wall, cpu),
+            "rc": lambda r: sweep_rollout(sweep, A, B, Z, U, Ts, P, Qz, Qu, none, none, dz0, *rc, r, wall, cpu),
+            "rc_box": lambda r: sweep_rollout(sweep, A, B, Z, U, Ts, P, Qz, Qu, *box, dz0, *rc_box, r, wall, cpu),
         }
         # the rest of the iteration replays the plan: u = U - K (z - Z) from Z[0] (mpc's sign)
         lin = (Z.copy(), U.copy(), np.empty_like(d["Y"]), np.empty_like(A), np.empty_like(B))
         rhs, jac = addressed(problem.model.rhs, RHS_SIGNATURE), addressed(problem.model.jac, JAC_SIGNATURE)
-        work["rest"] = lambda r: linearise(rhs, jac, Z[0].copy(), U, -rc[1], Z[:N], policy.u_box, d["W"],
+        work["rest"] = lambda r: linearise(jacobians, rhs, jac, Z[0].copy(), U, -rc[1], Z[:N], policy.u_box, d["W"],
                                            problem.model.p, Ts, *lin, r, wall, cpu)
         for f in work.values():
             f(1)  # compile / warm up

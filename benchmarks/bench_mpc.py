@@ -236,7 +236,8 @@ def main(argv=None) -> int:
                     a, b = results["acados"], results["ridecontrol"]
                     ratio = np.median(a["times"]) / np.median(b["times"]) if len(a["times"]) else np.nan
                     jitter = [np.percentile(t, 99) / np.median(t) for t in (b["times"], b["cpu_times"])]
-                    print(f"{'':>4} {'':>7} {'':>11} acados/ridecontrol median = {ratio:.2f} (target >= 3), "
+                    target = 10 if bounded else 5
+                    print(f"{'':>4} {'':>7} {'':>11} acados/ridecontrol median = {ratio:.2f} (target >= {target}), "
                           f"ridecontrol p99/median = {jitter[0]:.2f} wall, {jitter[1]:.2f} CPU (target <= 2), "
                           f"J difference = {100 * (b['J'] - a['J']) / a['J']:+.4f} % (target within 1 %)", flush=True)
                 rows.append((N, bounded, results))

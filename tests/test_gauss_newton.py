@@ -186,3 +186,76 @@ def test_force_limit_with_output_terms():
     reference = problem.solve("lbfgs", max_iter=5000, tol=1e-15)
     assert gn.cost == pytest.approx(reference.cost, rel=1e-3)
     assert polished.cost >= gn.cost * (1 - 1e-3)
+
+
+def _linearised(problem, seed=5):
+    """The step Jacobians along a random control, from the generic kernel, with what made them."""
+    u = 300.0 * np.random.default_rng(seed).standard_normal(problem.control_shape)
+    problem.cost_and_gradient(u)  # fills the state and stage buffers
+    n, nz, nu = problem.n_steps, problem.model.n_states, problem.model.n_inputs
+    A, B = np.empty((n, nz, nz)), np.empty((n, nz, nu))
+    args = (problem.model.jac, problem._Z, problem._Y, u, problem.W, problem.model.p, problem.dt)
+    kernels.step_jacobians(*args, A, B)
+    return u, args, A, B
+
+
+@pytest.mark.parametrize("example", [None, "halfcar.toml"], ids=["quarter-car", "half-car"])
+def test_the_sized_kernels_are_the_generic_ones_bit_for_bit(example):
+    from ridecontrol.kernels.riccati import sized_riccati_sweep_boxed, sized_step_jacobians
+
+    config = Config() if example is None else load_config(EXAMPLES / example)
+    problem = config.replace(horizon=Horizon(T=0.2, dt=0.001)).problem()
+    u, args, A, B = _linearised(problem)
+    n, nz, nu = A.shape[0], A.shape[1], B.shape[2]
+    A2, B2 = np.empty_like(A), np.empty_like(B)
+    sized_step_jacobians(nz, nu, problem.W.shape[1])(*args, A2, B2)
+    assert np.array_equal(A, A2) and np.array_equal(B, B2)
+
+    clamping = 0.5 * np.abs(u).max()  # a box that binds on many stages
+    for lower, upper in [(np.empty((0, nu)), np.empty((0, nu))), (-clamping * np.ones((1, nu)), clamping * np.ones((1, nu)))]:
+        outputs = []
+        for sweep in (kernels.riccati_sweep_boxed, sized_riccati_sweep_boxed(nz, nu)):
+            kff, K, expected = np.empty((n, nu)), np.empty((n, nu, nz)), np.empty(2)
+            assert sweep(A, B, problem._Z, u, problem.dt, problem.QT, problem.Qz, problem.Qu, 1e-9, lower, upper, kff, K,
+                         expected)
+            outputs.append((kff, K, expected))
+        for generic, sized in zip(*outputs):
+            assert np.array_equal(generic, sized)
+        if lower.shape[0]:
+            assert np.any(np.all(outputs[0][1] == 0.0, axis=2)), "the box never bound"
+    with pytest.raises(ValueError, match="sizes"):
+        sized_step_jacobians(nz + 1, nu, problem.W.shape[1])(*args, A2, B2)
+
+
+@pytest.mark.parametrize("bounded", [False, True], ids=["unbounded", "box"])
+def test_the_one_input_stage_is_the_box_qp_and_the_cholesky_solve(bounded):
+    # lq_sweep solves a one-input stage in closed form in its loop; on one stage its step must be
+    # box_qp_gains' (free and clamped) and the plain Newton step's, from the same stage model.
+    from ridecontrol.kernels import box_qp_gains
+    from ridecontrol.kernels.riccati import lq_sweep
+
+    rng = np.random.default_rng(11)
+    nx = 5
+    for trial in range(20):
+        A, B = rng.standard_normal((1, nx, nx)), rng.standard_normal((1, nx, 1))
+        lx, lu = rng.standard_normal((1, nx)), rng.standard_normal((1, 1))
+        root = rng.standard_normal((nx, nx))
+        Lxx, Luu, Lux = (root @ root.T)[None], np.array([[[0.5 + rng.random()]]]), rng.standard_normal((1, 1, nx))
+        lxN, LxxN = rng.standard_normal(nx), np.eye(nx) * (1.0 + rng.random())
+        Qu = lu[0] + B[0].T @ lxN
+        Quu = Luu[0] + B[0].T @ LxxN @ B[0]
+        Qux = Lux[0] + B[0].T @ LxxN @ A[0]
+        newton = -Qu[0] / Quu[0, 0]
+        half = abs(newton) * (0.5 if trial % 2 else 2.0)  # clamped on odd trials, free on even ones
+        lower, upper = (-half * np.ones((1, 1)), half * np.ones((1, 1))) if bounded else (np.empty((0, 1)),) * 2
+        kff, K, expected = np.empty((1, 1)), np.empty((1, 1, nx)), np.empty(2)
+        assert lq_sweep(A, B, lx, lu, Lxx, Lux, Luu, lxN, LxxN, 0.0, lower, upper, np.empty((0, 1)), kff, K, expected, nx)
+        if bounded:
+            k_ref, K_ref = np.zeros(1), np.empty((1, nx))
+            assert box_qp_gains(Quu, Qu, Qux, lower[0], upper[0], k_ref, K_ref, np.empty(1, dtype=bool), np.empty((1, 1)),
+                                np.empty((5, 1)))
+            assert (np.all(K_ref == 0.0)) == bool(trial % 2)
+        else:
+            k_ref, K_ref = -Qu / Quu[0, 0], -Qux / Quu[0, 0]
+        np.testing.assert_allclose(kff[0], k_ref, rtol=1e-12, atol=0.0)
+        np.testing.assert_allclose(K[0], K_ref, rtol=1e-12, atol=1e-15)

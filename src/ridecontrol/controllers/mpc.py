@@ -320,6 +320,12 @@ class MPCPolicy(SampledPolicy):
         self.solve_cpu_times = np.zeros(self.n_samples)
         self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)
 
+    def _kernels(self) -> tuple:
+        """``(mpc_sample, mpc_closed_loop)`` compiled for the controller's model's sizes."""
+        from ..kernels.mpc import sized_mpc
+
+        return sized_mpc(self.model.n_states, self.model.n_inputs, self.Wc.shape[1])
+
     def _controller_args(self) -> tuple:
         m = self.model
         return (*self._functions, m.p, self.Wc, self.Ts, self.Qz, self.Qu, self.QT, self.P, self.K_tail, self.u_box,
@@ -347,8 +353,7 @@ class MPCPolicy(SampledPolicy):
         self._functions = _handles(self.model)
 
     def act(self, k, t, z):
-        from ..kernels.mpc import mpc_sample
-
+        mpc_sample = self._kernels()[0]
         s = k // self.sample_steps
         u = np.empty(self.model.n_inputs)
         start, start_cpu = time.perf_counter(), time.thread_time()
@@ -366,8 +371,7 @@ class MPCPolicy(SampledPolicy):
     def run(self, plant) -> Trajectory:
         """The closed loop on ``plant`` (same grid as the design problem), one compiled call per
         :data:`_CHUNK` samples; solve times measured inside the compiled loop."""
-        from ..kernels.mpc import mpc_closed_loop
-
+        mpc_closed_loop = self._kernels()[1]
         self.reset(plant)
         Z, U = _closed_loop_arrays(plant)
         plant_args = (plant.model.rhs, plant.model.p, plant.W, plant.u_box, plant.dt, self.sample_steps)

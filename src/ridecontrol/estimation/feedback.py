@@ -144,11 +144,11 @@ class EstimatedStatePolicy(Policy):
 
     def run_compiled(self, plant) -> Trajectory:
         """The closed loop of :meth:`run_python` for an ``MPCPolicy`` in one compiled loop
-        (:func:`ridecontrol.kernels.output_feedback.output_feedback_loop`), one call per
+        (:func:`ridecontrol.kernels.output_feedback.sized_output_feedback_loop`), one call per
         :data:`~ridecontrol.controllers.mpc._CHUNK` samples (an interrupt is seen between calls);
         each step's estimate and plan timed inside it."""
         from ..controllers.mpc import _CHUNK
-        from ..kernels.output_feedback import FILTER_DIVERGED, PLAN_FAILED, output_feedback_loop
+        from ..kernels.output_feedback import FILTER_DIVERGED, PLAN_FAILED, sized_output_feedback_loop
         from ..kernels.types import JAC_SIGNATURE, RHS_SIGNATURE, addressed
 
         if not self.compiled():
@@ -173,6 +173,8 @@ class EstimatedStatePolicy(Policy):
         m = design.model
         filter_args = (addressed(m.rhs, RHS_SIGNATURE), addressed(m.jac, JAC_SIGNATURE), m.p, ekf.W, c(sensors.C),
                        c(sensors.D), int(sensors.uses_rates), c(ekf.R), c(ekf.Q_states))
+        output_feedback_loop = sized_output_feedback_loop(policy.model.n_states, policy.model.n_inputs,
+                                                          policy.Wc.shape[1])
         chunk = _CHUNK * every
         for k0 in range(0, n + 1, chunk):
             failed = output_feedback_loop(*plant_args, *filter_args, every, k0, min(k0 + chunk, n + 1),

@@ -19,6 +19,7 @@ import functools
 import hashlib
 import os
 import pathlib
+import pickle
 import types
 
 import numba
@@ -87,10 +88,32 @@ class PackageSourceLocator(caching._CacheLocator):
 
 
 class _PackageFunctionCache(caching.FunctionCache):
-    """numba's function cache with :class:`PackageSourceLocator` as its only locator."""
+    """numba's function cache with :class:`PackageSourceLocator` as its only locator.
+
+    A kernel compiled for a model's sizes is a closure (a factory's inner function) over those
+    sizes and over the compiled kernels it calls. numba keys a closure's cache entry on its cells
+    pickled, and a pickled dispatcher carries a random id: every process would miss. Here a
+    compiled function in a cell counts by its name and its own cells (its code is in the package
+    stamp of the locator)."""
 
     class _impl_class(caching.CompileResultCacheImpl):
         _locator_classes = [PackageSourceLocator]
+
+    def _index_key(self, sig, codegen):
+        cells = self._py_func.__closure__
+        cvarbytes = b"" if cells is None else pickle.dumps(tuple(_cell_key(c.cell_contents) for c in cells))
+        digest = lambda data: hashlib.sha256(data).hexdigest()  # noqa: E731
+        return sig, codegen.magic_tuple(), (digest(self._py_func.__code__.co_code), digest(cvarbytes))
+
+
+def _cell_key(value):
+    """What identifies a closure's cell in its cache key: a compiled function by its qualified name
+    and its own cells, anything else by its value."""
+    if isinstance(value, Dispatcher):
+        func = value.py_func
+        cells = func.__closure__ or ()
+        return "compiled", func.__module__, func.__qualname__, tuple(_cell_key(c.cell_contents) for c in cells)
+    return value
 
 
 def _enable_package_cache(dispatcher):

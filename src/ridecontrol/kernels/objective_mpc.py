@@ -267,7 +267,7 @@ def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, window_state,
     z0 : shape (nz,), the window's first state; W : shape (2n+1, nw), its road inputs on half steps
     dt : the plan's step [s]; Qz, Qu, QT : the quadratic cost, QT the window's terminal weight
     lower, upper : shape (1, nu), the force limit; shape (0, nu): none
-    window_state, window_half : the inputs' command windows (:func:`ridecontrol.kernels.mpc.mpc_sample`),
+    window_state, window_half : the inputs' command windows (``mpc_sample`` of :func:`ridecontrol.kernels.mpc.sized_mpc`),
         kept per stage around the iterate's states; shape (0,): none
     n_iter, tol, gtol : iteration limit, relative-decrease and gradient tests (the optimiser's)
     small : a step predicted to lower the cost by less than this share of it is not taken

@@ -19,8 +19,8 @@ from .boxqp import box_qp_gains
 from .jit import njit
 from .types import JAC_TYPE, F8 as _f8, VEC as _vec, MAT as _mat, CUBE as _cube
 
-__all__ = ["step_jacobians", "lq_sweep", "sized_step_jacobians", "sized_lq_sweep", "quadratic_stage_costs",
-           "riccati_sweep", "riccati_sweep_boxed"]
+__all__ = ["step_jacobians", "lq_sweep", "riccati_sweep", "riccati_sweep_boxed", "sized_step_jacobians", "sized_lq_sweep",
+           "sized_riccati_sweep_boxed"]
 
 
 _STEP_JACOBIANS = types.void(JAC_TYPE, _mat, _cube, _mat, _mat, _vec, _f8, _cube, _cube)
@@ -374,8 +374,8 @@ lq_sweep = njit(_LQ_SWEEP, nogil=True, error_model="numpy")(_lq_sweep_for(0, 0))
 
 # The same kernels with their sizes fixed at compile time: the same source and arithmetic (bit for
 # bit), with the loops' trip counts known to the compiler, which unrolls them (about twice as fast
-# on the quarter-car). For callers that run many sweeps on one model from Python (the open-loop
-# Gauss-Newton); each size compiles once, into the disk cache.
+# on the quarter-car). The open-loop Gauss-Newton and the receding-horizon loops run on them; each
+# size compiles once, into the disk cache.
 
 
 @functools.lru_cache(maxsize=None)
@@ -402,54 +402,55 @@ def _weighted_rows(M, X, scale, out):
             out[k, i] = acc * scale
 
 
-@njit(types.void(_mat, _mat, _f8, _mat, _mat, _mat, _mat, _mat, _mat, _cube, _cube), nogil=True)
-def quadratic_stage_costs(Z, U, dt, QT, Qz, Qu, lx, lu, lxN, Lxx, Luu):
-    """The cost ``dt sum (1/2 z' Qz z + 1/2 u' Qu u) + 1/2 z_N' QT z_N`` around ``(Z, U)`` as the stage
-    rows of :func:`lq_sweep`: the gradients ``lx`` (N, nz), ``lu`` (N, nu), ``lxN`` (1, nz) at
-    ``(z_k, u_k)``, and the Hessians ``Lxx`` (1, nz, nz), ``Luu`` (1, nu, nu), one for every stage."""
-    n = U.shape[0]
-    _weighted_rows(Qz, Z[:n], dt, lx)
-    _weighted_rows(Qu, U, dt, lu)
-    _weighted_rows(QT, Z[n:], 1.0, lxN)
-    for i in range(Qz.shape[0]):
-        for j in range(Qz.shape[1]):
-            Lxx[0, i, j] = dt * Qz[i, j]
-    for i in range(Qu.shape[0]):
-        for j in range(Qu.shape[1]):
-            Luu[0, i, j] = dt * Qu[i, j]
+_RICCATI_SWEEP_BOXED = types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _mat, _mat, _cube,
+                                     _vec)
 
 
-@njit(
-    types.boolean(_cube, _cube, _mat, _mat, _f8, _mat, _mat, _mat, _f8, _mat, _mat, _mat, _cube, _vec),
-    nogil=True, error_model="numpy",
-)
-def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, expected):
-    """:func:`riccati_sweep` with the controls kept in ``lower_k <= U_k + du_k <= upper_k``.
+def _riccati_sweep_boxed_for(lq_sweep):
+    """:func:`riccati_sweep_boxed` on the compiled ``lq_sweep`` (the generic one, or one of a model's sizes)."""
 
-    Each stage solves the box-constrained QP of its step with
-    :func:`ridecontrol.kernels.boxqp.box_qp_gains` (control-limited DDP): ``kff_k`` is the
-    constrained minimiser, found from ``du = 0``, and the rows of ``K_k`` of the clamped
-    controls are zero. The value function is propagated with these ``kff_k, K_k`` as in the
-    unbounded sweep.
+    def riccati_sweep_boxed(A, B, Z, U, dt, QT, Qz, Qu, mu, lower, upper, kff, K, expected):
+        """:func:`riccati_sweep` with the controls kept in ``lower_k <= U_k + du_k <= upper_k``.
 
-    Parameters
-    ----------
-    lower, upper : shape (N, nu), or (1, nu) for the same bounds at every step: bounds on the
-        control ``U_k + du_k`` (``-inf``/``inf``: none; a ``U_k`` outside them is brought back
-        by the step); shape (0, nu): unbounded, the Cholesky solve of :func:`riccati_sweep`
-    other parameters, outputs and the return value : as for :func:`riccati_sweep`; ``expected``
-        is the model's change for the step ``a kff``, which stays in the box for ``0 <= a <= 1``
-    """
-    n, nu = U.shape
-    nz = Z.shape[1]
-    lx = np.empty((n, nz))
-    lu = np.empty((n, nu))
-    lxN = np.empty((1, nz))
-    Lxx = np.empty((1, nz, nz))
-    Luu = np.empty((1, nu, nu))
-    quadratic_stage_costs(Z, U, dt, QT, Qz, Qu, lx, lu, lxN, Lxx, Luu)
-    return lq_sweep(A, B, lx, lu, Lxx, np.zeros((1, nu, nz)), Luu, lxN[0], QT, mu, lower, upper, U, kff, K, expected,
-                    nz)
+        Each stage solves the box-constrained QP of its step with
+        :func:`ridecontrol.kernels.boxqp.box_qp_gains` (control-limited DDP): ``kff_k`` is the
+        constrained minimiser, found from ``du = 0``, and the rows of ``K_k`` of the clamped
+        controls are zero. The value function is propagated with these ``kff_k, K_k`` as in the
+        unbounded sweep.
+
+        Parameters
+        ----------
+        lower, upper : shape (N, nu), or (1, nu) for the same bounds at every step: bounds on the
+            control ``U_k + du_k`` (``-inf``/``inf``: none; a ``U_k`` outside them is brought back
+            by the step); shape (0, nu): unbounded, the Cholesky solve of :func:`riccati_sweep`
+        other parameters, outputs and the return value : as for :func:`riccati_sweep`; ``expected``
+            is the model's change for the step ``a kff``, which stays in the box for ``0 <= a <= 1``
+        """
+        n, nu = U.shape
+        nz = Z.shape[1]
+        # the cost dt (1/2 z' Qz z + 1/2 u' Qu u) + 1/2 z_N' QT z_N as lq_sweep's stage rows: the
+        # gradients at (z_k, u_k), and the Hessians, one for every stage
+        lx = np.empty((n, nz))
+        lu = np.empty((n, nu))
+        lxN = np.empty((1, nz))
+        _weighted_rows(Qz, Z[:n], dt, lx)
+        _weighted_rows(Qu, U, dt, lu)
+        _weighted_rows(QT, Z[n:], 1.0, lxN)
+        Lxx = (dt * Qz).reshape((1, nz, nz))
+        Luu = (dt * Qu).reshape((1, nu, nu))
+        return lq_sweep(A, B, lx, lu, Lxx, np.zeros((1, nu, nz)), Luu, lxN[0], QT, mu, lower, upper, U, kff, K, expected,
+                        nz)
+
+    return riccati_sweep_boxed
+
+
+riccati_sweep_boxed = njit(_RICCATI_SWEEP_BOXED, nogil=True, error_model="numpy")(_riccati_sweep_boxed_for(lq_sweep))
+
+
+@functools.lru_cache(maxsize=None)
+def sized_riccati_sweep_boxed(nz: int, nu: int):
+    """:func:`riccati_sweep_boxed` compiled for ``nz`` states and ``nu`` inputs."""
+    return njit(_RICCATI_SWEEP_BOXED, nogil=True, error_model="numpy")(_riccati_sweep_boxed_for(sized_lq_sweep(nz, nu)))
 
 
 @njit(

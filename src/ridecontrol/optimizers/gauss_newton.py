@@ -61,15 +61,14 @@ class GaussNewton(Optimizer):
         self.U_new = np.empty((n, nu))
         self.mu_scale = p.dt * float(np.abs(np.diag(p.Qu)).max())
         self.mu = 0.0
-        # the kernels compiled for this model's sizes (the generic ones' arithmetic, unrolled), and
-        # the quadratic cost's stage rows for the sweep
-        from ..kernels.riccati import sized_lq_sweep, sized_step_jacobians
+        # the kernels compiled for this model's sizes (the generic ones' arithmetic, unrolled)
+        from ..kernels.riccati import sized_lq_sweep, sized_riccati_sweep_boxed, sized_step_jacobians
 
         self._step_jacobians = sized_step_jacobians(nz, nu, p.W.shape[1])
-        self._lq_sweep = sized_lq_sweep(nx, nu)
-        self._stage_costs = (np.empty((n, nz)), np.empty((n, nu)), np.empty((1, nz)), np.empty((1, nz, nz)),
-                             np.empty((1, nu, nu)))
-        self._no_cross = np.zeros((1, nu, nz))
+        if p.output_cost is None:
+            self._riccati_sweep = sized_riccati_sweep_boxed(nz, nu)
+        else:
+            self._lq_sweep = sized_lq_sweep(nx, nu)
 
     def iterate(self, x, f, g):
         obj, p = self.obj, self.obj.problem
@@ -105,14 +104,9 @@ class GaussNewton(Optimizer):
         return False
 
     def _riccati(self) -> bool:
-        """The sweep of :func:`ridecontrol.kernels.riccati_sweep_boxed`, on the sized kernel."""
         p = self.obj.problem
-        from ..kernels.riccati import quadratic_stage_costs
-
-        lx, lu, lxN, Lxx, Luu = self._stage_costs
-        quadratic_stage_costs(self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, lx, lu, lxN, Lxx, Luu)
-        return self._lq_sweep(self.A, self.B, lx, lu, Lxx, self._no_cross, Luu, lxN[0], p.QT, self.mu, self.lower,
-                              self.upper, self.U, self.kff, self.K, self.expected, self.Z.shape[1])
+        return self._riccati_sweep(self.A, self.B, self.Z, self.U, p.dt, p.QT, p.Qz, p.Qu, self.mu, self.lower,
+                                   self.upper, self.kff, self.K, self.expected)
 
     def _lq_step(self, lq) -> bool:
         """The Riccati sweep on the augmented state, then the step ``dU`` of its policy."""

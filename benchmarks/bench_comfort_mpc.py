@@ -16,7 +16,8 @@ the example's cost (Wk-weighted and plain body acceleration, soft travel limit, 
 
 Times are per sample, wall and thread CPU, measured around each plan (inside the compiled
 loop for the compiled planner); a sample is missed when its plan's wall time exceeds the
-sample time. The load average is printed before and after: the machine is shared, and the
+sample time (in brackets: its plan's thread CPU time does, which leaves out the time the
+process was not running). The load average is printed before and after: the machine is shared, and the
 CPU times and the ratio between planners in the same run are what compare across runs.
 """
 
@@ -68,19 +69,20 @@ def main() -> None:
     run(problem, dict(horizon=0.01, sample_time=0.01))  # load the compiled code before any timing
     print(f"\nexamples/comfort_iso_c.toml, {H:g} s preview, 1 iteration per sample; passive a_w = {a_passive:.6f} m/s^2\n")
     print("| planner | samples | plan step [ms] | a_w [m/s^2] | vs passive | J | travel max [m] | "
-          "wall median / p99 / max [ms] | CPU median / p99 [ms] | missed | run [s] |")
+          "wall median / p99 / max [ms] | CPU median / p99 / max [ms] | missed (in CPU time) | run [s] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     results = {}
     for name, settings, python in cases:
         settings = dict(horizon=H, **settings)
         policy, trajectory, metrics, elapsed = run(problem, settings, python)
         st = policy.info["solve_time"]
+        cpu = policy.solve_cpu_times
         results[name] = (trajectory, st)
         print(f"| {name} | {st['samples']} | {policy.info['plan_step_s'] * 1e3:g} | {metrics[wk]:.6f} | "
               f"{100 * (metrics[wk] / a_passive - 1):+.1f} % | {problem.trajectory_cost(trajectory):.2f} | "
               f"{metrics['max_suspension_travel']:.5f} | {st['median_s'] * 1e3:.3f} / {st['p99_s'] * 1e3:.3f} / "
-              f"{st['max_s'] * 1e3:.3f} | {st['cpu_median_s'] * 1e3:.3f} / {st['cpu_p99_s'] * 1e3:.3f} | "
-              f"{st['missed_samples']} | {elapsed:.2f} |")
+              f"{st['max_s'] * 1e3:.3f} | {st['cpu_median_s'] * 1e3:.3f} / {st['cpu_p99_s'] * 1e3:.3f} / "
+              f"{cpu.max() * 1e3:.3f} | {st['missed_samples']} ({int(np.sum(cpu > policy.Ts))}) | {elapsed:.2f} |")
     if "Python planner" in results:
         (u_py, st_py), (u_c, st_c) = ((results[k][0].u, results[k][1]) for k in ("Python planner", "compiled"))
         print(f"\ncompiled against Python, same settings: largest force difference "

@@ -19,7 +19,8 @@ filter's linearisation, at the unscented filter's estimates).
    and then over time, against the 95 % interval ``chi2(M n)/M`` of an average over ``M`` runs,
    with the share of steps whose run average lies inside it.
 2. **Output feedback**: ``mpc`` from the true and from the estimated state, and passive, on
-   ``examples/comfort_iso_c.toml`` with ``[controllers.mpc] horizon = 0.5`` and ``sample_time = 0.01``
+   ``examples/comfort_iso_c.toml`` with ``[controllers.mpc] horizon = 0.5`` and ``sample_time = 0.01``,
+   then with the plan on a 5 ms grid (``plan_step = 0.005``) re-planned every 10 ms and every 1 ms
    (Wk-weighted RMS body acceleration: the share of the full-state reduction against passive
    that the estimate keeps) and on the paper's case (mpc ``horizon = 0.5``, 1 ms samples: the
    share of the full-state reduction of J). The time of each sample's estimate plus plan,
@@ -159,6 +160,10 @@ def control() -> None:
     data["controllers"]["mpc"] = {**data["controllers"]["mpc"], "horizon": 0.5, "sample_time": 0.01}
     _mpc_pair(C.from_dict(data), "examples/comfort_iso_c.toml, [controllers.mpc] horizon 0.5 s, sample_time 0.01 s",
               "wk_rms_body_acceleration")
+    for sample_time in (0.01, 0.001):  # the plan on a 5 ms grid (what the Wk filter's band allows)
+        data["controllers"]["mpc"] = {**data["controllers"]["mpc"], "sample_time": sample_time, "plan_step": 0.005}
+        _mpc_pair(C.from_dict(data), f"examples/comfort_iso_c.toml, [controllers.mpc] horizon 0.5 s, sample_time "
+                  f"{sample_time:g} s, plan_step 0.005 s", "wk_rms_body_acceleration")
     _mpc_pair(Config(), "the paper's case, mpc horizon 0.5 s, 1 ms samples", "J")
 
 

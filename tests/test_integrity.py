@@ -84,15 +84,20 @@ def test_an_interrupt_between_the_compiled_comfort_plans_stops_the_command(sig, 
     chunk it arrives in; exit 130 and nothing published."""
     from ridecontrol.kernels import objective_mpc
 
-    original, chunks = objective_mpc.objective_mpc_closed_loop, []
+    sized, chunks = objective_mpc.sized_objective_mpc, []
 
-    def loop(*args):
-        chunks.append(args[3])  # the chunk's first step
-        if len(chunks) == 1:
-            os.kill(os.getpid(), sig)
-        return original(*args)
+    def kernels(*sizes):
+        step, original = sized(*sizes)
 
-    monkeypatch.setattr(objective_mpc, "objective_mpc_closed_loop", loop)
+        def loop(*args):
+            chunks.append(args[3])  # the chunk's first step
+            if len(chunks) == 1:
+                os.kill(os.getpid(), sig)
+            return original(*args)
+
+        return step, loop
+
+    monkeypatch.setattr(objective_mpc, "sized_objective_mpc", kernels)
     path = write(tmp_path, OBJECTIVE, "c.toml")  # 300 steps: two chunks of samples
     out = tmp_path / "out"
     assert main(["compare", "--config", str(path), "--controllers", "passive,mpc", "--out", str(out)]) == 130

@@ -490,9 +490,16 @@ class ObjectiveMPCPolicy(MPCPolicy):
         self.gn_iterations = np.zeros(self.n_samples, dtype=np.int64)
         self._functions = _handles(self.model)
 
-    def act(self, k, t, z):
-        from ..kernels.objective_mpc import objective_mpc_step
+    def _kernels(self) -> tuple:
+        """``(objective_mpc_step, objective_mpc_closed_loop)`` compiled for the plan's sizes."""
+        from ..kernels.objective_mpc import sized_objective_mpc
 
+        m = self.model
+        return sized_objective_mpc(m.n_states, m.n_inputs, self.planner.W.shape[1],
+                                   m.n_states + self._n_filter_states)
+
+    def act(self, k, t, z):
+        objective_mpc_step = self._kernels()[0]
         u = self._vectors[2]
         before_k, after_k = self._grid_args(), self._cost_args()
         plan, filters, ring, last, state, mats, cubes, lxN, expected = self._work_args()
@@ -522,8 +529,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
     def run(self, plant) -> Trajectory:
         """The closed loop on ``plant`` (same grid as the design problem), one compiled call per
         :data:`_CHUNK` samples; solve times measured inside the compiled loop."""
-        from ..kernels.objective_mpc import objective_mpc_closed_loop
-
+        objective_mpc_closed_loop = self._kernels()[1]
         self.reset(plant)
         Z, U = _closed_loop_arrays(plant)
         chunk = _CHUNK * self.replan_steps

@@ -15,7 +15,8 @@ through ctypes; without a compiler the script says so and times ridecontrol alon
 The data, for each window of N = 100, 200, 500 samples of 1 ms on the paper's quarter-car:
 the window ``bench_mpc.py`` starts from (the LQR rollout of its first window), its RK4 step
 Jacobians from ``step_jacobians`` as ``mpc`` forms them, and ``mpc``'s terminal weight ``P``.
-The C result is checked against ``riccati_sweep`` on the same data first (to 1e-10 relative).
+The C result is checked against ridecontrol's sweep as ``mpc`` runs it (``sized_riccati_sweep_boxed``) on
+the same data first (to 1e-10 relative).
 Timed, in rounds that alternate so that all see the same load, each call on its own inside
 compiled code (the C loop, or a small ``@njit`` loop: no call overhead counted), with the clocks
 ``mpc_closed_loop`` times its samples with (``CLOCK_MONOTONIC`` and ``CLOCK_THREAD_CPUTIME_ID``,
@@ -191,10 +192,10 @@ def main(argv=None) -> int:
         rc, rc_box, c = outputs(N, nz, nu), outputs(N, nz, nu), outputs(N, nz, nu)
         reps = CALLS_PER_ROUND
         wall, cpu = np.empty(reps), np.empty(reps)
-        sweep, jacobians = sized_riccati_sweep_boxed(nz, nu), sized_step_jacobians(nz, nu, d["W"].shape[1])
+        sized_sweep, jacobians = sized_riccati_sweep_boxed(nz, nu), sized_step_jacobians(nz, nu, d["W"].shape[1])
         work = {
-            "rc": lambda r: sweep_rollout(sweep, A, B, Z, U, Ts, P, Qz, Qu, none, none, dz0, *rc, r, wall, cpu),
-            "rc_box": lambda r: sweep_rollout(sweep, A, B, Z, U, Ts, P, Qz, Qu, *box, dz0, *rc_box, r, wall, cpu),
+            "rc": lambda r: sweep_rollout(sized_sweep, A, B, Z, U, Ts, P, Qz, Qu, none, none, dz0, *rc, r, wall, cpu),
+            "rc_box": lambda r: sweep_rollout(sized_sweep, A, B, Z, U, Ts, P, Qz, Qu, *box, dz0, *rc_box, r, wall, cpu),
         }
         # the rest of the iteration replays the plan: u = U - K (z - Z) from Z[0] (mpc's sign)
         lin = (Z.copy(), U.copy(), np.empty_like(d["Y"]), np.empty_like(A), np.empty_like(B))

@@ -227,6 +227,37 @@ def test_the_sized_kernels_are_the_generic_ones_bit_for_bit(example):
         sized_step_jacobians(nz + 1, nu, problem.W.shape[1])(*args, A2, B2)
 
 
+@pytest.mark.parametrize("nu", [1, 2])
+def test_the_sized_sweep_on_a_structured_state_is_the_generic_one_bit_for_bit(nu):
+    # the comfort plan's sweep: the car's states, then Wk filter states in 2x2 blocks (n_lead < nx),
+    # per-step bounds on the control U + du, time-varying stage Hessians
+    from ridecontrol.kernels.riccati import lq_sweep, sized_lq_sweep
+
+    rng = np.random.default_rng(7)
+    n, lead, nx = 60, 5, 9
+    A = np.eye(nx) + 0.01 * rng.standard_normal((n, nx, nx))
+    A[:, :lead, lead:] = 0.0
+    for q in range(lead, nx, 2):  # A22 block-diagonal in 2x2 blocks
+        A[:, q:q + 2, lead:q] = 0.0
+        A[:, q:q + 2, q + 2:] = 0.0
+    B = 0.1 * rng.standard_normal((n, nx, nu))
+    root = rng.standard_normal((n, nx, nx))
+    Lxx = root @ root.transpose(0, 2, 1) + np.eye(nx)
+    Luu = np.broadcast_to(np.eye(nu), (n, nu, nu)).copy()
+    Lux = 0.1 * rng.standard_normal((n, nu, nx))
+    lx, lu, U = rng.standard_normal((n, nx)), rng.standard_normal((n, nu)), 0.5 * rng.standard_normal((n, nu))
+    lower, upper = -0.3 - rng.random((n, nu)), 0.3 + rng.random((n, nu))
+    outputs = []
+    for sweep in (lq_sweep, sized_lq_sweep(nx, nu)):
+        kff, K, expected = np.empty((n, nu)), np.empty((n, nu, nx)), np.empty(2)
+        assert sweep(A, B, lx, lu, Lxx, Lux, Luu, np.ones(nx), np.eye(nx), 1e-6, lower, upper, U,
+                     kff, K, expected, lead)
+        outputs.append((kff, K, expected))
+    for generic, sized in zip(*outputs):
+        assert np.array_equal(generic, sized)
+    assert np.any(np.all(outputs[0][1] == 0.0, axis=2)), "the bounds never bound"
+
+
 @pytest.mark.parametrize("bounded", [False, True], ids=["unbounded", "box"])
 def test_the_one_input_stage_is_the_box_qp_and_the_cholesky_solve(bounded):
     # lq_sweep solves a one-input stage in closed form in its loop; on one stage its step must be

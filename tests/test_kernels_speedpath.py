@@ -118,3 +118,17 @@ def test_forward_reports_the_first_non_finite_step():
     failed = kernels.forward(problem.model.rhs, problem.z0, U, problem.W, problem.model.p, problem.dt, Z,
                              np.empty((0, 3, 5)))
     assert failed == 100
+
+
+def test_a_sized_kernels_cache_key_names_its_sizes_and_the_kernels_it_calls():
+    # a closure's disk-cache key: its sizes and the compiled functions in its cells, by name and
+    # code (numba's own key pickles a dispatcher with a random id: no second process would find it)
+    from ridecontrol.kernels.riccati import lq_sweep, sized_lq_sweep, sized_riccati_sweep_boxed
+
+    def key(dispatcher):
+        return dispatcher._cache._index_key(dispatcher.signatures[0], dispatcher.targetctx.codegen())
+
+    assert len({key(sized_lq_sweep(5, 1)), key(sized_lq_sweep(6, 1)), key(lq_sweep)}) == 3
+    assert key(sized_riccati_sweep_boxed(5, 1)) != key(sized_riccati_sweep_boxed(6, 1))
+    assert key(sized_riccati_sweep_boxed(5, 1)) != key(riccati.riccati_sweep_boxed)
+    assert key(sized_riccati_sweep_boxed(5, 1)) == key(sized_riccati_sweep_boxed(5, 1))

@@ -93,27 +93,43 @@ class _PackageFunctionCache(caching.FunctionCache):
     A kernel compiled for a model's sizes is a closure (a factory's inner function) over those
     sizes and over the compiled kernels it calls. numba keys a closure's cache entry on its cells
     pickled, and a pickled dispatcher carries a random id: every process would miss. Here a
-    compiled function in a cell counts by its name and its own cells (its code is in the package
-    stamp of the locator)."""
+    compiled function in a cell counts by its name, code, options and cells (:func:`_cell_key`);
+    a cell that cannot be keyed so falls back to numba's own key."""
 
     class _impl_class(caching.CompileResultCacheImpl):
         _locator_classes = [PackageSourceLocator]
 
     def _index_key(self, sig, codegen):
         cells = self._py_func.__closure__
-        cvarbytes = b"" if cells is None else pickle.dumps(tuple(_cell_key(c.cell_contents) for c in cells))
+        try:
+            cvarbytes = b"" if cells is None else pickle.dumps(tuple(_cell_key(c.cell_contents) for c in cells),
+                                                              protocol=4)
+        except (pickle.PicklingError, TypeError, AttributeError, RecursionError):
+            return super()._index_key(sig, codegen)  # numba's own key: at worst a cache miss, never an error
         digest = lambda data: hashlib.sha256(data).hexdigest()  # noqa: E731
         return sig, codegen.magic_tuple(), (digest(self._py_func.__code__.co_code), digest(cvarbytes))
 
 
 def _cell_key(value):
-    """What identifies a closure's cell in its cache key: a compiled function by its qualified name
-    and its own cells, anything else by its value."""
+    """What identifies a closure's cell in its cache key: a compiled function by its qualified name,
+    its code, its compile options, its file's hash where that is outside the package (whose sources
+    the locator's stamp covers) and its own cells; anything else by its value."""
     if isinstance(value, Dispatcher):
         func = value.py_func
-        cells = func.__closure__ or ()
-        return "compiled", func.__module__, func.__qualname__, tuple(_cell_key(c.cell_contents) for c in cells)
+        code = func.__code__
+        path = code.co_filename
+        outside = os.path.exists(path) and not pathlib.Path(path).resolve().is_relative_to(_PACKAGE)
+        return ("compiled", func.__module__, func.__qualname__, _code_key(code), _file_hash(path) if outside else "",
+                tuple(sorted((k, repr(v)) for k, v in value.targetoptions.items())),
+                tuple(_cell_key(c.cell_contents) for c in func.__closure__ or ()))
     return value
+
+
+def _code_key(code):
+    """A code object's bytecode and constants, nested code objects (comprehensions) by their own key
+    rather than by their repr, which holds a memory address."""
+    consts = tuple(_code_key(c) if isinstance(c, types.CodeType) else repr(c) for c in code.co_consts)
+    return hashlib.sha256(code.co_code).hexdigest(), consts
 
 
 def _enable_package_cache(dispatcher):

@@ -56,7 +56,7 @@ __all__ = ["sized_mpc", "monotonic_ns", "thread_cpu_ns", "ROLLOUT_DIVERGED", "RI
 _raised_regularisation = njit(inline="always")(raised_regularisation)
 _sufficient_decrease = njit(inline="always")(sufficient_decrease)
 
-#: Status of :func:`mpc_sample` (otherwise the number of Gauss-Newton iterations done).
+#: Status of ``mpc_sample`` (otherwise the number of Gauss-Newton iterations done).
 ROLLOUT_DIVERGED = -1
 RICCATI_FAILED = -2
 
@@ -119,7 +119,7 @@ _SAMPLE = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _mat,
 
 
 def _mpc_sample_for(step_jacobians, riccati_sweep_boxed):
-    """:func:`mpc_sample` on the compiled linearisation and sweep of a model's sizes."""
+    """``mpc_sample`` on the compiled linearisation and sweep of a model's sizes."""
 
     def mpc_sample(rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, window_state, window_half, n_iter,
                    tol, s, n_road, z, plan_u, plan_K, plan_z, Z, Y, U, A, B, kff, K, expected, Zt, Yt, Ut, Uff,
@@ -229,7 +229,7 @@ _LOOP = _i8(RHS_TYPE, _vec, _mat, _mat, _f8, _i8, _i8, _i8,
 
 
 def _mpc_closed_loop_for(mpc_sample):
-    """:func:`mpc_closed_loop` around the compiled ``mpc_sample`` of a model's sizes."""
+    """``mpc_closed_loop`` around the compiled ``mpc_sample`` of a model's sizes."""
 
     def mpc_closed_loop(plant_rhs, plant_p, plant_W, plant_box, dt, m, s_start, s_stop,
                         rhs, jac, p, Wc, Ts, Qz, Qu, QT, P, K_tail, u_box, lower, upper, window_state, window_half,
@@ -243,11 +243,11 @@ def _mpc_closed_loop_for(mpc_sample):
             half-step grid, the bounds of its inputs as ``u_box`` and its step)
         m : plant steps per sample (``Ts = m dt``)
         s_start, s_stop : the samples to run; the plant's state at step ``m s_start`` is ``Zp[m s_start]``
-        rhs ... state : as for :func:`mpc_sample`
+        rhs ... state : as for ``mpc_sample``
         Zp : shape (N+1, nz), the plant's states (output from row ``m s_start + 1``)
         Up : shape (N, nu), output: the applied, saturated force
         seconds, cpu_seconds : shape (n_samples,), output: each sample's solve time [s], wall and CPU
-        iterations : shape (n_samples,), output: each sample's status (see :func:`mpc_sample`)
+        iterations : shape (n_samples,), output: each sample's status (see ``mpc_sample``)
 
         Returns
         -------

@@ -14,7 +14,7 @@ The Wk filters are a state-space cascade (:func:`ridecontrol.costs.wk_state_spac
 plan's grid has step ``h = ps dt``: each window starts at the sample, its forces are held over
 ``h`` and its filters run at ``h``. The filters' state at the window's start is that of a
 filter at step ``h`` driven by the closed loop's outputs at ``t_k - h, t_k - 2h, ...``: one
-filter per phase of the plant's step within ``h`` (:func:`objective_mpc_step`).
+filter per phase of the plant's step within ``h`` (``objective_mpc_step``).
 """
 
 from __future__ import annotations
@@ -259,7 +259,7 @@ _GN = _i8(RHS_TYPE, JAC_TYPE, _vec, _vec, _mat, _f8, _mat, _mat, _mat, _mat, _ma
 
 
 def _objective_gn_for(step_jacobians, lq_sweep):
-    """:func:`objective_gn` on the compiled linearisation and sweep of the plan's sizes."""
+    """``objective_gn`` on the compiled linearisation and sweep of the plan's sizes."""
 
     def objective_gn(rhs, jac, p, z0, W, dt, Qz, Qu, QT, lower, upper, window_state, window_half, n_iter, tol, gtol,
                      small, rows, filt, X0, U, mats, cubes, lxN, expected):
@@ -385,7 +385,7 @@ def _outputs_at(rhs, p, z, u, w, rows, f, y):
 
 
 def _step_for(objective_gn):
-    """:func:`_step` around the compiled ``objective_gn`` of the plan's sizes."""
+    """``_step`` around the compiled ``objective_gn`` of the plan's sizes."""
 
     def _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, window_state, window_half,
               n_iter, tol, gtol, small, rows, filt, z, plan, filters, ring, last, state, mats, cubes, lxN, expected, u_out, seconds,
@@ -401,15 +401,15 @@ def _step_for(objective_gn):
         Qz, Qu, QT : the cost; P : terminal weight of a window that ends before the road
         box : shape (2, nu), the lower and upper bounds of the inputs the plan keeps; shape (0, nu): none
         plant_box : shape (2, nu), the bounds of the input given (``-inf, inf``: none)
-        window_state, window_half, n_iter, tol, gtol, small : as for :func:`objective_gn`
-        rows, filt : the output terms at the plan's step (:func:`objective_gn`)
+        window_state, window_half, n_iter, tol, gtol, small : as for ``objective_gn``
+        rows, filt : the output terms at the plan's step (``objective_gn``)
         z : shape (nz,), the measured state
         plan : shape (N, nu), the plan (kept between steps); N is the horizon in plan steps
         filters : shape (ps, filtered rows, ns), the filters' state per phase (zero at first);
             ring : shape (ps, m), the outputs of the last ``ps`` steps; last : shape (2, max(nz, nu)),
             the previous step's state and force
         state : shape (2,) int64, the step of the latest plan and its length (``-1, 0`` before any)
-        mats, cubes, lxN, expected : work arrays of :func:`objective_gn`
+        mats, cubes, lxN, expected : work arrays of ``objective_gn``
         u_out : shape (nu,), output: the force to hold over this step
         seconds, cpu_seconds, iterations : per sample, outputs: the plan's wall and CPU time [s], its status
 
@@ -480,14 +480,14 @@ _STEP = _i8(RHS_TYPE, JAC_TYPE, _vec, _mat, _f8, _i8, _i8, _i8, _i8, _mat, _mat,
 
 
 def _objective_mpc_step_for(_step):
-    """:func:`objective_mpc_step` around the compiled ``_step`` of the plan's sizes."""
+    """``objective_mpc_step`` around the compiled ``_step`` of the plan's sizes."""
 
     def objective_mpc_step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, window_state,
                            window_half, n_iter, tol, gtol, small, Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max,
                            Ad, Bd, Cd, Dd, modal, z, plan, filters, ring, last, state, Z, Zt, Y, R, S, lx, lu, kff, dU,
                            Ut, lam, LxxN, stage_lower, stage_upper, stages, stages_t, A, B, Yz, Yu, Ax, Bx, Lxx, Lux, Luu, K, lxN, expected, u_out, seconds,
                            cpu_seconds, iterations):
-        """One step from Python (:func:`_step`), with the tuples of the output terms, the filter and the work
+        """One step from Python (``_step``), with the tuples of the output terms, the filter and the work
         arrays passed flat: a tuple argument costs numba's dispatch from Python hundreds of microseconds."""
         return _step(rhs, jac, p, Wc, dt, ps, sample_steps, n_road, k, Qz, Qu, QT, P, box, plant_box, window_state,
                      window_half, n_iter, tol, gtol, small, (Cz, Cu, Cf, Cw, q, kind, slot, u_index, travel_max),
@@ -506,14 +506,14 @@ _LOOP = _i8(RHS_TYPE, _vec, _mat, _i8, _i8, RHS_TYPE, JAC_TYPE, _vec, _mat, _f8,
 
 
 def _objective_mpc_closed_loop_for(_step):
-    """:func:`objective_mpc_closed_loop` around the compiled ``_step`` of the plan's sizes."""
+    """``objective_mpc_closed_loop`` around the compiled ``_step`` of the plan's sizes."""
 
     def objective_mpc_closed_loop(plant_rhs, plant_p, plant_W, k_start, k_stop, rhs, jac, p, Wc, dt, ps, sample_steps,
                                   n_road, Qz, Qu, QT, P, box, plant_box, window_state, window_half, n_iter, tol, gtol,
                                   small, rows, filt, plan,
                                   filters, ring, last, state, mats, cubes, lxN, expected, seconds, cpu_seconds,
                                   iterations, Zp, Up):
-        """Steps ``k_start`` to ``k_stop - 1`` of the closed loop: :func:`objective_mpc_step` and the plant
+        """Steps ``k_start`` to ``k_stop - 1`` of the closed loop: ``objective_mpc_step`` and the plant
         (its model, parameters, road inputs on its half steps; its state at ``k_start`` is ``Zp[k_start]``).
 
         Returns -1, or the first step whose plan failed (its sample's ``iterations`` is negative) or

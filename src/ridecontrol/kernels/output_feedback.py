@@ -41,7 +41,7 @@ from .types import (JAC_TYPE, RHS_TYPE, F8 as _f8, I8 as _i8, VEC as _vec, IVEC 
 
 __all__ = ["sized_output_feedback_loop", "PLAN_FAILED", "PLANT_DIVERGED", "FILTER_DIVERGED"]
 
-#: What stopped :func:`output_feedback_loop` (its ``failure[0]``; the step is its return value).
+#: What stopped ``output_feedback_loop`` (its ``failure[0]``; the step is its return value).
 PLAN_FAILED, PLANT_DIVERGED, FILTER_DIVERGED = 1, 2, 3
 
 
@@ -181,7 +181,7 @@ _OFB = _i8(
 
 
 def _output_feedback_loop_for(mpc_sample):
-    """:func:`output_feedback_loop` around the compiled ``mpc_sample`` of the controller's model's sizes."""
+    """``output_feedback_loop`` around the compiled ``mpc_sample`` of the controller's model's sizes."""
 
     def output_feedback_loop(plant_rhs, plant_p, plant_W, plant_box, dt, plant_C, plant_D, plant_rates, noise, steps,
                              rhs, jac, p, W, C, D, rates, R, Q,

@@ -294,20 +294,20 @@ def _lq_sweep_for(NX, NU):
             # the step du = kk + Kk dx: the box-QP, or the Cholesky solve of Q_uu [kk Kk] = -[Q_u Q_ux]
             if nu == 1:  # one input: the one-variable cases of both, their arithmetic written here (the
                 # calls, with their arrays' reference counts, cost more than the algebra)
-                h = Quu[0, 0]
+                quu = Quu[0, 0]
                 if bounded:  # box_qp's projected Newton point; box_qp_gains' gain on a free input
-                    if not h > 0.0:
+                    if not quu > 0.0:
                         return False
-                    root = np.sqrt(h)
-                    newton = -Qu[0] / h
+                    root = np.sqrt(quu)
+                    newton = -Qu[0] / quu
                     kk[0] = min(max(newton, lo[0]), hi[0])
                     free_input = lo[0] <= newton <= hi[0]
                     for j in range(nx):
                         Kk[0, j] = -Qux[0, j] / root / root if free_input else 0.0
                 else:  # _cholesky_solve's
-                    if h <= 0.0:
+                    if quu <= 0.0:
                         return False
-                    root = np.sqrt(h)
+                    root = np.sqrt(quu)
                     kk[0] = -Qu[0] / root / root
                     for j in range(nx):
                         Kk[0, j] = -Qux[0, j] / root / root
@@ -381,13 +381,13 @@ lq_sweep = njit(_LQ_SWEEP, nogil=True, error_model="numpy")(_lq_sweep_for(0, 0))
 @functools.lru_cache(maxsize=None)
 def sized_step_jacobians(nz: int, nu: int, nw: int):
     """:func:`step_jacobians` compiled for ``nz`` states, ``nu`` inputs and ``nw`` road inputs."""
-    return njit(_STEP_JACOBIANS, nogil=True, error_model="numpy")(_step_jacobians_for(nz, nu, nw))
+    return njit(_STEP_JACOBIANS, nogil=True, error_model="numpy")(_step_jacobians_for(int(nz), int(nu), int(nw)))
 
 
 @functools.lru_cache(maxsize=None)
 def sized_lq_sweep(nx: int, nu: int):
     """:func:`lq_sweep` compiled for ``nx`` states and ``nu`` inputs."""
-    return njit(_LQ_SWEEP, nogil=True, error_model="numpy")(_lq_sweep_for(nx, nu))
+    return njit(_LQ_SWEEP, nogil=True, error_model="numpy")(_lq_sweep_for(int(nx), int(nu)))
 
 
 @njit(nogil=True)

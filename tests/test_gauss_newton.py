@@ -290,3 +290,35 @@ def test_the_one_input_stage_is_the_box_qp_and_the_cholesky_solve(bounded):
             k_ref, K_ref = -Qu / Quu[0, 0], -Qux / Quu[0, 0]
         np.testing.assert_allclose(kff[0], k_ref, rtol=1e-12, atol=0.0)
         np.testing.assert_allclose(K[0], K_ref, rtol=1e-12, atol=1e-15)
+
+
+def test_the_gradient_of_a_feedback_rollout_is_the_open_loop_gradient_bit_for_bit():
+    """gn evaluates each accepted iterate from its line-search rollout (no second forward sweep):
+    the states, cost and gradient are those of the open-loop sweep of the control it applied."""
+    problem = load_config(EXAMPLES / "paper_3kN.toml").replace(horizon=Horizon(T=0.5, dt=0.001)).problem()
+    n, nz, nu = problem.n_steps, problem.model.n_states, problem.model.n_inputs
+    rng = np.random.default_rng(7)
+    Uff = 4000.0 * rng.standard_normal((n, nu))  # beyond the 3 kN limit: the rollout saturates
+    K = 1e3 * rng.standard_normal((n, nu, nz))
+    Z, Y, U = np.empty((n + 1, nz)), np.empty((n, 3, nz)), np.empty((n, nu))
+    assert problem.rollout_feedback(Uff, K, np.zeros((n, nz)), Z, U, Y=Y) < 0
+    assert np.abs(U).max() == 3000.0
+    J, G = problem.cost_and_gradient_of_rollout(Z, Y, U)
+    assert np.array_equal(problem.last_rollout.z, Z) and np.array_equal(problem.last_rollout.stages, Y)
+    J_open, G_open = problem.cost_and_gradient(U)
+    assert J == J_open and np.array_equal(G, G_open)
+    assert np.array_equal(problem.last_rollout.z, Z) and np.array_equal(problem.last_rollout.stages, Y)
+
+
+def test_gn_reports_the_control_its_trajectory_applied():
+    """The reported control maps back from the optimiser's scaled variable to the very control whose
+    rollout gave the reported trajectory, cost and gradient (no rounding of x / sqrt(dt) between them)."""
+    problem = load_config(EXAMPLES / "paper_3kN.toml").replace(horizon=Horizon(T=1.0, dt=0.001)).problem()
+    result = problem.solve(method="gn")
+    assert result.iterations > 2
+    again = problem.simulate(result.u)
+    assert np.array_equal(again.z, result.trajectory.z)
+    J, G = problem.cost_and_gradient(result.u)
+    assert J == result.cost and np.array_equal(G, result.gradient)
+    # one forward sweep per rollout: the first control's, then each line-search trial (the accepted ones are the iterates)
+    assert result.n_forward == len(result.cost_history) + result.n_linesearch_trials

@@ -227,16 +227,18 @@ class OptimalControlProblem:
         stages.flags.writeable = False
         return Rollout(z, stages)
 
-    def rollout_feedback(self, Uff, K, Zref, Z, U, bounded: bool = True) -> int:
+    def rollout_feedback(self, Uff, K, Zref, Z, U, bounded: bool = True, Y=None) -> int:
         """Run ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))`` into ``Z`` (N+1, nz) and ``U`` (N, nu).
 
         The low-level closed-loop sweep (no checks, no copies) for optimisers and policies;
-        ``bounded=False`` ignores the force limit. Returns -1, or the first step ``k`` whose
-        result ``z_{k+1}`` is not finite.
+        ``bounded=False`` ignores the force limit; the stage states go into ``Y`` (N, 3, nz) if
+        given, for :meth:`cost_and_gradient_of_rollout`. Returns -1, or the first step ``k``
+        whose result ``z_{k+1}`` is not finite.
         """
         self.n_forward += 1
         box = self.u_box if bounded else unbounded_box(self.model.n_inputs)
-        return closed_loop(self.model.rhs, self.z0, Uff, K, Zref, box, self.W, self.model.p, self.dt, Z, U)
+        return closed_loop(self.model.rhs, self.z0, Uff, K, Zref, box, self.W, self.model.p, self.dt, Z, U,
+                           self._no_stages if Y is None else Y)
 
     def simulate(self, u=None, *, z0=None, t0=None) -> Trajectory:
         """The trajectory under the open-loop control ``u`` (zero if omitted).
@@ -310,7 +312,16 @@ class OptimalControlProblem:
     def cost_and_gradient(self, u) -> tuple[float, np.ndarray]:
         """``J(u)`` and ``dJ/du``, shape (N, nu): one forward and one adjoint sweep."""
         U = self.as_control(u)
-        Z = self._forward(U, stages=True)
+        return self._cost_and_gradient_along(self._forward(U, stages=True), U)
+
+    def cost_and_gradient_of_rollout(self, Z, Y, U) -> tuple[float, np.ndarray]:
+        """:meth:`cost_and_gradient` at ``U`` from its rollout ``Z, Y`` (states, stage states) that
+        :meth:`rollout_feedback` ran: the adjoint sweep alone. The rollout becomes :attr:`last_rollout`."""
+        self._Z[:], self._Y[:] = Z, Y
+        self._stored_stages = True
+        return self._cost_and_gradient_along(self._Z, U)
+
+    def _cost_and_gradient_along(self, Z, U) -> tuple[float, np.ndarray]:
         self.n_adjoint += 1
         model = self.model
         J = quadratic_cost(Z, U, self.QT, self.Qz, self.Qu, self.dt)

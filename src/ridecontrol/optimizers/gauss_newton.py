@@ -58,6 +58,7 @@ class GaussNewton(Optimizer):
         self.bounded = p.u_max is not None
         self._no_shift = np.empty((0, nu))  # lq_sweep's bounds are on the step
         self.Z_new = np.empty((n + 1, nz))
+        self.Y_new = np.empty((n, 3, nz))
         self.U_new = np.empty((n, nu))
         self.mu_scale = p.dt * float(np.abs(np.diag(p.Qu)).max())
         self.mu = 0.0
@@ -93,8 +94,11 @@ class GaussNewton(Optimizer):
         obj.extra_trials -= 1  # the accepted rollout is the iteration itself, not a trial
         self.mu = self.mu / 10.0 if alpha == 1.0 else self.mu
         self.U = self.U_new.copy()
-        x_new = obj.to_x(self.U)
-        f_new, g_new = obj(x_new)
+        if p.output_cost is None:  # the accepted rollout is the new iterate's forward sweep
+            x_new, f_new, g_new = obj.of_rollout(self.U, self.Z_new, self.Y_new)
+        else:
+            x_new = obj.to_x(self.U)
+            f_new, g_new = obj(x_new)
         rollout = p.last_rollout
         self.Z[:], self.Y[:] = rollout.z, rollout.stages
         return x_new, f_new, g_new
@@ -141,14 +145,14 @@ class GaussNewton(Optimizer):
 
     def _line_search(self, f):
         """Halve ``a`` until the rollout of ``u = sat(U + a kff + K (z_new - z))`` lowers J by at least
-        :data:`~ridecontrol.kernels.types.ACCEPT` of the predicted decrease; ``Z_new, U_new`` then hold it. None if no ``a`` does."""
+        :data:`~ridecontrol.kernels.types.ACCEPT` of the predicted decrease; ``Z_new, Y_new, U_new`` then hold it. None if no ``a`` does."""
         obj, p = self.obj, self.obj.problem
         predicted, curvature = self.expected
         alpha = 1.0
         while alpha >= MIN_STEP:
             obj.extra_trials += 1
             failed = p.rollout_feedback(self.U + alpha * self.kff, -self.K, self.Z[:-1], self.Z_new, self.U_new,
-                                        bounded=True)
+                                        bounded=True, Y=self.Y_new)
             if failed < 0:
                 from ..kernels import quadratic_cost
 

@@ -53,6 +53,7 @@ class Objective:
         self.best_x = None
         self.last = None  # (x, J, g) of the latest evaluation
         self._last_sweeps = (-1, None)  # (problem.n_forward, dJ/du) right after it
+        self._exact = None  # (x, u) of the latest rollout evaluated: x / scale may round away from u
         self.best_cost = np.inf
         self._start = (problem.n_forward, problem.n_adjoint)
         self._t0 = time.perf_counter()
@@ -66,6 +67,8 @@ class Objective:
         return self.project(self.problem.as_control(u).ravel() * self.scale)
 
     def to_u(self, x) -> np.ndarray:
+        if self._exact is not None and np.array_equal(x, self._exact[0]):
+            return self._exact[1].copy()
         u = (x / self.scale).reshape(self.problem.control_shape)
         # x / scale can land one rounding outside the box: the control itself stays within it
         return u if self.lower is None else np.clip(u, self.problem.u_min, self.problem.u_max)
@@ -75,11 +78,22 @@ class Objective:
 
     def __call__(self, x) -> tuple[float, np.ndarray]:
         """Cost and gradient with respect to ``x``; ``(inf, nan)`` if the simulation diverges."""
+        return self._evaluate(x, lambda: self.problem.cost_and_gradient(self.to_u(x)))
+
+    def of_rollout(self, U, Z, Y) -> tuple[np.ndarray, float, np.ndarray]:
+        """``(x, J, g)`` at the control ``U`` of a rollout ``Z, Y`` the optimiser ran
+        (:meth:`~ridecontrol.problem.OptimalControlProblem.cost_and_gradient_of_rollout`): no
+        forward sweep. ``to_u(x)`` is then ``U`` itself, the control that rollout applied."""
+        x = self.to_x(U)
+        self._exact = (x.copy(), U.copy())
+        return (x, *self._evaluate(x, lambda: self.problem.cost_and_gradient_of_rollout(Z, Y, U)))
+
+    def _evaluate(self, x, cost_and_gradient) -> tuple[float, np.ndarray]:
         if self.interrupted.is_set() and self.best_x is not None:
             raise Stop("interrupted")
         self.n_evaluations += 1
         try:
-            J, G = self.problem.cost_and_gradient(self.to_u(x))
+            J, G = cost_and_gradient()
             g = G.ravel() / self.scale
             self._last_sweeps = (self.problem.n_forward, G)
         except SimulationDiverged:

@@ -137,9 +137,40 @@ def test_a_plan_step_that_does_not_fit_is_refused_naming_the_field(settings, rul
     assert error.value.key == "controllers.mpc.plan_step" or "plan steps" in rule
 
 
-def test_a_plan_step_on_the_papers_cost_is_refused_naming_the_field():
-    with pytest.raises(ConfigError, match="output terms") as error:
-        mpc(short().problem(), horizon=0.1, plan_step=0.002)
+def test_on_the_papers_cost_a_plan_step_plans_with_the_objective_planner():
+    """With a plan_step the paper's cost is planned as output terms are (no terms): over the whole road with
+    converged iterations it is the open-loop optimum, the compiled plan is the Python one, and a coarser plan
+    re-planned every millisecond keeps nearly all of the 1 ms plan's benefit (on the paper's 10 Hz road a 5 ms plan)."""
+    from ridecontrol.controllers.mpc import MPCSettings, PythonObjectiveMPCPolicy
+
+    problem = short(actuator=Actuator(u_max=3000.0)).problem()
+    optimum = problem.solve()
+    whole = mpc(problem, horizon=0.5, iterations=30, plan_step=0.001)
+    assert isinstance(whole, ObjectiveMPCPolicy) and whole.info["plan_cost"] == "[weights]"
+    trajectory = whole.run(problem)
+    assert problem.trajectory_cost(trajectory) == pytest.approx(optimum.cost, rel=1e-6)
+    assert np.abs(trajectory.u).max() <= 3000.0
+
+    settings = dict(horizon=0.1, sample_time=0.01, iterations=2, plan_step=0.001)
+    compiled = mpc(problem, **settings)
+    python = PythonObjectiveMPCPolicy(problem, MPCSettings(**settings), dict(compiled.info))
+    u, u_python = compiled.run(problem).u, python.run(problem).u
+    assert np.array_equal(compiled.gn_iterations, python.gn_iterations) and compiled.gn_iterations.max() > 1
+    assert np.abs(u - u_python).max() <= 1e-9 * np.abs(u_python).max()
+
+    passive = problem.trajectory_cost(problem.simulate())
+    fine = problem.trajectory_cost(mpc(problem, horizon=0.2).run(problem))
+    coarse_policy = mpc(problem, horizon=0.2, sample_time=0.001, plan_step=0.005)
+    assert coarse_policy.plan_length == 40 and coarse_policy.info["plan_step_s"] == 0.005
+    coarse = coarse_policy.run(problem)
+    assert np.abs(coarse.u).max() <= 3000.0 and coarse_policy.info["solve_time"]["samples"] == 500
+    assert passive - problem.trajectory_cost(coarse) > 0.95 * (passive - fine)  # 97.2 % measured
+
+
+def test_a_plan_step_on_a_model_without_corners_is_refused_naming_the_field():
+    problem = Config(model_kind="mr_damper_rig").replace(horizon=Horizon(T=0.5, dt=0.001)).problem()
+    with pytest.raises(ConfigError, match="corners") as error:
+        mpc(problem, horizon=0.1, plan_step=0.002)
     assert error.value.key == "controllers.mpc.plan_step"
 
 

@@ -36,6 +36,11 @@ sample), not from rest; the terminal weight is as above (the output terms have n
 part). :class:`PythonObjectiveMPCPolicy` makes the same plan with the problem's own solver,
 ``window(t0, n, z).solve(...)``, in Python: the compiled plan is tested against it.
 
+On the paper's cost a ``plan_step`` puts the plan on that grid too: the same planner with no
+output terms (the model must declare its corners). Without one, the plan steps once per
+``sample_time`` as above, so a 1 kHz plan is a 1 ms plan; with a 5 or 10 ms plan re-planned
+every millisecond the full car's plan fits in the sample.
+
 Each run stores the solve time of every sample, wall and thread CPU time
 (:attr:`MPCPolicy.solve_times`, :attr:`MPCPolicy.solve_cpu_times`), and their median, 99th
 percentile, maximum and the samples whose wall time exceeded ``Ts`` in
@@ -86,7 +91,7 @@ class MPCSettings:
     u_max: Positive | None = None
     """Force limit it plans with, |u| <= u_max [N] within the model's input range (a box-constrained QP per stage of its Riccati sweep); the actuator's u_max when omitted."""
     plan_step: Positive | None = None
-    """With [objective] output terms: the step of the plan's grid [s], a multiple of dt of at most 5 ms (the Wk filter's 100 Hz band); dt when omitted. A coarser plan re-planned every sample_time is what runs at 1 kHz."""
+    """The step of the plan's grid [s], a multiple of dt (with a Wk term of [objective], of at most 5 ms: the filter's 100 Hz band); when omitted, dt with [objective] output terms, sample_time on the paper's cost. A coarser plan re-planned every sample_time is what runs at 1 kHz (on the paper's cost too: then it plans as with output terms, on the whole cost)."""
     preview_delay: NonNegative = 0.0
     """Lateness of the road preview [s]: it reports h(t - preview_delay); the plant always meets the true road."""
     preview_noise: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = None
@@ -151,19 +156,19 @@ def lqr_terminal(model, Qz, Qu, Ts) -> tuple[np.ndarray, np.ndarray]:
 
 
 def check_mpc_memory(model, settings, n_samples: int, horizon_samples: int, n_road: int, sample_steps: int,
-                     on_outputs: bool) -> None:
+                     on_plan_grid: bool) -> None:
     """Refuse (:func:`ridecontrol.budget.check_memory`) an mpc whose arrays would not fit, before any is made.
 
     Per sample of a window: the plan, its gains and the Gauss-Newton work arrays; per sample of
-    previewed road: its inputs at half samples; with ``[objective]`` terms a planning problem over
-    the whole previewed road, step by step; with ``preview_noise`` the ISO 8608 waves added.
+    previewed road: its inputs at half samples; on a plan grid of its own (``[objective]`` terms or a
+    ``plan_step``) a planning problem over the whole previewed road, step by step; with ``preview_noise`` the ISO 8608 waves added.
     """
     from ..budget import check_memory
 
     nz, nu, nw = model.n_states, model.n_inputs, len(model.road_input_names)
     window = horizon_samples * 8 * (2 * nz * nz + 4 * nu * nz + 12 * nz + 8 * nu)
     road = (2 * n_road + 1) * 8 * (2 * nw + 2) + 3 * 8 * n_samples
-    if on_outputs:
+    if on_plan_grid:
         road += n_road * sample_steps * 8 * (3 * nz * nz + 12 * nz + 4 * nw + 50 * nu)
     if settings.preview_noise is not None:
         road += 3 * 8 * iso_block(1000) * 1000
@@ -204,10 +209,9 @@ def mpc_grid(problem, settings) -> MPCGrid:
     it, a window that would not fit in memory, ...)."""
     dt = problem.dt
     Ts = dt if settings.sample_time is None else settings.sample_time
+    # on output terms, or on the paper's cost with a plan_step, the plan has its own grid (ObjectiveMPCPolicy)
     on_outputs = getattr(problem, "output_cost", None) is not None
-    if settings.plan_step is not None and not on_outputs:
-        raise ConfigError("controllers.mpc.plan_step", "applies to a plan on [objective] output terms; on the "
-                                                       "paper's cost the plan steps once per sample_time")
+    on_plan_grid = on_outputs or settings.plan_step is not None
     sample_steps = _whole(Ts / dt, "controllers.mpc.sample_time", f"must be a whole number of steps dt = {dt:g} s")
     n_samples = _whole(problem.n_steps / sample_steps, "controllers.mpc.sample_time",
                        f"must divide T = {problem.horizon.T:g} s into whole samples")
@@ -217,11 +221,14 @@ def mpc_grid(problem, settings) -> MPCGrid:
         horizon_samples = min(horizon_samples, n_samples)
     # samples of previewed road: to T, or a whole horizon past it for windows of fixed length
     n_road = n_samples + (horizon_samples if settings.fixed_horizon else 0)
-    check_mpc_memory(problem.model, settings, n_samples, horizon_samples, n_road, sample_steps, on_outputs)
-    if not on_outputs:
+    check_mpc_memory(problem.model, settings, n_samples, horizon_samples, n_road, sample_steps, on_plan_grid)
+    if not on_plan_grid:
         return MPCGrid(Ts, sample_steps, n_samples, horizon_samples, n_road, 1, horizon_samples, None)
     from ..costs import OutputCost
 
+    if not on_outputs and not problem.model.offers("corners"):
+        raise ConfigError("controllers.mpc.plan_step", f"on the paper's cost needs a model that declares its corners; "
+                                                       f"{problem.model.name!r} does not: leave plan_step out")
     h = dt if settings.plan_step is None else settings.plan_step
     plan_steps = _whole(h / dt, "controllers.mpc.plan_step", f"must be a whole number of steps dt = {dt:g} s")
     if sample_steps != 1 and sample_steps % plan_steps:
@@ -234,7 +241,9 @@ def mpc_grid(problem, settings) -> MPCGrid:
     if not settings.fixed_horizon:
         plan_length = min(plan_length, problem.n_steps // plan_steps)
     try:
-        cost = problem.output_cost if plan_steps == 1 else OutputCost(problem.model, problem.objective, plan_steps * dt)
+        # on the paper's cost: no output terms (the model must still declare its corners)
+        cost = problem.output_cost if on_outputs and plan_steps == 1 else \
+            OutputCost(problem.model, problem.objective, plan_steps * dt)
     except ConfigError as error:
         raise ConfigError("controllers.mpc.plan_step", error.rule) from None
     return MPCGrid(Ts, sample_steps, n_samples, horizon_samples, n_road, plan_steps, plan_length, cost)
@@ -461,7 +470,7 @@ class ObjectiveMPCPolicy(MPCPolicy):
                                              Horizon(T=n * self.dt, dt=self.dt), problem.weights,
                                              t0=problem.t0, objective=problem.objective)
         self.planner.u_min, self.planner.u_max = self.u_min, self.u_max  # the plan's box
-        cost = self.planner.output_cost if self.plan_steps == 1 else self.grid.plan_cost
+        cost = self.grid.plan_cost
         self._terms = _compiled_terms(cost)
         self._n_filter_states = cost.n_filter_states
         options = SolverOptions()  # the optimiser's stopping tests, as the Python plan has them
@@ -586,7 +595,7 @@ class PythonObjectiveMPCPolicy(ObjectiveMPCPolicy):
 
     def _replan(self, s: int, k: int, z) -> None:
         planner, m = self.planner, self.replan_steps
-        cost = planner.output_cost
+        cost = self.grid.plan_cost  # no terms on the paper's cost: its plan is Gauss-Newton on output terms all the same
         if len(cost.filtered) and s > 0:  # the filters over the last sample, from their state before it
             Y = cost.outputs(self.model, self._Z[k - m:k + 1], self._U[k - m:k], planner.W[2 * (k - m): 2 * k + 1])[0]
             self._filter_zi = cost.filter_state_after(Y, self._filter_zi)
@@ -594,8 +603,7 @@ class PythonObjectiveMPCPolicy(ObjectiveMPCPolicy):
         window = planner.window(planner.t[k], n, z)
         if k + n < planner.n_steps:  # a window that ends before the road does
             window.QT = self.P
-        if self._filter_zi is not None:
-            window.output_cost = cost.starting_from(self._filter_zi)
+        window.output_cost = cost if self._filter_zi is None else cost.starting_from(self._filter_zi)
         u0 = np.zeros((n, self.model.n_inputs))
         shifted = self._plan[m:m + n]
         u0[:len(shifted)] = shifted
@@ -686,14 +694,15 @@ class MPC(Controller):
         info = {"horizon_s": p.horizon, "sample_time_s": Ts, "iterations_per_sample": p.iterations,
                 "terminal": p.terminal, "preview_delay_s": p.preview_delay, "preview_noise": p.preview_noise}
         planned_on_outputs = getattr(problem, "output_cost", None) is not None
+        on_plan_grid = planned_on_outputs or p.plan_step is not None
         lagless = self._lagless(problem)
-        policy = (ObjectiveMPCPolicy if planned_on_outputs else MPCPolicy)(lagless[0] if lagless else problem, p,
-                                                                           info | {"actuator_lag": p.actuator_lag})
+        policy = (ObjectiveMPCPolicy if on_plan_grid else MPCPolicy)(lagless[0] if lagless else problem, p,
+                                                                     info | {"actuator_lag": p.actuator_lag})
         policy.info |= {"horizon_samples": policy.horizon_samples,
                         "u_max": None if policy.u_max is None else policy.u_max.tolist(),
                         "u_min": None if policy.u_min is None else policy.u_min.tolist(),
                         "plan_cost": "[weights] + [objective]" if planned_on_outputs else "[weights]",
-                        "plan_step_s": policy.plan_step if planned_on_outputs else Ts}
+                        "plan_step_s": policy.plan_step if on_plan_grid else Ts}
         return LagIgnoringPolicy(policy, *lagless) if lagless else policy
 
 

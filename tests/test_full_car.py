@@ -330,3 +330,71 @@ def test_cli_preview_reports_the_roll_of_the_full_car(tmp_path, capsys):
                                                                                      rel=1e-12)
     assert {(r["road"], r["controller"]) for r in summary["references"] if all(k in r for k in roll)} == set(refs)
     assert (out / "preview.png").stat().st_size > 10000
+
+
+def _example_file(tmp_path, name="fullcar.toml", T=0.3, **values):
+    path = tmp_path / name
+    path.write_text(load_config(EXAMPLE).with_values(values).replace(horizon=Horizon(T=T, dt=0.001)).to_toml())
+    return path
+
+
+def test_frequency_robustness_identify_and_sweep_run_from_the_example(tmp_path, capsys):
+    """The studies modal, simulate, optimize, compare and preview leave out (tested above), on the example:
+    frequency with in-phase and anti-phase tracks, robustness and sweeps with the rotation metrics, identify."""
+    from ridecontrol.cli import main
+    from ridecontrol.identification import generate_record, write_record
+
+    # frequency: on identical tracks the symmetric car does not roll (left = right); on opposite tracks it only
+    # rolls and warps, so its centre of mass neither heaves nor pitches
+    responses = {}
+    for phase, gain in (("in", 1.0), ("anti", -1.0)):
+        path = _example_file(tmp_path, f"{phase}.toml", **{"vehicle.right_track_gain": gain,
+                                                            "vehicle.right_track_offset": 0.0})
+        assert main(["frequency", "--config", str(path), "--controllers", "passive", "--points", "50",
+                     "--out", str(tmp_path / phase)]) == 0
+        with open(tmp_path / phase / "transmissibility.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        responses[phase] = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    body = next(k for k in responses["in"] if k.startswith("passive") and k.endswith(".body_acceleration"))
+    left, right = (next(k for k in responses["in"] if k.startswith("passive") and k.endswith(f"deflection_front_{side}"))
+                   for side in ("left", "right"))
+    for phase in ("in", "anti"):
+        np.testing.assert_allclose(responses[phase][left], responses[phase][right], rtol=1e-9)
+    assert responses["anti"][body].max() < 1e-9 * responses["in"][body].max()
+    assert responses["anti"][left].max() > 0.1 * responses["in"][left].max()
+
+    # robustness and a simulate sweep: the We-weighted rotations and the vibration total value are columns
+    path = _example_file(tmp_path)
+    assert main(["robustness", "--config", str(path), "--controllers", "skyhook", "--out", str(tmp_path / "rob")]) == 0
+    header = (tmp_path / "rob" / "robustness.csv").read_text().splitlines()[0].split(",")
+    assert header[-3:] == ["vibration_total_value", "vibration_total_value_passive", "retained_vibration_total_value"]
+    rows = json.loads((tmp_path / "rob" / "summary.json").read_text())["rows"]
+    nominal = next(r for r in rows if r["plant"] == "nominal")
+    benefit = nominal["vibration_total_value_passive"] - nominal["vibration_total_value"]
+    assert benefit != 0 and (nominal["retained_vibration_total_value"] == 1.0 if benefit > 0 else
+                             np.isnan(nominal["retained_vibration_total_value"]))
+    assert "vibration total value" in capsys.readouterr().out
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{path.name}"\n[work]\nkind = "simulate"\n[axes]\n"vehicle.Ixx" = [450.0, 550.0]\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "sw"), "--workers", "1", "--quiet"]) == 0
+    with open(tmp_path / "sw" / "results.csv", newline="") as f:
+        cases = list(csv.DictReader(f))
+    assert [c["status"] for c in cases] == ["ok", "ok"]
+    for k in ("we_rms_pitch_acceleration", "we_rms_roll_acceleration", "vibration_total_value"):
+        assert all(float(c[k]) > 0 for c in cases)
+    # a softer roll inertia rolls more
+    assert float(cases[0]["we_rms_roll_acceleration"]) > float(cases[1]["we_rms_roll_acceleration"])
+
+    # identify: the front suspension stiffness from a record of the example with 1 % noise, started 20 % off
+    config = load_config(path)
+    t = np.arange(0, 1.0 + 1e-9, 0.001)
+    signals = ["body_acceleration", "roll_acceleration", "deflection_front_left", "deflection_front_right"]
+    noisy, _ = generate_record(config.replace(horizon=Horizon(T=1.0, dt=0.001)), t, signals, relative_noise=0.01,
+                               seed=3)
+    write_record(tmp_path / "record.csv", config.model(), noisy)
+    start = _example_file(tmp_path, "start.toml", T=1.0, **{"vehicle.k2f": 1.2 * config.model().vehicle.k2f})
+    assert main(["identify", str(tmp_path / "record.csv"), "--config", str(start), "--fit", "vehicle.k2f",
+                 "--out", str(tmp_path / "fit")]) == 0
+    estimate = json.loads((tmp_path / "fit" / "summary.json").read_text())["estimates"]["vehicle.k2f"]
+    assert estimate == pytest.approx(config.model().vehicle.k2f, rel=0.01)
+    assert (tmp_path / "fit" / "hysteresis.png").stat().st_size > 0

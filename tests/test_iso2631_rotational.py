@@ -75,3 +75,20 @@ def test_full_car_reports_the_rotations(fullcar):
 def test_quarter_car_has_no_rotation_metrics():
     m = ride_metrics(Config().replace(horizon=Horizon(T=0.2, dt=0.001)).problem().simulate())
     assert not set(ROTATION_METRICS) & set(m)
+
+
+@pytest.mark.parametrize("kind", ["quarter_car", "half_car", "full_car", "bouc_wen_benchmark"])
+def test_each_model_declares_the_rotations_whose_metrics_its_runs_have(kind):
+    """``body_rotations`` (what the studies' table columns come from before any run) is what a run's ride
+    metrics give: the columns of every study agree with the values of every run."""
+    from ridecontrol.analysis.ride import rotation_columns
+    from ridecontrol.models import MODELS
+
+    config = Config(model_kind=kind).replace(horizon=Horizon(T=0.05, dt=0.001))
+    trajectory = config.problem().simulate()
+    declared = MODELS[kind].body_rotations
+    assert [a for a in ("pitch", "roll") if f"{a}_acceleration" in trajectory.outputs] == list(declared)
+    if kind == "bouc_wen_benchmark":
+        return  # no corners: no ride metrics
+    measured = [k for k in ride_metrics(trajectory) if k in ROTATION_METRICS]
+    assert measured == list(rotation_columns(MODELS[kind]))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .analysis.ride import METRICS, ROTATION_METRICS, metric_columns, ride_metrics
+from .analysis.ride import METRICS, metric_columns, ride_metrics, rotation_columns
 from .controllers import Controller, Policy, design_all
 from .models.base import require
 
@@ -17,16 +17,13 @@ REQUIRES = ("corners",)
 COLUMNS: dict[str, tuple[str, str]] = {"J": ("-", "cost J: the paper's (weights of [weights]) plus the terms of [objective]"), **METRICS}
 
 
-def columns(model, metrics: dict | None = None) -> dict[str, tuple[str, str]]:
-    """:data:`COLUMNS` with the effort metrics in the unit of ``model``'s input (V for an MR damper's command).
-
-    With ``metrics`` (the :func:`ride_metrics` of a run on ``model``), the ISO 2631-1 rotation metrics
-    (:data:`ROTATION_METRICS`) it has follow the RMS roll acceleration: We-weighted pitch for a car that
-    pitches, roll too for one that rolls, and the vibration total value. A car without pitch or roll
-    (the quarter-car) has none of them: its columns are :data:`COLUMNS`.
+def columns(model) -> dict[str, tuple[str, str]]:
+    """:data:`COLUMNS` with the effort metrics in the unit of ``model``'s input (V for an MR damper's command),
+    and the ISO 2631-1 rotation metrics of a car that pitches or rolls (:func:`rotation_columns`) after the
+    RMS roll acceleration. The quarter-car's columns are :data:`COLUMNS`.
     """
     table = {"J": COLUMNS["J"], **metric_columns(model.unit(model.input_names[0]))}
-    rotations = {k: v for k, v in ROTATION_METRICS.items() if metrics is not None and k in metrics}
+    rotations = rotation_columns(model)
     if not rotations:
         return table
     keys = list(table)

@@ -107,9 +107,11 @@ class RobustnessRow:
     """One controller (designed on the nominal plant) on one plant.
 
     The attributes hold the cost ``J`` (``cost``) and the Wk-weighted RMS body acceleration
-    ``a_w`` (``wk``); :meth:`as_dict` and the files name them as ``compare`` does
-    (:data:`ridecontrol.comparison.COLUMNS`): ``J``, ``wk_rms_body_acceleration``, and the
-    same with ``_passive`` (passive on this plant) or ``retained_`` (retained fraction).
+    ``a_w`` (``wk``); on a car that pitches or rolls also the ISO 2631-1 vibration total value
+    (``vtv``, None on the quarter-car: no column). :meth:`as_dict` and the files name them as
+    ``compare`` does (:data:`ridecontrol.comparison.COLUMNS`): ``J``, ``wk_rms_body_acceleration``,
+    ``vibration_total_value``, and the same with ``_passive`` (passive on this plant) or
+    ``retained_`` (retained fraction).
     """
 
     plant: str
@@ -121,27 +123,38 @@ class RobustnessRow:
     at_bound_fraction: float
     retained_cost: float
     retained_wk: float
+    vtv: float | None = None
+    vtv_passive: float | None = None
+    retained_vtv: float | None = None
 
     #: Column name of each attribute (as in ``compare``'s table).
     COLUMN_NAMES: ClassVar[dict] = {"plant": "plant", "controller": "controller", "cost": "J",
                                     "cost_passive": "J_passive", "wk": "wk_rms_body_acceleration",
                                     "wk_passive": "wk_rms_body_acceleration_passive",
                                     "at_bound_fraction": "at_bound_fraction", "retained_cost": "retained_J",
-                                    "retained_wk": "retained_wk_rms_body_acceleration"}
+                                    "retained_wk": "retained_wk_rms_body_acceleration",
+                                    "vtv": "vibration_total_value", "vtv_passive": "vibration_total_value_passive",
+                                    "retained_vtv": "retained_vibration_total_value"}
 
     #: Units of the columns [SI]; ``-`` dimensionless, ``name`` a name.
     UNITS: ClassVar[dict] = {"plant": "name", "controller": "name", "J": "-", "J_passive": "-",
                              "wk_rms_body_acceleration": "m/s^2", "wk_rms_body_acceleration_passive": "m/s^2",
-                             "at_bound_fraction": "-", "retained_J": "-", "retained_wk_rms_body_acceleration": "-"}
+                             "at_bound_fraction": "-", "retained_J": "-", "retained_wk_rms_body_acceleration": "-",
+                             "vibration_total_value": "m/s^2", "vibration_total_value_passive": "m/s^2",
+                             "retained_vibration_total_value": "-"}
+
+    #: The attributes of a car that pitches or rolls only.
+    ROTATING: ClassVar[tuple[str, ...]] = ("vtv", "vtv_passive", "retained_vtv")
 
     @classmethod
-    def columns(cls) -> list[str]:
-        """The column names, in file order."""
-        return [cls.COLUMN_NAMES[f.name] for f in dataclasses.fields(cls)]
+    def columns(cls, rotating: bool = False) -> list[str]:
+        """The column names, in file order (``rotating``: with the vibration total value's)."""
+        return [cls.COLUMN_NAMES[f.name] for f in dataclasses.fields(cls) if rotating or f.name not in cls.ROTATING]
 
     def as_dict(self) -> dict:
-        """The row under its column names."""
-        return {self.COLUMN_NAMES[k]: v for k, v in dataclasses.asdict(self).items()}
+        """The row under its column names (the vibration total value's only on a car that pitches or rolls)."""
+        return {self.COLUMN_NAMES[k]: v for k, v in dataclasses.asdict(self).items()
+                if self.vtv is not None or k not in self.ROTATING}
 
 
 def _retained(benefit, nominal) -> float:
@@ -166,20 +179,22 @@ def robustness_study(config, controllers, params: RobustnessParams | None = None
                           config.sections.get("sensors"), config.sections.get("estimator"))
     passive = Passive().design(nominal)
     rows, benefit0 = [], {}
+    vtv = "vibration_total_value"
     for plant in plants:
         base = evaluate(plant.problem, passive, t_from=t_from)
-        j0, wk0 = base.cost, base.metrics["wk_rms_body_acceleration"]
+        j0, wk0, vtv0 = base.cost, base.metrics["wk_rms_body_acceleration"], base.metrics.get(vtv)
         for policy in policies:
             if policy.name == "passive":
                 continue
             e = evaluate(plant.problem, policy, t_from=t_from)
             wk = e.metrics["wk_rms_body_acceleration"]
-            benefit = (j0 - e.cost, wk0 - wk)
+            benefit = (j0 - e.cost, wk0 - wk) + (() if vtv0 is None else (vtv0 - e.metrics[vtv],))
             benefit0.setdefault(policy.name, benefit)  # the nominal plant comes first
             b0 = benefit0[policy.name]
+            rotating = () if vtv0 is None else (e.metrics[vtv], vtv0, _retained(benefit[2], b0[2]))
             rows.append(RobustnessRow(plant.name, policy.name, e.cost, j0, wk, wk0,
                                       e.metrics["at_bound_fraction"],
-                                      _retained(benefit[0], b0[0]), _retained(benefit[1], b0[1])))
+                                      _retained(benefit[0], b0[0]), _retained(benefit[1], b0[1]), *rotating))
     return rows, plants
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from .iso2631 import K_ROTATION, WE, WK, weighting_filter, wk_filter
 
-__all__ = ["ride_metrics", "METRICS", "ROTATION_METRICS", "metric_columns", "at_bound_fraction"]
+__all__ = ["ride_metrics", "METRICS", "ROTATION_METRICS", "metric_columns", "rotation_columns", "at_bound_fraction"]
 
 #: name -> (unit, description), in the order tables list them.
 METRICS: dict[str, tuple[str, str]] = {
@@ -44,6 +44,17 @@ ROTATION_METRICS: dict[str, tuple[str, str]] = {
                                        "sqrt(a_w(Wk)^2 + (0.40 m/rad a_w,pitch)^2 + (0.63 m/rad a_w,roll)^2) "
                                        "(no fore-aft, lateral or yaw motion in the model)"),
 }
+
+
+def rotation_columns(model) -> dict[str, tuple[str, str]]:
+    """The :data:`ROTATION_METRICS` of ``model`` (a model or its class), in their order: We-weighted
+    pitch and roll for the rotations it outputs (:attr:`~ridecontrol.models.base.Model.body_rotations`),
+    and the vibration total value; none for a model without rotations (the quarter-car)."""
+    rotations = getattr(model, "body_rotations", ())
+    if not rotations:
+        return {}
+    return {k: v for k, v in ROTATION_METRICS.items()
+            if k == "vibration_total_value" or k.split("_")[2] in rotations}
 
 
 def metric_columns(input_unit: str = "N") -> dict[str, tuple[str, str]]:

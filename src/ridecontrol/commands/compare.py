@@ -104,7 +104,7 @@ def run(args) -> int:
                           estimator=config.sections["estimator"])
     rows = {e.name: e.row() for e in evaluations}
     # the effort metrics in the input's unit; a car that pitches or rolls adds ISO 2631-1's rotation metrics
-    table_columns = columns(problem.model, evaluations[0].metrics)
+    table_columns = columns(problem.model)
     table = format_table("controller", rows, table_columns)
     write_table(out / "comparison.csv", ["controller", *table_columns],
                 [{"controller": name, **{k: float(r[k]) for k in table_columns}} for name, r in rows.items()],

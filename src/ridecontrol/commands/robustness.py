@@ -56,10 +56,13 @@ def run(args) -> int:
     out = output_dir(args)
     rows, plants = robustness_study(config, controllers, config.sections["robustness"],
                                     progress=lambda c: print(f"designing {c.label} ...", flush=True))
-    write_table(out / "robustness.csv", RobustnessRow.columns(), [r.as_dict() for r in rows], units=RobustnessRow.UNITS)
+    rotating = bool(rows) and rows[0].vtv is not None  # a car that pitches or rolls
+    write_table(out / "robustness.csv", RobustnessRow.columns(rotating), [r.as_dict() for r in rows],
+                units=RobustnessRow.UNITS)
     labels = {p.name: p.label for p in plants}
     panels = {}
-    for key, what in (("retained_cost", "cost J"), ("retained_wk", "Wk-weighted RMS body acceleration")):
+    kept = (("retained_cost", "cost J"), ("retained_wk", "Wk-weighted RMS body acceleration"))
+    for key, what in kept + ((("retained_vtv", "ISO 2631-1 vibration total value"),) if rotating else ()):
         plant_names, names, values = retained_matrix(rows, key)
         panels[f"benefit over passive kept: {what} (no bar: no benefit on the nominal plant)"] = values
         print(f"\nbenefit kept [% of nominal], {what} ('-': no nominal benefit)")

@@ -133,6 +133,9 @@ class Model(ABC):
     #: suffixes of the per-corner outputs, one corner per input (the actuator acting across that
     #: corner's suspension); ``()`` for a model without corners
     corners: tuple[str, ...] = ("",)
+    #: the body's rotations whose accelerations it outputs as ``<axis>_acceleration`` [rad/s**2]
+    #: ("pitch", "roll"): their ISO 2631-1 metrics are columns of every study's tables
+    body_rotations: tuple[str, ...] = ()
     default_initial_state: tuple[float, ...]
     #: signals ``response_figure`` draws, one panel each; a tuple of names shares a panel
     plot_signals: tuple = ()

@@ -358,6 +358,7 @@ class FullCar(Car):
     corner_state_suffixes = CORNERS
     input_names = tuple(f"u_{_WHERE[c]}" for c in CORNERS)
     corners = tuple(f"_{_WHERE[c]}" for c in CORNERS)
+    body_rotations = ("pitch", "roll")
     road_input_names = tuple(f"h{c}{rate}" for c in CORNERS for rate in ("", "dot"))
     signal_units = {**{f"h{c}": "m" for c in CORNERS}, **{f"h{c}dot": "m/s" for c in CORNERS},
                     "seat_acceleration": "m/s^2", "roll_acceleration": "rad/s^2",

@@ -279,6 +279,7 @@ class HalfCar(Car):
     corner_state_suffixes = ("f", "r")
     input_names = ("u_front", "u_rear")
     corners = ("_front", "_rear")
+    body_rotations = ("pitch",)
     road_input_names = ("hf", "hfdot", "hr", "hrdot")
     signal_units = {"u_front": "N", "u_rear": "N", "hf": "m", "hr": "m", "hfdot": "m/s", "hrdot": "m/s",
                     "seat_acceleration": "m/s^2"}

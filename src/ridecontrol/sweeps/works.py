@@ -164,10 +164,11 @@ register_work(Work(
 ))
 def _metric_units(model=None) -> dict:
     """The ride metrics' units; on a ``model`` whose input is not a force (an MR damper's voltage), the
-    effort metrics' in the input's unit."""
-    from ..analysis.ride import metric_columns
+    effort metrics' in the input's unit; on a car that pitches or rolls, its ISO 2631-1 rotation metrics
+    last (``model`` a model or its class)."""
+    from ..analysis.ride import metric_columns, rotation_columns
 
-    return {name: unit for name, (unit, _) in metric_columns(_input_unit(model)).items()}
+    return {name: unit for name, (unit, _) in (metric_columns(_input_unit(model)) | rotation_columns(model)).items()}
 
 
 def _input_unit(model=None) -> str:
@@ -177,7 +178,7 @@ def _input_unit(model=None) -> str:
 
 register_work(Work(
     name="optimize", options=OptimizeOptions, run=optimize_case,
-    metrics=lambda m: ("cost_uncontrolled", "cost_optimal", *_amplitude_columns(m), "u_max_abs", *_metric_units(),
+    metrics=lambda m: ("cost_uncontrolled", "cost_optimal", *_amplitude_columns(m), "u_max_abs", *_metric_units(m),
                        "iterations", "converged", "solve_time_s"),
     main_metric=lambda m: _amplitude_columns(m).popitem()[0], timing=("solve_time_s",),
     units=lambda m: {"cost_uncontrolled": "-", "cost_optimal": "-", **_amplitude_columns(m),

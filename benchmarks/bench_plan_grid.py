@@ -3,10 +3,10 @@
 Usage::
 
     python benchmarks/bench_plan_grid.py [--T 5] [--cars quarter,half,full] [--plan-steps 0.005,0.01]
-                                         [--skip-estimated]
+                                         [--skip-estimated] [--road-class C] [--seed 1]
 
-Every car runs the paper's cost (``[weights]``, no ``[objective]`` terms) on ISO 8608 class C at
-20 m/s (the full car: ``examples/fullcar_mpc_1khz.toml``, on two tracks), from rest, with
+Every car runs the paper's cost (``[weights]``, no ``[objective]`` terms) on ISO 8608 class C (or
+``--road-class``, road ``--seed``) at 20 m/s (the full car: ``examples/fullcar_mpc_1khz.toml``, on two tracks), from rest, with
 |u| <= 3 kN at every corner and mpc's 0.5 s of preview re-planned every 1 ms sample, one
 Gauss-Newton iteration per sample:
 
@@ -41,16 +41,17 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 U_MAX = 3000.0
 
 
-def car_config(car: str, T: float):
-    """The paper's cost on the car, class C, from rest, |u| <= 3 kN (the full car: examples/fullcar_mpc_1khz.toml)."""
+def car_config(car: str, T: float, road_class: str = "C", seed: int = 1):
+    """The paper's cost on the car, from rest, |u| <= 3 kN (the full car: examples/fullcar_mpc_1khz.toml)."""
     from ridecontrol import load_config
     from ridecontrol.config import Config
 
     if car == "full":
         data = load_config(EXAMPLES / "fullcar_mpc_1khz.toml").to_dict()
+        data["road"] |= {"road_class": road_class, "seed": seed}
     else:
         data = load_config(EXAMPLES / {"quarter": "iso_c_20ms.toml", "half": "halfcar.toml"}[car]).to_dict()
-        data["road"] = {"kind": "iso8608", "road_class": "C", "speed": 20.0, "seed": 1}
+        data["road"] = {"kind": "iso8608", "road_class": road_class, "speed": 20.0, "seed": seed}
         data["initial_state"] = {"at_rest": True}
         data["actuator"] = dict(data.get("actuator", {}), u_max=U_MAX)
     data["horizon"] = {"T": T, "dt": 0.001}
@@ -88,14 +89,17 @@ def main(argv=None) -> int:
     parser.add_argument("--cars", default="quarter,half,full", help="cars, comma-separated")
     parser.add_argument("--plan-steps", default="0.005,0.01", help="coarser plan steps [s], comma-separated")
     parser.add_argument("--skip-estimated", action="store_true", help="only from the true state")
+    parser.add_argument("--road-class", default="C", help="ISO 8608 class of the road (default C)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the road (default 1)")
     args = parser.parse_args(argv)
     plan_steps = [float(h) for h in args.plan_steps.split(",")]
-    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; every run {args.T:g} s of 1 ms samples")
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; every run {args.T:g} s of 1 ms samples "
+          f"on ISO 8608 class {args.road_class}, seed {args.seed}")
     print("| car | plan step | state | J | share of the 1 ms plan's J reduction | a_w [m/s^2] | wall median / p99 / max "
           "[ms] | p99/median | CPU median / p99 / max [ms] | over 1 ms: wall, CPU | 1 ms plan's median / this |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for car in args.cars.split(","):
-        config = car_config(car, args.T)
+        config = car_config(car, args.T, args.road_class, args.seed)
         j0 = passive_cost(config)
         rows = [(None, "true")] + [(h, s) for h in plan_steps for s in ("true", "estimated")
                                    if s == "true" or not args.skip_estimated]

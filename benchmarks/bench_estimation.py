@@ -189,7 +189,7 @@ def table(only_car: str | None = None) -> None:
     from ridecontrol.controllers import build_controllers
 
     print("\n== controllers from the true and the estimated state, ideal actuator and 15 Hz lag, ISO 8608 class C "
-          "at 20 m/s, 3 kN, 5 s ==")
+          "at 20 m/s, 3 kN, the examples' horizons (quarter-car 5 s, half-car 2 s) ==")
     print("| car | actuator | controller | state | J | a_w (Wk) [m/s^2] | travel max [m] | tyre load rms [-] | "
           "estimate + plan per sample, median / p99 [ms] (CPU median) |")
     print("|---|---|---|---|---|---|---|---|---|")

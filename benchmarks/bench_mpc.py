@@ -92,7 +92,7 @@ def first_guess(policy, problem):
     N, nz, nu = policy.horizon_samples, problem.model.n_states, problem.model.n_inputs
     Z, U = np.empty((N + 1, nz)), np.empty((N, nu))
     closed_loop(problem.model.rhs, problem.z0, np.zeros((N, nu)), policy.K_tail[None], np.zeros((N, nz)),
-                policy.u_box, policy.Wc[:2 * N + 1], problem.model.p, policy.Ts, Z, U, np.empty((0, 3, nz)))
+                policy.u_box, policy.Wc[:2 * N + 1], problem.model.p, policy.Ts, Z, U)
     return Z, U
 
 

@@ -69,10 +69,9 @@ def run(config, plan_step: float | None, state: str) -> dict:
                  estimator=config.sections["estimator"])
     policy = e.policy
     if state == "estimated":
-        every = len(policy.estimate_times) // policy.info["estimate_and_plan_time"]["samples"]
-        starts = np.arange(0, len(policy.estimate_times), every)
-        wall = np.add.reduceat(policy.estimate_times + policy.plan_times, starts)
-        cpu = np.add.reduceat(policy.estimate_cpu_times + policy.plan_cpu_times, starts)
+        steps = config.horizon.n_steps  # the estimate at the last grid point ends the run: no sample of its own
+        wall = (policy.estimate_times + policy.plan_times)[:steps]  # a sample per step: the plan acts every step
+        cpu = (policy.estimate_cpu_times + policy.plan_cpu_times)[:steps]
     else:
         wall, cpu = policy.solve_times, policy.solve_cpu_times
     return {"J": e.cost, "a_w": e.metrics["wk_rms_body_acceleration"], "wall": wall, "cpu": cpu}

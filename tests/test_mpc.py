@@ -147,6 +147,7 @@ def test_on_the_papers_cost_a_plan_step_plans_with_the_objective_planner():
     optimum = problem.solve()
     whole = mpc(problem, horizon=0.5, iterations=30, plan_step=0.001)
     assert isinstance(whole, ObjectiveMPCPolicy) and whole.info["plan_cost"] == "[weights]"
+    assert whole.info["planner"] == "ObjectiveMPCPolicy" and mpc(problem, horizon=0.1).info["planner"] == "MPCPolicy"
     trajectory = whole.run(problem)
     assert problem.trajectory_cost(trajectory) == pytest.approx(optimum.cost, rel=1e-6)
     assert np.abs(trajectory.u).max() <= 3000.0
@@ -165,6 +166,13 @@ def test_on_the_papers_cost_a_plan_step_plans_with_the_objective_planner():
     coarse = coarse_policy.run(problem)
     assert np.abs(coarse.u).max() <= 3000.0 and coarse_policy.info["solve_time"]["samples"] == 500
     assert passive - problem.trajectory_cost(coarse) > 0.95 * (passive - fine)  # 97.2 % measured
+
+
+def test_a_plan_step_longer_than_the_road_is_refused_naming_the_field():
+    """A window of no plan step would leave the force at zero, a passive car reported as mpc."""
+    with pytest.raises(ConfigError, match="at most T = 0.02 s") as error:
+        mpc(short(T=0.02).problem(), horizon=0.1, plan_step=0.05)
+    assert error.value.key == "controllers.mpc.plan_step"
 
 
 def test_a_plan_step_on_a_model_without_corners_is_refused_naming_the_field():

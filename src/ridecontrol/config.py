@@ -365,7 +365,7 @@ def run_memory(config) -> list[tuple[str, float, str]]:
     model = MODELS[config.model_kind]
     nz, nu, nw = len(model.state_names), len(model.input_names), len(model.road_input_names)
     n = config.horizon.n_steps
-    per_step = 8 * (3 * nz * nz + 12 * nz + 4 * nw + 50 * nu)
+    per_step = 8 * (3 * nz * nz + 15 * nz + 4 * nw + 50 * nu)
     horizon = n * per_step
     checks = [("horizon.dt", horizon, f"a horizon of T/dt = {n} steps")]
     road = config.road

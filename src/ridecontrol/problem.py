@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .kernels.closed_loop import closed_loop
-from .kernels.rk4 import adjoint, adjoint_dense, forward, quadratic_cost
+from .kernels.rk4 import adjoint, adjoint_dense, forward, quadratic_cost, rk4_sweep
 from .params import ConfigError, Horizon, ObjectiveParams, Weights, input_box, unbounded_box
 from .results import SimulationDiverged, Trajectory
 
@@ -111,6 +111,7 @@ class OptimalControlProblem:
         self._Z = np.empty((n + 1, model.n_states))
         self._Y = np.empty((n, 3, model.n_states))
         self._no_stages = np.empty((0, 3, model.n_states))
+        self._no_rates = np.empty((0, model.n_states))
         self._G = np.empty((n, model.n_inputs))
         self._no_stage_gradients = (np.empty((0, model.n_states)), np.empty((0, model.n_inputs)))
         self._stored_stages = False
@@ -237,8 +238,10 @@ class OptimalControlProblem:
         """
         self.n_forward += 1
         box = self.u_box if bounded else unbounded_box(self.model.n_inputs)
-        return closed_loop(self.model.rhs, self.z0, Uff, K, Zref, box, self.W, self.model.p, self.dt, Z, U,
-                           self._no_stages if Y is None else Y)
+        if Y is None:
+            return closed_loop(self.model.rhs, self.z0, Uff, K, Zref, box, self.W, self.model.p, self.dt, Z, U)
+        return rk4_sweep(self.model.rhs, self.z0, Uff, K, Zref, box, self.W, self.model.p, self.dt, 1, Z, U, Y,
+                         self._no_rates)
 
     def simulate(self, u=None, *, z0=None, t0=None) -> Trajectory:
         """The trajectory under the open-loop control ``u`` (zero if omitted).

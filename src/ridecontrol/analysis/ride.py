@@ -46,6 +46,10 @@ ROTATION_METRICS: dict[str, tuple[str, str]] = {
 }
 
 
+#: The rotation each of :data:`ROTATION_METRICS` weighs (the vibration total value: any).
+_ROTATION_OF = {"we_rms_pitch_acceleration": "pitch", "we_rms_roll_acceleration": "roll"}
+
+
 def rotation_columns(model) -> dict[str, tuple[str, str]]:
     """The :data:`ROTATION_METRICS` of ``model`` (a model or its class), in their order: We-weighted
     pitch and roll for the rotations it outputs (:attr:`~ridecontrol.models.base.Model.body_rotations`),
@@ -53,8 +57,7 @@ def rotation_columns(model) -> dict[str, tuple[str, str]]:
     rotations = getattr(model, "body_rotations", ())
     if not rotations:
         return {}
-    return {k: v for k, v in ROTATION_METRICS.items()
-            if k == "vibration_total_value" or k.split("_")[2] in rotations}
+    return {k: v for k, v in ROTATION_METRICS.items() if _ROTATION_OF.get(k, "any") in (*rotations, "any")}
 
 
 def metric_columns(input_unit: str = "N") -> dict[str, tuple[str, str]]:
@@ -86,9 +89,14 @@ def _rms(x) -> float:
 
 
 def _rotation_metrics(trajectory, dt, keep, vertical: float) -> dict[str, float]:
-    """:data:`ROTATION_METRICS` of the rotations ``trajectory`` outputs (none without pitch or roll), with
-    ``vertical`` the seat's a_w (NaN: the filters cannot run at this ``dt``)."""
-    axes = [a for a in ("pitch", "roll") if f"{a}_acceleration" in trajectory.outputs]
+    """:data:`ROTATION_METRICS` of the rotations its model declares (``body_rotations``; none without
+    pitch or roll), with ``vertical`` the seat's a_w (NaN: the filters cannot run at this ``dt``)."""
+    axes = getattr(trajectory.model, "body_rotations", ())
+    outputs = trajectory.outputs
+    missing = [f"{a}_acceleration" for a in axes if f"{a}_acceleration" not in outputs]
+    if missing:
+        raise ValueError(f"model {trajectory.model.name!r} declares body_rotations {tuple(axes)} but does not "
+                         f"output {', '.join(missing)}")
     if not axes:
         return {}
     if np.isnan(vertical):

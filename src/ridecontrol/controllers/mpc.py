@@ -81,7 +81,7 @@ class MPCSettings:
     horizon: Positive = 0.5
     """Preview horizon [s]: it plans over this much road ahead (less near the end of the road), a whole number of sample times."""
     sample_time: Positive | None = None
-    """Sample time [s], a multiple of dt dividing T: it re-plans this often and holds the force in between (with [objective] output terms the plan has a force per step dt, applied in between); dt when omitted."""
+    """Sample time [s], a multiple of dt dividing T: it re-plans this often and holds the force in between (on a plan grid of its own, with [objective] output terms or a plan_step, the plan has a force per plan step, applied in between); dt when omitted."""
     iterations: Annotated[int, Strict(), Field(ge=1, le=MAX_MPC_ITERATIONS)] = 1
     """Gauss-Newton iterations per sample; 1 is the real-time iteration (one linearisation and Riccati sweep along the shifted previous plan)."""
     terminal: Literal["lqr", "QT"] = "lqr"
@@ -91,7 +91,7 @@ class MPCSettings:
     u_max: Positive | None = None
     """Force limit it plans with, |u| <= u_max [N] within the model's input range (a box-constrained QP per stage of its Riccati sweep); the actuator's u_max when omitted."""
     plan_step: Positive | None = None
-    """The step of the plan's grid [s], a multiple of dt (with a Wk term of [objective], of at most 5 ms: the filter's 100 Hz band); when omitted, dt with [objective] output terms, sample_time on the paper's cost. A coarser plan re-planned every sample_time is what runs at 1 kHz (on the paper's cost too: then it plans as with output terms, on the whole cost)."""
+    """The step of the plan's own grid [s], a multiple of dt of at most T (with a Wk term of [objective], of at most 5 ms: the filter's 100 Hz band); dt when omitted with [objective] output terms. On the paper's cost, given, it plans as with output terms (the planner of ObjectiveMPCPolicy, a line search per iteration); omitted, the plan steps once per sample_time (MPCPolicy: another plan even at the same step, summary.json's design.planner says which). A coarser plan re-planned every sample_time is what runs at 1 kHz."""
     preview_delay: NonNegative = 0.0
     """Lateness of the road preview [s]: it reports h(t - preview_delay); the plant always meets the true road."""
     preview_noise: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = None
@@ -198,9 +198,9 @@ class MPCGrid(NamedTuple):
     n_samples: int
     horizon_samples: int  # samples per window
     n_road: int  # samples of previewed road
-    plan_steps: int  # steps dt per step of the plan's grid (on [objective] terms; 1 otherwise)
-    plan_length: int  # plan steps per window (on [objective] terms; horizon_samples otherwise)
-    plan_cost: object  # the output terms on the plan's grid (an OutputCost), or None
+    plan_steps: int  # steps dt per step of the plan's grid (on a grid of its own; 1 otherwise)
+    plan_length: int  # plan steps per window (on a grid of its own; horizon_samples otherwise)
+    plan_cost: object  # the output terms on the plan's own grid (an OutputCost, maybe of no terms), or None
 
 
 def mpc_grid(problem, settings) -> MPCGrid:
@@ -240,6 +240,9 @@ def mpc_grid(problem, settings) -> MPCGrid:
                          f"must be a whole number of plan steps of {plan_steps * dt:g} s")
     if not settings.fixed_horizon:
         plan_length = min(plan_length, problem.n_steps // plan_steps)
+        if plan_length < 1:  # a window of no plan step would leave the force at zero
+            raise ConfigError("controllers.mpc.plan_step", f"must be at most T = {problem.horizon.T:g} s, got "
+                                                           f"{plan_steps * dt:g} s")
     try:
         # on the paper's cost: no output terms (the model must still declare its corners)
         cost = problem.output_cost if on_outputs and plan_steps == 1 else \
@@ -449,7 +452,8 @@ def _modal_filter(Ad, Bd, Cd, Dd):
 
 
 class ObjectiveMPCPolicy(MPCPolicy):
-    """mpc on a cost with ``[objective]`` output terms, compiled (:mod:`ridecontrol.kernels.objective_mpc`):
+    """mpc on a plan grid of its own, compiled (:mod:`ridecontrol.kernels.objective_mpc`): on a cost with
+    ``[objective]`` output terms, or on the paper's cost with a ``plan_step`` (no output terms);
     every sample solves its window with the Gauss-Newton of the open-loop problem on the plan's grid
     ``plan_step`` (see the module docstring); the plant gets the plan's force of every step.
 
@@ -694,14 +698,16 @@ class MPC(Controller):
         info = {"horizon_s": p.horizon, "sample_time_s": Ts, "iterations_per_sample": p.iterations,
                 "terminal": p.terminal, "preview_delay_s": p.preview_delay, "preview_noise": p.preview_noise}
         planned_on_outputs = getattr(problem, "output_cost", None) is not None
-        on_plan_grid = planned_on_outputs or p.plan_step is not None
         lagless = self._lagless(problem)
-        policy = (ObjectiveMPCPolicy if on_plan_grid else MPCPolicy)(lagless[0] if lagless else problem, p,
+        plan_problem = lagless[0] if lagless else problem
+        on_plan_grid = mpc_grid(plan_problem, p).plan_cost is not None
+        policy = (ObjectiveMPCPolicy if on_plan_grid else MPCPolicy)(plan_problem, p,
                                                                      info | {"actuator_lag": p.actuator_lag})
         policy.info |= {"horizon_samples": policy.horizon_samples,
                         "u_max": None if policy.u_max is None else policy.u_max.tolist(),
                         "u_min": None if policy.u_min is None else policy.u_min.tolist(),
                         "plan_cost": "[weights] + [objective]" if planned_on_outputs else "[weights]",
+                        "planner": type(policy).__name__,
                         "plan_step_s": policy.plan_step if on_plan_grid else Ts}
         return LagIgnoringPolicy(policy, *lagless) if lagless else policy
 

@@ -25,14 +25,13 @@ __all__ = ["closed_loop"]
 
 
 @njit(
-    types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _mat, _mat, _vec, _f8, _mat, _mat, _cube),
+    types.int64(RHS_TYPE, _vec, _mat, _cube, _mat, _mat, _mat, _vec, _f8, _mat, _mat),
     nogil=True, error_model="numpy",
 )
-def closed_loop(rhs, z0, Uff, K, Zref, u_box, W, p, dt, Z, U, Y):
-    """RK4 sweep under ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``.
+def closed_loop(rhs, z0, Uff, K, Zref, u_box, W, p, dt, Z, U):
+    """RK4 sweep under ``u_k = sat(u_ff_k - K_k (z_k - z_ref_k))``, stage states not stored.
 
     The arguments and the return value are those of :func:`ridecontrol.kernels.rk4.rk4_sweep`
-    (``K`` of shape (N, nu, nz) or (1, nu, nz); ``U`` receives the applied, saturated control;
-    the stage states go into ``Y`` unless it is empty, shape (0, 3, nz)).
+    (``K`` of shape (N, nu, nz) or (1, nu, nz); ``U`` receives the applied, saturated control).
     """
-    return rk4_sweep(rhs, z0, Uff, K, Zref, u_box, W, p, dt, 1, Z, U, Y, np.empty((0, z0.shape[0])))
+    return rk4_sweep(rhs, z0, Uff, K, Zref, u_box, W, p, dt, 1, Z, U, np.empty((0, 3, z0.shape[0])), np.empty((0, z0.shape[0])))

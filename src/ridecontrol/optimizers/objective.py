@@ -85,8 +85,9 @@ class Objective:
         (:meth:`~ridecontrol.problem.OptimalControlProblem.cost_and_gradient_of_rollout`): no
         forward sweep. ``to_u(x)`` is then ``U`` itself, the control that rollout applied."""
         x = self.to_x(U)
+        J, g = self._evaluate(x, lambda: self.problem.cost_and_gradient_of_rollout(Z, Y, U))
         self._exact = (x.copy(), U.copy())
-        return (x, *self._evaluate(x, lambda: self.problem.cost_and_gradient_of_rollout(Z, Y, U)))
+        return x, J, g
 
     def _evaluate(self, x, cost_and_gradient) -> tuple[float, np.ndarray]:
         if self.interrupted.is_set() and self.best_x is not None:

@@ -57,7 +57,7 @@ def rotation_columns(model) -> dict[str, tuple[str, str]]:
     rotations = getattr(model, "body_rotations", ())
     if not rotations:
         return {}
-    return {k: v for k, v in ROTATION_METRICS.items() if _ROTATION_OF.get(k, "any") in (*rotations, "any")}
+    return {k: v for k, v in ROTATION_METRICS.items() if k not in _ROTATION_OF or _ROTATION_OF[k] in rotations}
 
 
 def metric_columns(input_unit: str = "N") -> dict[str, tuple[str, str]]:

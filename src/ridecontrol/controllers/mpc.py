@@ -203,15 +203,20 @@ class MPCGrid(NamedTuple):
     plan_cost: object  # the output terms on the plan's own grid (an OutputCost, maybe of no terms), or None
 
 
+def plans_on_own_grid(problem, settings) -> bool:
+    """Whether mpc plans on a grid of its own (:class:`ObjectiveMPCPolicy`): with ``[objective]`` output
+    terms, or with a ``plan_step`` on the paper's cost."""
+    return getattr(problem, "output_cost", None) is not None or settings.plan_step is not None
+
+
 def mpc_grid(problem, settings) -> MPCGrid:
     """The sampling of an mpc with ``settings`` on ``problem``; :class:`ConfigError` naming the setting
     that does not fit (a sample time that is no whole number of steps, a plan step that does not divide
     it, a window that would not fit in memory, ...)."""
     dt = problem.dt
     Ts = dt if settings.sample_time is None else settings.sample_time
-    # on output terms, or on the paper's cost with a plan_step, the plan has its own grid (ObjectiveMPCPolicy)
     on_outputs = getattr(problem, "output_cost", None) is not None
-    on_plan_grid = on_outputs or settings.plan_step is not None
+    on_plan_grid = plans_on_own_grid(problem, settings)
     sample_steps = _whole(Ts / dt, "controllers.mpc.sample_time", f"must be a whole number of steps dt = {dt:g} s")
     n_samples = _whole(problem.n_steps / sample_steps, "controllers.mpc.sample_time",
                        f"must divide T = {problem.horizon.T:g} s into whole samples")
@@ -700,7 +705,7 @@ class MPC(Controller):
         planned_on_outputs = getattr(problem, "output_cost", None) is not None
         lagless = self._lagless(problem)
         plan_problem = lagless[0] if lagless else problem
-        on_plan_grid = mpc_grid(plan_problem, p).plan_cost is not None
+        on_plan_grid = plans_on_own_grid(plan_problem, p)
         policy = (ObjectiveMPCPolicy if on_plan_grid else MPCPolicy)(plan_problem, p,
                                                                      info | {"actuator_lag": p.actuator_lag})
         policy.info |= {"horizon_samples": policy.horizon_samples,

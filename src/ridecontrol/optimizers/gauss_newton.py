@@ -94,13 +94,15 @@ class GaussNewton(Optimizer):
         obj.extra_trials -= 1  # the accepted rollout is the iteration itself, not a trial
         self.mu = self.mu / 10.0 if alpha == 1.0 else self.mu
         self.U = self.U_new.copy()
-        if p.output_cost is None:  # the accepted rollout is the new iterate's forward sweep
+        if p.output_cost is None:  # the accepted rollout is the new iterate's forward sweep: keep its buffers
             x_new, f_new, g_new = obj.of_rollout(self.U, self.Z_new, self.Y_new)
+            self.Z, self.Z_new = self.Z_new, self.Z
+            self.Y, self.Y_new = self.Y_new, self.Y
         else:
             x_new = obj.to_x(self.U)
             f_new, g_new = obj(x_new)
-        rollout = p.last_rollout
-        self.Z[:], self.Y[:] = rollout.z, rollout.stages
+            rollout = p.last_rollout
+            self.Z[:], self.Y[:] = rollout.z, rollout.stages
         return x_new, f_new, g_new
 
     def converged(self, f) -> bool:
